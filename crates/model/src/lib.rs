@@ -23,6 +23,7 @@
 pub mod chain;
 pub mod dh;
 pub mod error;
+pub mod export;
 pub mod frame;
 pub mod kinematics;
 pub mod params;

@@ -115,6 +115,8 @@ pub struct UrdfJoint {
     pub line: usize,
     /// Byte range of the whole `<joint>` element in the source text.
     pub span: Range<usize>,
+    /// Byte range of the `<joint ...>` start tag.
+    pub start_tag: Range<usize>,
     /// Byte range of its `<origin>` element, if it has one.
     pub origin_span: Option<Range<usize>>,
 }
@@ -134,6 +136,11 @@ impl RobotTree {
     /// The link with this name.
     pub fn link(&self, name: &str) -> Option<&UrdfLink> {
         self.links.iter().find(|l| l.name == name)
+    }
+
+    /// The joint with this name.
+    pub fn joint(&self, name: &str) -> Option<&UrdfJoint> {
+        self.joints.iter().find(|j| j.name == name)
     }
 
     /// The joint whose child is `link`, if any (none for the root).
@@ -228,6 +235,7 @@ fn line_of(bytes: &[u8], offset: usize) -> usize {
 struct JointInfo {
     line: usize,
     span: Range<usize>,
+    start_tag: Range<usize>,
     origin_span: Option<Range<usize>>,
     has_lower: bool,
     has_upper: bool,
@@ -269,6 +277,8 @@ impl Skeleton {
         let mut stack: Vec<String> = Vec::new();
         let mut saw_robot = false;
         let mut current_joint: Option<(String, JointInfo)> = None;
+        // An `<origin>` written with an end tag: its span ends at `</origin>`.
+        let mut open_origin = false;
         loop {
             let start = reader.buffer_position() as usize;
             let event = reader.read_event().map_err(|e| ModelError::Xml {
@@ -321,6 +331,7 @@ impl Skeleton {
                         let info = JointInfo {
                             line,
                             span: start..end,
+                            start_tag: start..end,
                             ..JointInfo::default()
                         };
                         if is_empty {
@@ -332,8 +343,9 @@ impl Skeleton {
                     } else if depth == 2 && stack[1] == "joint" {
                         if let Some((_, info)) = current_joint.as_mut() {
                             out.keep_joint_child(e, &name, line, info)?;
-                            if name == "origin" {
+                            if name == "origin" && info.origin_span.is_none() {
                                 info.origin_span = Some(start..end);
+                                open_origin = !is_empty;
                             }
                         }
                     }
@@ -343,6 +355,15 @@ impl Skeleton {
                 }
                 Event::End(_) => {
                     let closed = stack.pop();
+                    if open_origin && stack.len() == 2 && closed.as_deref() == Some("origin") {
+                        if let Some(span) = current_joint
+                            .as_mut()
+                            .and_then(|(_, i)| i.origin_span.as_mut())
+                        {
+                            span.end = end;
+                        }
+                        open_origin = false;
+                    }
                     if stack.len() == 1 && closed.as_deref() == Some("joint") {
                         if let Some((joint, mut info)) = current_joint.take() {
                             info.span.end = end;
@@ -634,6 +655,7 @@ fn build_tree(skeleton: &Skeleton, robot: urdf_rs::Robot) -> Result<RobotTree, M
             mimic: joint.mimic.map(|m| m.joint),
             line: info.line,
             span: info.span.clone(),
+            start_tag: info.start_tag.clone(),
             origin_span: info.origin_span.clone(),
         });
     }

@@ -1,9 +1,24 @@
 //! robocal-solver: everything that uses measurements.
 //!
-//! For now: reading numeric tables (joint configurations, measurement files)
-//! with errors that name the line and column. Identification and
-//! compensation build on it.
+//! [`measurement`] defines what was measured, [`problem`] the weighted
+//! residuals and Jacobian, [`identifiability`] the rank analysis,
+//! [`identify`] the iterated least squares, [`simulate`] synthetic campaigns
+//! and [`compensate`] inverse kinematics and joint-space compensation.
+//! faer, which does the dense linear algebra, stays private to this crate.
 
+pub mod compensate;
+pub mod identifiability;
+pub mod identify;
+mod linalg;
+pub mod measurement;
+pub mod problem;
+pub mod simulate;
 pub mod table;
 
+pub use identifiability::{ExpectedSize, Identifiability, Unidentified};
+pub use identify::{
+    identify, Calibration, IdentifyError, IdentifyOptions, Iteration, Method, Scheme, Select,
+    Status, Termination,
+};
+pub use measurement::{MeasurementKind, MeasurementSetup, Noise, Observation};
 pub use table::{NumericTable, TableError};

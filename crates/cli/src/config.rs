@@ -1,0 +1,276 @@
+//! The YAML configuration of `robocal run` (documented key by key in
+//! configs/README.md). Paths are relative to the configuration file.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use serde::Deserialize;
+
+use crate::units::{Quantity, Vector3Q};
+
+/// A whole configuration file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The robot description and chain.
+    pub robot: RobotConfig,
+    /// Which parameters to identify.
+    pub parameters: ParametersConfig,
+    /// What is measured and where the measurements come from.
+    pub measurements: MeasurementsConfig,
+    /// Identification settings.
+    #[serde(default)]
+    pub solver: SolverConfig,
+    /// Joint-space compensation targets.
+    #[serde(default)]
+    pub compensation: Option<CompensationConfig>,
+    /// Output file names.
+    #[serde(default)]
+    pub output: OutputConfig,
+}
+
+/// `robot:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// URDF file.
+    pub urdf: PathBuf,
+    /// Base link (default: the root).
+    #[serde(default)]
+    pub base: Option<String>,
+    /// Tip link (default: the only leaf).
+    #[serde(default)]
+    pub tip: Option<String>,
+}
+
+/// `parameters:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParametersConfig {
+    /// Parameter ids and shorthands to identify.
+    pub identify: Vec<String>,
+    /// Ids and shorthands removed from that list.
+    #[serde(default)]
+    pub exclude: Vec<String>,
+}
+
+/// Position or pose measurements.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum KindConfig {
+    /// Position of a point on the tip link.
+    Position,
+    /// Position and orientation of a frame on the tip link.
+    Pose,
+}
+
+/// `measurements:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasurementsConfig {
+    /// `position` or `pose`.
+    #[serde(rename = "type")]
+    pub kind: KindConfig,
+    /// The measured point on the tip link, tip link frame (default: its origin).
+    #[serde(default)]
+    pub point: Option<Vector3Q>,
+    /// Instrument noise (σ per axis).
+    pub noise: NoiseConfig,
+    /// Where the measurements come from.
+    pub source: SourceConfig,
+}
+
+/// `measurements.noise:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseConfig {
+    /// Position σ per axis.
+    pub position: Quantity,
+    /// Orientation σ per axis (pose data).
+    #[serde(default)]
+    pub orientation: Option<Quantity>,
+}
+
+/// `measurements.source:` exactly one of its keys.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SourceConfig {
+    /// A simulated campaign.
+    #[serde(default)]
+    pub simulate: Option<SimulateConfig>,
+}
+
+/// Use of the batches of a multi-batch campaign.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FitConfig {
+    /// Each iteration fits all poses so far.
+    #[default]
+    Cumulative,
+    /// Each iteration fits its newest batch only.
+    Newest,
+}
+
+/// `measurements.source.simulate:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulateConfig {
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Deviations of the true robot from nominal, by parameter id.
+    #[serde(default)]
+    pub deviations: BTreeMap<String, Quantity>,
+    /// Random deviations on top.
+    #[serde(default)]
+    pub random: Option<RandomConfig>,
+    /// Poses per batch (per iteration).
+    pub poses: usize,
+    /// Number of batches; iteration k measures batch k (default 1).
+    #[serde(default = "one")]
+    pub batches: usize,
+    /// How iterations use the batches.
+    #[serde(default)]
+    pub fit: FitConfig,
+    /// Fresh noise-free validation poses on the true robot.
+    #[serde(default = "hundred")]
+    pub validation_poses: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn hundred() -> usize {
+    100
+}
+
+/// `simulate.random:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomConfig {
+    /// σ of length deviations.
+    pub length: Quantity,
+    /// σ of angle deviations.
+    pub angle: Quantity,
+    /// Parameters that deviate (default: those identified).
+    #[serde(default)]
+    pub parameters: Option<Vec<String>>,
+}
+
+/// Step rule.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum MethodConfig {
+    /// Gauss–Newton with Levenberg–Marquardt fallback.
+    #[default]
+    GaussNewton,
+    /// Levenberg–Marquardt.
+    LevenbergMarquardt,
+}
+
+/// Selection of identifiable parameters.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SelectConfig {
+    /// Estimate the identifiable, warn about the rest.
+    #[default]
+    Auto,
+    /// Fail if any is unidentifiable.
+    Strict,
+}
+
+/// `solver.expected:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExpectedConfig {
+    /// Expected size of length deviations.
+    pub length: Quantity,
+    /// Expected size of angle deviations.
+    pub angle: Quantity,
+}
+
+/// `solver:`
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SolverConfig {
+    /// `gauss-newton` or `levenberg-marquardt`.
+    #[serde(default)]
+    pub method: MethodConfig,
+    /// Iteration limit (default 50).
+    #[serde(default)]
+    pub max_iterations: Option<usize>,
+    /// Convergence tolerance on the scaled step (default 1e-6).
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+    /// Relative pivot tolerance of the rank decision (default 1e-6).
+    #[serde(default)]
+    pub rank_tolerance: Option<f64>,
+    /// Weak when std > weak_ratio × expected size (default 0.1).
+    #[serde(default)]
+    pub weak_ratio: Option<f64>,
+    /// Expected deviation sizes (default 1 mm, 1 mrad).
+    #[serde(default)]
+    pub expected: Option<ExpectedConfig>,
+    /// `auto` or `strict`.
+    #[serde(default)]
+    pub select: SelectConfig,
+    /// The paper's stopping rule, reported: last batch step < this, in mm
+    /// and mrad (default 0.01).
+    #[serde(default)]
+    pub paper_tolerance: Option<f64>,
+}
+
+/// `compensation:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompensationConfig {
+    /// Joints that may move (default: all).
+    #[serde(default)]
+    pub joints: Option<Vec<String>>,
+    /// Targets to reach.
+    pub targets: Vec<TargetConfig>,
+}
+
+/// One compensation target.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetConfig {
+    /// Target position of the measured point, base link frame.
+    pub position: Vector3Q,
+    /// Target orientation (roll, pitch, yaw), for a pose target.
+    #[serde(default)]
+    pub rpy: Option<Vector3Q>,
+}
+
+/// `output:`
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct OutputConfig {
+    /// Output folder (relative to the config file); `--out` overrides it.
+    #[serde(default)]
+    pub dir: Option<PathBuf>,
+    /// Report file name (default report.json).
+    #[serde(default)]
+    pub report: Option<String>,
+    /// Calibrated URDF file name (default <robot>_calibrated.urdf).
+    #[serde(default)]
+    pub urdf: Option<String>,
+}
+
+/// Reads a configuration file; paths inside become relative to its folder.
+pub fn load(path: &Path) -> anyhow::Result<(Config, PathBuf)> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
+    let config: Config =
+        serde_yaml::from_str(&text).with_context(|| format!("{}", path.display()))?;
+    let dir = path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    let dir = if dir.as_os_str().is_empty() {
+        PathBuf::from(".")
+    } else {
+        dir
+    };
+    Ok((config, dir))
+}

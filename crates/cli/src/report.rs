@@ -1,0 +1,321 @@
+//! The run's report: report.json (SI units) and the human summary (mm, mrad).
+
+use std::path::Path;
+
+use serde_json::{json, Value};
+
+use robocal_solver::compensate::Target;
+use robocal_solver::{MeasurementKind, Status};
+
+use crate::run_cmd::{
+    error_sets, ids_with, paper_check, stats, unidentified_details, Outcome, Run,
+};
+
+/// report.json, SI units throughout.
+pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Value {
+    let cal = &outcome.calibration;
+    let model = &run.nominal;
+    let parameters: Vec<Value> = cal
+        .params
+        .iter()
+        .enumerate()
+        .map(|(j, &p)| {
+            json!({
+                "id": model.param_id(p),
+                "unit": if p.is_angle() { "rad" } else { "m" },
+                "nominal": cal.nominal[j],
+                "estimate": cal.estimate[j],
+                "std": cal.std[j],
+                "status": cal.status[j].as_str(),
+                "truth": outcome.simulation.truth.get(p),
+            })
+        })
+        .collect();
+    let unidentified: Vec<Value> = cal
+        .identifiability
+        .unidentified
+        .iter()
+        .map(|u| {
+            json!({
+                "id": model.param_id(cal.params[u.index]),
+                "no_effect": u.no_effect,
+                "trades_with": u.trades_with.iter().map(|&(i, k)| json!({"id": model.param_id(cal.params[i]), "factor": k})).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let iterations: Vec<Value> = cal
+        .iterations
+        .iter()
+        .map(|it| {
+            json!({
+                "batch": it.batch,
+                "poses": it.poses,
+                "step_norm": it.step_norm,
+                "rms_m": it.rms_m,
+                "max_m": it.max_m,
+                "lambda": it.lambda,
+                "estimates": cal.params.iter().zip(&it.estimates).map(|(&p, v)| (model.param_id(p), json!(v))).collect::<serde_json::Map<_, _>>(),
+                "pose_errors_m": it.pose_errors_m,
+            })
+        })
+        .collect();
+    let [fit_before, fit_after, val_before, val_after] = error_sets(run, outcome);
+    let (fb, fbm) = stats(&fit_before);
+    let (fa, fam) = stats(&fit_after);
+    let (vb, vbm) = stats(&val_before);
+    let (va, vam) = stats(&val_after);
+    let compensation: Vec<Value> = outcome
+        .compensation
+        .iter()
+        .map(|c| {
+            let mut v = json!({
+                "target_m": c.target.position().as_slice(),
+                "joint_correction_rad": c.correction,
+                "error_before_m": c.before.0,
+                "error_after_m": c.after.0,
+                "identified_residual_m": c.residual_m,
+            });
+            if let Target::Pose(t) = c.target {
+                let (r, p, y) = t.rotation.euler_angles();
+                v["target_rpy_rad"] = json!([r, p, y]);
+                v["orientation_error_before_rad"] = json!(c.before.1);
+                v["orientation_error_after_rad"] = json!(c.after.1);
+            }
+            v
+        })
+        .collect();
+    let names = model.joint_names();
+    json!({
+        "robot": run.chain.robot,
+        "chain": {"base_link": run.chain.base_link, "tip_link": run.chain.tip_link, "joints": names},
+        "measurement": {
+            "type": match run.setup.kind { MeasurementKind::Position => "position", MeasurementKind::Pose => "pose" },
+            "point_m": run.setup.marker.translation.vector.as_slice(),
+            "noise_position_m": run.setup.noise.position_m,
+            "noise_orientation_rad": (run.setup.kind == MeasurementKind::Pose).then_some(run.setup.noise.orientation_rad),
+            "source": "simulate",
+            "batches": run.spec.batches,
+            "poses_per_batch": run.spec.poses_per_batch,
+            "seed": run.spec.seed,
+        },
+        "notes": run.notes,
+        "parameters": parameters,
+        "identifiability": {
+            "rank": cal.identifiability.rank,
+            "n_params": cal.params.len(),
+            "condition_number": cal.identifiability.condition_number,
+            "unidentifiable": ids_with(run, cal, Status::Unidentifiable),
+            "weak": ids_with(run, cal, Status::Weak),
+            "unidentifiable_details": unidentified,
+            "scaling": {"length_m": run.options.expected.length_m, "angle_rad": run.options.expected.angle_rad},
+            "rank_tolerance": run.options.rank_tolerance,
+            "weak_ratio": run.options.weak_ratio,
+        },
+        "sigma_hat": cal.sigma_hat,
+        "dof": cal.dof,
+        "iterations": iterations,
+        "paper_check": paper_check(run, cal).map(|c| json!({
+            "tolerance_mm_mrad": c.tolerance,
+            "steps_mm_mrad": c.steps,
+            "last_batch_step_mm_mrad": c.last_batch_step,
+            "first_iteration_below": c.first_below,
+            "met": c.first_below.is_some(),
+        })),
+        "fit": {"poses": fit_before.len(), "rms_before_m": fb, "rms_after_m": fa, "max_before_m": fbm, "max_after_m": fam},
+        "validation": {"kind": "simulated", "poses": val_before.len(), "rms_before_m": vb, "rms_after_m": va, "max_before_m": vbm, "max_after_m": vam},
+        "compensation_joints": outcome.compensation_joints.iter().map(|&i| names[i]).collect::<Vec<_>>(),
+        "compensation": compensation,
+        "termination": cal.termination.as_str(),
+        "timing": {"identify_s": outcome.identify_s, "total_s": total_s},
+        "calibrated_urdf": urdf_out.display().to_string(),
+    })
+}
+
+fn mm(v: f64) -> String {
+    format!("{:.4}", v * 1e3)
+}
+
+/// A parameter value in display units: (value, unit) with mm or mrad for deviations.
+fn dev(p: robocal_model::Param, v: f64) -> String {
+    format!(
+        "{:>10.4} {}",
+        v * 1e3,
+        if p.is_angle() { "mrad" } else { "mm" }
+    )
+}
+
+/// The human summary printed by `robocal run`.
+pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
+    let cal = &outcome.calibration;
+    let model = &run.nominal;
+    let mut s = String::new();
+    s += &format!(
+        "robot '{}': {} → {}, {} moving joints; {} parameters to identify\n",
+        run.chain.robot,
+        run.chain.base_link,
+        run.chain.tip_link,
+        model.dof(),
+        cal.params.len()
+    );
+    let p = run.setup.marker.translation.vector;
+    s += &format!(
+        "measured: {} of ({}, {}, {}) mm on {}, noise σ = {} mm{} per axis\n",
+        match run.setup.kind {
+            MeasurementKind::Position => "position",
+            MeasurementKind::Pose => "pose",
+        },
+        mm(p.x),
+        mm(p.y),
+        mm(p.z),
+        run.chain.tip_link,
+        mm(run.setup.noise.position_m),
+        if run.setup.kind == MeasurementKind::Pose {
+            format!(", {} mrad", mm(run.setup.noise.orientation_rad))
+        } else {
+            String::new()
+        }
+    );
+    s += &format!(
+        "simulated: {} batch(es) of {} poses (seed {}), fit {}\n",
+        run.spec.batches,
+        run.spec.poses_per_batch,
+        run.spec.seed,
+        match run.options.scheme {
+            robocal_solver::Scheme::Cumulative => "cumulative",
+            robocal_solver::Scheme::Newest => "newest batch only",
+        }
+    );
+    for note in &run.notes {
+        s += &format!("note: {note}\n");
+    }
+    s += "\niterations\n   #  batch  poses   scaled step   rms (mm)   max (mm)\n";
+    for (k, it) in cal.iterations.iter().enumerate() {
+        s += &format!(
+            "{:>4}  {:>5}  {:>5}  {:>12.3e}  {:>9}  {:>9}\n",
+            k + 1,
+            it.batch.map_or("-".to_string(), |b| b.to_string()),
+            it.poses,
+            it.step_norm,
+            mm(it.rms_m),
+            mm(it.max_m)
+        );
+    }
+    s += &format!(
+        "termination: {} after {} iterations; σ̂ = {:.3} (residual RMS in units of the declared noise)\n",
+        cal.termination.as_str(),
+        cal.iterations.len(),
+        cal.sigma_hat
+    );
+    if let Some(c) = paper_check(run, cal) {
+        s += &format!(
+            "paper's rule (step of the identifiable, non-weak parameters < {} mm or mrad): {}; step at the last batch {:.4}\n",
+            c.tolerance,
+            match c.first_below {
+                Some(k) => format!("met at iteration {k}"),
+                None => "never met".to_string(),
+            },
+            c.last_batch_step
+        );
+    }
+    s += &format!(
+        "\nidentifiability: rank {} of {}, condition number {:.1} (columns scaled by {} mm, {} mrad)\n",
+        cal.identifiability.rank,
+        cal.params.len(),
+        cal.identifiability.condition_number,
+        mm(run.options.expected.length_m),
+        mm(run.options.expected.angle_rad)
+    );
+    let width = cal
+        .params
+        .iter()
+        .map(|&q| model.param_id(q).chars().count())
+        .max()
+        .unwrap_or(10)
+        .max(10);
+    s += &format!(
+        "  {:<width$}  {:<14}  {:>15}  {:>15}  {:>15}  {:>15}\n",
+        "parameter", "status", "estimate-nom.", "std", "truth-nom.", "error/std"
+    );
+    for (j, &q) in cal.params.iter().enumerate() {
+        let truth = outcome.simulation.truth.get(q) - cal.nominal[j];
+        let est = cal.estimate[j] - cal.nominal[j];
+        let z = cal.std[j].map_or("-".to_string(), |sd| format!("{:.2}", (est - truth) / sd));
+        s += &format!(
+            "  {:<width$}  {:<14}  {}  {}  {}  {:>15}\n",
+            model.param_id(q),
+            cal.status[j].as_str(),
+            dev(q, est),
+            cal.std[j].map_or(format!("{:>15}", "-"), |sd| dev(q, sd)),
+            dev(q, truth),
+            z
+        );
+    }
+    for d in unidentified_details(run, cal) {
+        s += &format!("warning: unidentifiable, kept nominal: {d}\n");
+    }
+    let weak = ids_with(run, cal, Status::Weak);
+    if !weak.is_empty() {
+        s += &format!(
+            "warning: weak (std > {} × expected size): {}\n",
+            run.options.weak_ratio,
+            weak.join(", ")
+        );
+    }
+    let [fb, fa, vb, va] = error_sets(run, outcome);
+    let (fb, fbm) = stats(&fb);
+    let (fa, fam) = stats(&fa);
+    let (vbr, vbm) = stats(&vb);
+    let (var, vam) = stats(&va);
+    s += &format!(
+        "\nfit ({} poses): RMS {} mm → {} mm, max {} mm → {} mm\n",
+        outcome
+            .simulation
+            .batches
+            .iter()
+            .map(Vec::len)
+            .sum::<usize>(),
+        mm(fb),
+        mm(fa),
+        mm(fbm),
+        mm(fam)
+    );
+    s += &format!(
+        "validation ({} fresh poses, true robot): RMS {} mm → {} mm, max {} mm → {} mm\n",
+        vb.len(),
+        mm(vbr),
+        mm(var),
+        mm(vbm),
+        mm(vam)
+    );
+    if !outcome.compensation.is_empty() {
+        let names = model.joint_names();
+        let joints: Vec<&str> = outcome
+            .compensation_joints
+            .iter()
+            .map(|&i| names[i])
+            .collect();
+        s += &format!("\ncompensation through {}\n", joints.join(", "));
+        for c in &outcome.compensation {
+            let t = c.target.position();
+            let corr: Vec<String> = outcome
+                .compensation_joints
+                .iter()
+                .map(|&i| format!("{:.4}", c.correction[i] * 1e3))
+                .collect();
+            s += &format!(
+                "  target ({}, {}, {}) mm: correction [{}] mrad (mm for prismatic); error on the true robot {} mm → {} mm\n",
+                mm(t.x),
+                mm(t.y),
+                mm(t.z),
+                corr.join(", "),
+                mm(c.before.0),
+                mm(c.after.0)
+            );
+        }
+    }
+    s += &format!("\ntiming: identification {:.3} s\n", outcome.identify_s);
+    for w in written {
+        s += &format!("wrote {}\n", w.display());
+    }
+    s
+}

@@ -1,0 +1,274 @@
+//! Inverse kinematics and joint-space compensation (paper eqs. 11–13, iterated).
+//!
+//! Numeric IK for any chain by damped least squares: with e the position (or
+//! pose) error of the controlled frame and J the geometric Jacobian columns
+//! of the joints allowed to move,
+//!
+//! ```text
+//! Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e,
+//! ```
+//!
+//! λ adapted so that every accepted step lowers ‖e‖, joint values clamped to
+//! their limits. Compensation runs the same iteration on the identified
+//! model, starting from the nominal model's IK solution, moving only the
+//! chosen joints: the paper's single step Δq = J⁻¹Δx (eq. 11), repeated until
+//! the identified model reaches the target.
+
+use nalgebra::{DMatrix, DVector, Isometry3, Point3, UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use robocal_model::{joint_jacobian, tip_pose, KinematicModel, Workspace};
+
+use crate::simulate::random_configuration;
+
+/// What the controlled frame should reach, in the base link frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Target {
+    /// A position, m.
+    Position(Vector3<f64>),
+    /// A full pose.
+    Pose(Isometry3<f64>),
+}
+
+impl Target {
+    /// The target position, m.
+    pub fn position(&self) -> Vector3<f64> {
+        match self {
+            Target::Position(p) => *p,
+            Target::Pose(t) => t.translation.vector,
+        }
+    }
+}
+
+/// IK failure.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum IkError {
+    /// No start converged to the target.
+    #[error("no joint configuration within the limits reaches the target (closest: {distance_m:.6} m away)")]
+    Unreachable {
+        /// Smallest remaining position error, m.
+        distance_m: f64,
+    },
+}
+
+/// IK settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkOptions {
+    /// Most iterations per start.
+    pub max_iterations: usize,
+    /// Position tolerance, m.
+    pub tolerance_m: f64,
+    /// Orientation tolerance, rad.
+    pub tolerance_rad: f64,
+    /// Random starts tried after the first one.
+    pub restarts: usize,
+    /// Seed of the random starts.
+    pub seed: u64,
+}
+
+impl Default for IkOptions {
+    fn default() -> Self {
+        IkOptions {
+            max_iterations: 200,
+            tolerance_m: 1e-10,
+            tolerance_rad: 1e-10,
+            restarts: 20,
+            seed: 0,
+        }
+    }
+}
+
+fn error_vector(target: &Target, frame: &Isometry3<f64>) -> DVector<f64> {
+    let dp = target.position() - frame.translation.vector;
+    match target {
+        Target::Position(_) => DVector::from_column_slice(dp.as_slice()),
+        Target::Pose(t) => {
+            let dr = (t.rotation * frame.rotation.inverse()).scaled_axis();
+            DVector::from_iterator(6, dp.iter().chain(dr.iter()).copied())
+        }
+    }
+}
+
+fn converged(target: &Target, e: &DVector<f64>, opts: &IkOptions) -> bool {
+    let pos = e.rows(0, 3).norm() <= opts.tolerance_m;
+    match target {
+        Target::Position(_) => pos,
+        Target::Pose(_) => pos && e.rows(3, 3).norm() <= opts.tolerance_rad,
+    }
+}
+
+fn clamp(model: &KinematicModel, q: &mut [f64]) {
+    for (v, r) in q.iter_mut().zip(&model.rows) {
+        if let Some(lo) = r.lower {
+            *v = v.max(lo);
+        }
+        if let Some(hi) = r.upper {
+            *v = v.min(hi);
+        }
+    }
+}
+
+/// Damped least squares from `start`, moving only `joints`; the controlled
+/// frame is `marker` on the tip link. Returns the configuration reached and
+/// its remaining error vector.
+pub fn solve_from(
+    model: &KinematicModel,
+    marker: &Isometry3<f64>,
+    target: &Target,
+    start: &[f64],
+    joints: &[usize],
+    opts: &IkOptions,
+) -> (Vec<f64>, DVector<f64>) {
+    let mut ws = Workspace::new(model);
+    let mut jac = DMatrix::zeros(6, model.dof());
+    let rows = match target {
+        Target::Position(_) => 3,
+        Target::Pose(_) => 6,
+    };
+    let frame_at = |q: &[f64], ws: &mut Workspace| tip_pose(model, q, ws) * marker;
+    let mut q = start.to_vec();
+    clamp(model, &mut q);
+    let mut e = error_vector(target, &frame_at(&q, &mut ws));
+    let mut lambda = 1e-3;
+    for _ in 0..opts.max_iterations {
+        if converged(target, &e, opts) {
+            break;
+        }
+        joint_jacobian(model, &q, &marker.translation.vector, &mut ws, &mut jac);
+        let j = DMatrix::from_fn(rows, joints.len(), |r, c| jac[(r, joints[c])]);
+        let jjt = &j * j.transpose();
+        let mut improved = false;
+        for _ in 0..12 {
+            let damped = &jjt + DMatrix::identity(rows, rows) * (lambda * lambda);
+            let Some(chol) = damped.cholesky() else {
+                lambda *= 10.0;
+                continue;
+            };
+            let dq = j.transpose() * chol.solve(&e);
+            let mut trial = q.clone();
+            for (c, &k) in joints.iter().enumerate() {
+                trial[k] += dq[c];
+            }
+            clamp(model, &mut trial);
+            let e_trial = error_vector(target, &frame_at(&trial, &mut ws));
+            if e_trial.norm() < e.norm() {
+                q = trial;
+                e = e_trial;
+                lambda = (lambda / 10.0).max(1e-12);
+                improved = true;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    (q, e)
+}
+
+/// Inverse kinematics with all joints: the first start is `start`, then
+/// `opts.restarts` random configurations within the limits.
+pub fn inverse_kinematics(
+    model: &KinematicModel,
+    marker: &Isometry3<f64>,
+    target: &Target,
+    start: &[f64],
+    opts: &IkOptions,
+) -> Result<Vec<f64>, IkError> {
+    let joints: Vec<usize> = (0..model.dof()).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+    let mut best = f64::INFINITY;
+    for attempt in 0..=opts.restarts {
+        let seed_q = if attempt == 0 {
+            start.to_vec()
+        } else {
+            random_configuration(model, &mut rng)
+        };
+        let (q, e) = solve_from(model, marker, target, &seed_q, &joints, opts);
+        if converged(target, &e, opts) {
+            return Ok(q);
+        }
+        best = best.min(e.rows(0, 3).norm());
+    }
+    Err(IkError::Unreachable { distance_m: best })
+}
+
+/// The outcome of compensating one target.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Compensation {
+    /// The target.
+    pub target: Target,
+    /// Joint values of the nominal model's IK solution.
+    pub q_nominal: Vec<f64>,
+    /// Corrected joint values.
+    pub q_corrected: Vec<f64>,
+    /// Remaining position error (m) of the identified model at `q_corrected`.
+    pub residual_m: f64,
+}
+
+impl Compensation {
+    /// Correction of every joint (rad, m): corrected − nominal.
+    pub fn correction(&self) -> Vec<f64> {
+        self.q_corrected
+            .iter()
+            .zip(&self.q_nominal)
+            .map(|(c, n)| c - n)
+            .collect()
+    }
+}
+
+/// Nominal IK for `target`, then correction of `joints` on the identified
+/// model until it reaches the target.
+pub fn compensate(
+    nominal: &KinematicModel,
+    identified: &KinematicModel,
+    marker: &Isometry3<f64>,
+    target: &Target,
+    joints: &[usize],
+    opts: &IkOptions,
+) -> Result<Compensation, IkError> {
+    let start: Vec<f64> = nominal
+        .rows
+        .iter()
+        .map(|r| match (r.lower, r.upper) {
+            (Some(lo), Some(hi)) if lo <= 0.0 && hi >= 0.0 => 0.0,
+            (Some(lo), Some(hi)) => 0.5 * (lo + hi),
+            _ => 0.0,
+        })
+        .collect();
+    let q_nominal = inverse_kinematics(nominal, marker, target, &start, opts)?;
+    let (q_corrected, e) = solve_from(identified, marker, target, &q_nominal, joints, opts);
+    Ok(Compensation {
+        target: *target,
+        q_nominal,
+        q_corrected,
+        residual_m: e.rows(0, 3).norm(),
+    })
+}
+
+/// Position (m) and orientation (rad) error of `model` at `q` w.r.t. `target`.
+pub fn target_error(
+    model: &KinematicModel,
+    marker: &Isometry3<f64>,
+    target: &Target,
+    q: &[f64],
+) -> (f64, f64) {
+    let mut ws = Workspace::new(model);
+    let frame = tip_pose(model, q, &mut ws) * marker;
+    let dp = (target.position() - (frame * Point3::origin()).coords).norm();
+    let dr = match target {
+        Target::Position(_) => 0.0,
+        Target::Pose(t) => robocal_model::frame::rotation_distance(&t.rotation, &frame.rotation),
+    };
+    (dp, dr)
+}
+
+/// A pose target from a position (m) and URDF-style rpy (rad).
+pub fn pose_target(position: Vector3<f64>, rpy: [f64; 3]) -> Target {
+    Target::Pose(Isometry3::from_parts(
+        position.into(),
+        UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+    ))
+}

@@ -1,0 +1,184 @@
+//! Which parameters the data can identify.
+//!
+//! The weighted Jacobian J (m × p) is scaled column by column by each
+//! parameter's expected deviation size e_j (default 1 mm for lengths, 1 mrad
+//! for angles): column j of J·diag(e) is then the effect, in units of the
+//! instrument's σ, of a deviation of typical size. Scaling by expected size
+//! rather than by column norm is deliberate: a column that is numerically
+//! zero (θ6 of a PUMA measured on the wrist axes, where its lever arm is 0)
+//! stays tiny and is declared unidentifiable, whereas normalising it to unit
+//! length would blow rounding noise up into a spuriously "independent"
+//! column. Lengths and angles become commensurate through e.
+//!
+//! Faer's column-pivoting QR of the scaled matrix orders the columns by how
+//! much new information each adds: |R_00| ≥ |R_11| ≥ …. The numerical rank
+//! is the number of pivots with |R_kk| > τ·|R_00|, τ = `rank_tolerance`
+//! (default 1e-6: a parameter whose typical deviation changes the
+//! measurements by less than a millionth of what the strongest one does is
+//! indistinguishable from an exact redundancy, which shows up at 1e-12 and
+//! below). The first `rank` pivoted columns are identifiable; each other
+//! parameter is reported with the combination of identifiable parameters it
+//! trades with: the least-squares fit J_j ≈ Σ k_i J_i, meaning a change δ of
+//! parameter j looks like changes k_i·δ of the parameters i.
+
+use nalgebra::DMatrix;
+use robocal_model::Param;
+
+use crate::linalg::{least_squares, pivoted_qr};
+
+/// Expected deviation sizes: the scale of the columns and of the weak rule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExpectedSize {
+    /// Expected deviation of a length, m.
+    pub length_m: f64,
+    /// Expected deviation of an angle, rad.
+    pub angle_rad: f64,
+}
+
+impl Default for ExpectedSize {
+    fn default() -> Self {
+        ExpectedSize {
+            length_m: 1e-3,
+            angle_rad: 1e-3,
+        }
+    }
+}
+
+impl ExpectedSize {
+    /// The expected size of parameter `p` (m or rad).
+    pub fn of(&self, p: Param) -> f64 {
+        if p.is_angle() {
+            self.angle_rad
+        } else {
+            self.length_m
+        }
+    }
+}
+
+/// A parameter the data cannot identify, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unidentified {
+    /// Index into the parameter list.
+    pub index: usize,
+    /// True when the parameter has no effect at all on the measurements.
+    pub no_effect: bool,
+    /// Identifiable parameters it trades with: (index, k) with J_j ≈ Σ k·J_i.
+    pub trades_with: Vec<(usize, f64)>,
+}
+
+/// The outcome of the rank analysis at one parameter point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Identifiability {
+    /// Indices of identifiable parameters, in parameter-list order.
+    pub identifiable: Vec<usize>,
+    /// The others.
+    pub unidentified: Vec<Unidentified>,
+    /// Numerical rank of the scaled Jacobian.
+    pub rank: usize,
+    /// 2-norm condition number of the scaled Jacobian's identifiable columns.
+    pub condition_number: f64,
+}
+
+/// Below this fraction of the largest scaled column norm a column counts as
+/// exactly zero (no effect), not merely small.
+const NO_EFFECT: f64 = 1e-12;
+
+/// Rank analysis of a weighted Jacobian whose columns are `params`.
+pub fn analyze(
+    jacobian: &DMatrix<f64>,
+    params: &[Param],
+    expected: &ExpectedSize,
+    rank_tolerance: f64,
+) -> Identifiability {
+    let scaled = scale_columns(jacobian, params, expected);
+    let norms: Vec<f64> = (0..scaled.ncols())
+        .map(|j| scaled.column(j).norm())
+        .collect();
+    let largest = norms.iter().copied().fold(0.0, f64::max);
+    let effective: Vec<usize> = (0..params.len())
+        .filter(|&j| largest > 0.0 && norms[j] > NO_EFFECT * largest)
+        .collect();
+    let mut identifiable = Vec::new();
+    let mut dependent = Vec::new();
+    if !effective.is_empty() {
+        let sub = DMatrix::from_fn(scaled.nrows(), effective.len(), |i, k| {
+            scaled[(i, effective[k])]
+        });
+        let qr = pivoted_qr(&sub);
+        let top = qr.pivots.first().copied().unwrap_or(0.0);
+        for (k, &col) in qr.order.iter().enumerate() {
+            let j = effective[col];
+            if qr.pivots[k] > rank_tolerance * top && k < scaled.nrows() {
+                identifiable.push(j);
+            } else {
+                dependent.push(j);
+            }
+        }
+    }
+    identifiable.sort_unstable();
+    let rank = identifiable.len();
+    let basis = DMatrix::from_fn(scaled.nrows(), rank, |i, k| scaled[(i, identifiable[k])]);
+    let mut unidentified: Vec<Unidentified> = (0..params.len())
+        .filter(|j| !effective.contains(j))
+        .map(|index| Unidentified {
+            index,
+            no_effect: true,
+            trades_with: Vec::new(),
+        })
+        .collect();
+    for j in dependent {
+        let trades_with = if rank > 0 {
+            let (c, _) = least_squares(&basis, &scaled.column(j).into_owned());
+            let biggest = c.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            let mut terms: Vec<(usize, f64)> = c
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.abs() >= 0.05 * biggest && v.abs() > 1e-9)
+                .map(|(k, v)| {
+                    let i = identifiable[k];
+                    // Back from scaled units: k_i = c_i · e_i / e_j.
+                    (i, v * expected.of(params[i]) / expected.of(params[j]))
+                })
+                .collect();
+            terms.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+            terms.truncate(6);
+            terms
+        } else {
+            Vec::new()
+        };
+        unidentified.push(Unidentified {
+            index: j,
+            no_effect: false,
+            trades_with,
+        });
+    }
+    unidentified.sort_by_key(|u| u.index);
+    let condition_number = if rank == 0 {
+        f64::INFINITY
+    } else {
+        let (_, r) = least_squares(&basis, &nalgebra::DVector::zeros(basis.nrows()));
+        let sv = r.singular_values();
+        let max = sv.iter().copied().fold(0.0, f64::max);
+        let min = sv.iter().copied().fold(f64::INFINITY, f64::min);
+        max / min
+    };
+    Identifiability {
+        identifiable,
+        unidentified,
+        rank,
+        condition_number,
+    }
+}
+
+/// J · diag(expected size of each parameter).
+pub(crate) fn scale_columns(
+    jacobian: &DMatrix<f64>,
+    params: &[Param],
+    expected: &ExpectedSize,
+) -> DMatrix<f64> {
+    let mut scaled = jacobian.clone();
+    for (j, &p) in params.iter().enumerate() {
+        scaled.column_mut(j).scale_mut(expected.of(p));
+    }
+    scaled
+}

@@ -1,0 +1,164 @@
+//! Simulated measurement campaigns.
+//!
+//! The "true" robot is the nominal model plus parameter deviations (given
+//! per parameter, or drawn as Gaussians of a given size). Configurations are
+//! drawn uniformly within the joint limits (±π for unlimited revolute
+//! joints, ±0.5 m for unlimited prismatic ones). A measurement is the true
+//! pose of the measured frame plus Gaussian noise: σ_p per position axis and,
+//! for pose data, a rotation by a vector of σ_r per axis. Validation poses
+//! are fresh configurations evaluated noise-free on the true robot.
+//!
+//! Separate random streams, all derived from the one seed, draw the
+//! configurations, the deviations and the noise, so changing the noise seed
+//! (`noise_seed`) redraws the noise on the very same configurations.
+
+use nalgebra::{Point3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use robocal_model::{KinematicModel, Param, Workspace};
+
+use crate::measurement::{predict, MeasurementKind, MeasurementSetup, Observation};
+
+/// Random parameter deviations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RandomDeviations {
+    /// Parameters that deviate.
+    pub params: Vec<Param>,
+    /// σ of a length deviation, m.
+    pub length_m: f64,
+    /// σ of an angle deviation, rad.
+    pub angle_rad: f64,
+}
+
+/// What to simulate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimulationSpec {
+    /// Explicit deviations (m, rad), added to the nominal values.
+    pub deviations: Vec<(Param, f64)>,
+    /// Random deviations, added on top of the explicit ones.
+    pub random: Option<RandomDeviations>,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Override of the noise stream's seed (Monte Carlo over the noise).
+    pub noise_seed: Option<u64>,
+    /// Number of batches (1 = a single campaign).
+    pub batches: usize,
+    /// Poses per batch.
+    pub poses_per_batch: usize,
+    /// Noise-free validation poses on the true robot.
+    pub validation_poses: usize,
+}
+
+/// A simulated campaign.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// The true robot.
+    pub truth: KinematicModel,
+    /// Measured batches.
+    pub batches: Vec<Vec<Observation>>,
+    /// Validation poses: exact measurements of the true robot.
+    pub validation: Vec<Observation>,
+}
+
+/// A standard normal variate (Box–Muller).
+pub fn gaussian(rng: &mut impl Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>(); // in (0, 1]
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// A configuration drawn uniformly within the joint limits.
+pub fn random_configuration(model: &KinematicModel, rng: &mut impl Rng) -> Vec<f64> {
+    model
+        .rows
+        .iter()
+        .map(|r| {
+            let half = match r.kind {
+                robocal_model::JointKind::Revolute => std::f64::consts::PI,
+                robocal_model::JointKind::Prismatic => 0.5,
+            };
+            let lo = r.lower.unwrap_or(-half);
+            let hi = r.upper.unwrap_or(half);
+            if hi > lo {
+                rng.random_range(lo..=hi)
+            } else {
+                lo
+            }
+        })
+        .collect()
+}
+
+/// The true measurement of `model` at `q`, plus noise when `rng` is given.
+pub fn measure(
+    model: &KinematicModel,
+    setup: &MeasurementSetup,
+    q: Vec<f64>,
+    ws: &mut Workspace,
+    noise: Option<&mut ChaCha8Rng>,
+) -> Observation {
+    let pose = predict(model, setup, &q, ws);
+    let mut position = (pose * Point3::origin()).coords;
+    let mut rotation = pose.rotation;
+    if let Some(rng) = noise {
+        position +=
+            Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng)) * setup.noise.position_m;
+        if setup.kind == MeasurementKind::Pose {
+            let v = Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng))
+                * setup.noise.orientation_rad;
+            rotation = UnitQuaternion::from_scaled_axis(v) * rotation;
+        }
+    }
+    Observation {
+        q,
+        position,
+        orientation: (setup.kind == MeasurementKind::Pose).then_some(rotation),
+    }
+}
+
+/// Runs a simulated campaign on `nominal`.
+pub fn simulate(
+    nominal: &KinematicModel,
+    setup: &MeasurementSetup,
+    spec: &SimulationSpec,
+) -> Simulation {
+    let mut config_rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let mut deviation_rng = ChaCha8Rng::seed_from_u64(spec.seed ^ 0xD1B5_4A32_D192_ED03);
+    let mut noise_rng =
+        ChaCha8Rng::seed_from_u64(spec.noise_seed.unwrap_or(spec.seed ^ 0x9E37_79B9_7F4A_7C15));
+    let mut truth = nominal.clone();
+    for &(p, d) in &spec.deviations {
+        truth.set(p, truth.get(p) + d);
+    }
+    if let Some(random) = &spec.random {
+        for &p in &random.params {
+            let size = if p.is_angle() {
+                random.angle_rad
+            } else {
+                random.length_m
+            };
+            truth.set(p, truth.get(p) + size * gaussian(&mut deviation_rng));
+        }
+    }
+    let mut ws = Workspace::new(&truth);
+    let batches = (0..spec.batches)
+        .map(|_| {
+            (0..spec.poses_per_batch)
+                .map(|_| {
+                    let q = random_configuration(nominal, &mut config_rng);
+                    measure(&truth, setup, q, &mut ws, Some(&mut noise_rng))
+                })
+                .collect()
+        })
+        .collect();
+    let validation = (0..spec.validation_poses)
+        .map(|_| {
+            let q = random_configuration(nominal, &mut config_rng);
+            measure(&truth, setup, q, &mut ws, None)
+        })
+        .collect();
+    Simulation {
+        truth,
+        batches,
+        validation,
+    }
+}
