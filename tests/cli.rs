@@ -431,3 +431,308 @@ fn fk_joint_file_errors_name_the_file_and_column() {
     assert!(dp < 1e-12 && dr < 1e-12);
     assert_has(&stderr(&out), &["q.csv:3", "joint_2", "outside its limits"]);
 }
+
+/// `robocal run configs/puma.yaml` writes the report and the calibrated URDF,
+/// atomically, and can be repeated.
+#[test]
+fn run_writes_report_and_calibrated_urdf() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("out");
+    let out_s = out_dir.to_str().unwrap();
+    for _ in 0..2 {
+        let out = robocal(&["run", "configs/puma.yaml", "--out", out_s]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let text = stdout(&out);
+        assert_has(
+            &text,
+            &["mm", "mrad", "validation", "compensation", "report.json"],
+        );
+    }
+    let mut names: Vec<String> = std::fs::read_dir(&out_dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["puma560_calibrated.urdf", "report.json"],
+        "no temporary files left"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("report.json")).unwrap())
+            .unwrap();
+    for key in [
+        "parameters",
+        "identifiability",
+        "iterations",
+        "fit",
+        "validation",
+        "compensation",
+        "termination",
+        "timing",
+        "calibrated_urdf",
+    ] {
+        assert!(!report[key].is_null(), "report.{key}");
+    }
+    let p = &report["parameters"][0];
+    for key in ["id", "nominal", "estimate", "std", "status", "truth"] {
+        assert!(!p[key].is_null(), "parameters[0].{key}");
+    }
+    assert_eq!(p["id"], "joint_1.theta");
+    for key in [
+        "rank",
+        "n_params",
+        "condition_number",
+        "unidentifiable",
+        "weak",
+    ] {
+        assert!(
+            !report["identifiability"][key].is_null(),
+            "identifiability.{key}"
+        );
+    }
+    for key in ["step_norm", "rms_m", "max_m"] {
+        assert!(
+            report["iterations"][0][key].is_number(),
+            "iterations[0].{key}"
+        );
+    }
+    for section in ["fit", "validation"] {
+        for key in [
+            "poses",
+            "rms_before_m",
+            "rms_after_m",
+            "max_before_m",
+            "max_after_m",
+        ] {
+            assert!(report[section][key].is_number(), "{section}.{key}");
+        }
+    }
+    for key in [
+        "target_m",
+        "joint_correction_rad",
+        "error_before_m",
+        "error_after_m",
+    ] {
+        assert!(
+            !report["compensation"][0][key].is_null(),
+            "compensation[0].{key}"
+        );
+    }
+    assert_eq!(report["termination"], "converged");
+    assert!(report["timing"]["identify_s"].as_f64().unwrap() < 1.0);
+    assert!(report["timing"]["total_s"].is_number());
+    let urdf_path = report["calibrated_urdf"].as_str().unwrap();
+    assert!(Path::new(urdf_path).ends_with("puma560_calibrated.urdf"));
+}
+
+fn run_fails(dir: &Path, config: &str, code: i32, needles: &[&str]) {
+    let cfg = dir.join("bad.yaml");
+    std::fs::write(&cfg, config).unwrap();
+    let out_dir = dir.join("out");
+    let out = robocal(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(code), "{config}\n{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_has(&err, needles);
+    assert!(!out_dir.exists(), "a failed run must leave no output");
+}
+
+#[test]
+fn bad_configs_fail_clearly_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let urdf = repo().join("robots/puma560.urdf");
+    let good = |measurements: &str, extra: &str| {
+        format!(
+            "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a]}}\nmeasurements:\n{measurements}\n{extra}",
+            urdf.display()
+        )
+    };
+    let sim = |body: &str| {
+        format!(
+            "  type: position\n  noise: {{position: 0.01 mm}}\n  source:\n    simulate: {{{body}}}"
+        )
+    };
+    // The baseline is fine: it must succeed.
+    let ok = good(&sim("seed: 1, poses: 20"), "");
+    std::fs::write(d.join("ok.yaml"), &ok).unwrap();
+    let o = robocal(&[
+        "run",
+        d.join("ok.yaml").to_str().unwrap(),
+        "--out",
+        d.join("ok-out").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    run_fails(
+        d,
+        &ok.replace("robot: {", "robot: {colour: red, "),
+        2,
+        &["bad.yaml", "unknown field `colour`", "line 1"],
+    );
+    run_fails(
+        d,
+        &format!("{ok}\nextra_section: 1\n"),
+        2,
+        &["unknown field `extra_section`"],
+    );
+    run_fails(
+        d,
+        &ok.replace("[joints.theta, joints.a]", "[joints.theta, joint_9.theta]"),
+        2,
+        &["unknown parameter id 'joint_9.theta'", "joint_1, joint_2"],
+    );
+    run_fails(
+        d,
+        &ok.replace("[joints.theta, joints.a]", "[joint_2.d]"),
+        2,
+        &["joint_2.d", "hayati"],
+    );
+    run_fails(
+        d,
+        &good(
+            &sim("seed: 1, poses: 20"),
+            "compensation: {joints: [joint_7], targets: [{position: 0.8 0.3 -0.3}]}",
+        ),
+        2,
+        &["compensation.joints", "'joint_7'"],
+    );
+    run_fails(
+        d,
+        &ok.replace("position: 0.01 mm", "position: -0.01 mm"),
+        2,
+        &["noise.position must be positive"],
+    );
+    run_fails(
+        d,
+        &ok.replace("position: 0.01 mm", "position: 0 mm"),
+        2,
+        &["noise.position must be positive"],
+    );
+    run_fails(
+        d,
+        &ok.replace("position: 0.01 mm", "position: 0.01 mrad"),
+        2,
+        &["noise.position", "expected a length"],
+    );
+    run_fails(
+        d,
+        &good(&sim("seed: 1, poses: 0"), ""),
+        2,
+        &["poses and batches must be at least 1"],
+    );
+    run_fails(
+        d,
+        &good(&sim("seed: 1, poses: 3"), ""),
+        2,
+        &["9 equations", "12 parameters", "at least 4 poses"],
+    );
+    run_fails(
+        d,
+        &good(
+            &sim("seed: 1, poses: 20, deviations: {joint_1.theta: 2 mm}"),
+            "",
+        ),
+        2,
+        &["joint_1.theta", "expected an angle"],
+    );
+    run_fails(
+        d,
+        &good(
+            &sim("seed: 1, poses: 20, deviations: {joint_1.nope: 2 mm}"),
+            "",
+        ),
+        2,
+        &["joint_1.nope"],
+    );
+    run_fails(
+        d,
+        &good(&sim("seed: one, poses: 20"), ""),
+        2,
+        &["seed", "invalid type"],
+    );
+    run_fails(
+        d,
+        &ok.replace(&urdf.display().to_string(), "/no/such/robot.urdf"),
+        2,
+        &["/no/such/robot.urdf", "cannot read"],
+    );
+    run_fails(d, "robot: [", 2, &["bad.yaml"]);
+    run_fails(d, "", 2, &["bad.yaml"]);
+    // strict selection with a parameter that trades with another: exit 1, named.
+    run_fails(
+        d,
+        &good(&sim("seed: 1, poses: 20"), "solver: {select: strict}")
+            .replace("[joints.theta, joints.a]", "[joints.theta, base.rz]"),
+        1,
+        &["select: strict", "base.rz", "trades with joint_1.theta"],
+    );
+    let missing = robocal(&["run", "/no/such/config.yaml"]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert_has(&stderr(&missing), &["/no/such/config.yaml"]);
+}
+
+#[test]
+fn outputs_never_overwrite_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let robot_dir = dir.path().join("robot");
+    std::fs::create_dir(&robot_dir).unwrap();
+    let urdf = robot_dir.join("arm.urdf");
+    std::fs::copy(repo().join("robots/puma560.urdf"), &urdf).unwrap();
+    let cfg = dir.path().join("c.yaml");
+    std::fs::write(
+        &cfg,
+        "robot: {urdf: robot/arm.urdf}\nparameters: {identify: [joints.a]}\nmeasurements:\n  type: position\n  noise: {position: 0.01 mm}\n  source: {simulate: {seed: 1, poses: 10}}\noutput: {urdf: arm.urdf}\n",
+    )
+    .unwrap();
+    let before = std::fs::read(&urdf).unwrap();
+    let out = robocal(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        robot_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert_has(&stderr(&out), &["input file"]);
+    assert_eq!(std::fs::read(&urdf).unwrap(), before);
+    assert!(!robot_dir.join("report.json").exists());
+}
+
+/// A tip link that is the child of the last moving joint cannot carry a tool
+/// change: naming tool parameters is refused, shorthands leave them out.
+#[test]
+fn tool_parameters_need_a_fixed_tip_joint() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = repo().join("tests/data/mocap/ur10_robot.urdf");
+    let cfg = |identify: &str| {
+        format!(
+            "robot: {{urdf: {}, tip: wrist_3_link}}\nparameters: {{identify: [{identify}]}}\nmeasurements:\n  type: position\n  point: 0 0 0.1\n  noise: {{position: 0.01 mm}}\n  source: {{simulate: {{seed: 2, poses: 40, random: {{length: 1 mm, angle: 1 mrad}}}}}}\n",
+            urdf.display()
+        )
+    };
+    run_fails(
+        dir.path(),
+        &cfg("joints.theta, tool.x"),
+        2,
+        &["tool.x cannot be written", "wrist_3_link"],
+    );
+    let path = dir.path().join("ok.yaml");
+    std::fs::write(&path, cfg("all")).unwrap();
+    let out = robocal(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_has(
+        &stdout(&out),
+        &["note: left out", "tool.x", "wrist_3_joint.a"],
+    );
+}

@@ -253,7 +253,7 @@ pub struct OutputConfig {
     /// Report file name (default report.json).
     #[serde(default)]
     pub report: Option<String>,
-    /// Calibrated URDF file name (default <robot>_calibrated.urdf).
+    /// Calibrated URDF file name (default `<robot>_calibrated.urdf`).
     #[serde(default)]
     pub urdf: Option<String>,
 }

@@ -26,7 +26,7 @@ use crate::{FailExt, Failure};
 pub struct RunArgs {
     /// Configuration file (YAML; see configs/README.md).
     config: PathBuf,
-    /// Output folder (default: the config's output.dir, else out/<config name>).
+    /// Output folder (default: the config's output.dir, else `out/<config name>`).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
 }

@@ -29,13 +29,29 @@ impl XyzRpy {
 
     /// The `xyz`/`rpy` of an isometry (pitch in [-π/2, π/2]).
     pub fn from_isometry(pose: &Isometry3<f64>) -> XyzRpy {
-        let (r, p, y) = pose.rotation.euler_angles();
         let t = pose.translation.vector;
         XyzRpy {
             xyz: [t.x, t.y, t.z],
-            rpy: [r, p, y],
+            rpy: rotation_rpy(&pose.rotation),
         }
     }
+}
+
+/// Roll, pitch, yaw of a rotation, accurate to rounding even near the ±90°
+/// pitch of gimbal lock: yaw = atan2(r10, r00) first, then pitch and roll
+/// from Rz(yaw)ᵀ·R = Ry(pitch)·Rx(roll), whose entries are all O(1). (The
+/// textbook pitch = asin(−r20) loses half the digits there, ~1e-8 rad.)
+pub fn rotation_rpy(rotation: &UnitQuaternion<f64>) -> [f64; 3] {
+    let r = rotation.to_rotation_matrix().into_inner();
+    let yaw = r[(1, 0)].atan2(r[(0, 0)]);
+    let (sy, cy) = yaw.sin_cos();
+    // Rows of Rz(yaw)ᵀ·R that are needed.
+    let m00 = cy * r[(0, 0)] + sy * r[(1, 0)];
+    let m11 = -sy * r[(0, 1)] + cy * r[(1, 1)];
+    let m12 = -sy * r[(0, 2)] + cy * r[(1, 2)];
+    let pitch = (-r[(2, 0)]).atan2(m00);
+    let roll = (-m12).atan2(m11);
+    [roll, pitch, yaw]
 }
 
 /// The rotation of a URDF `rpy` triple.
@@ -86,6 +102,21 @@ pub fn rotation_distance(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rpy_round_trips_near_gimbal_lock() {
+        for pitch in [
+            std::f64::consts::FRAC_PI_2,
+            -std::f64::consts::FRAC_PI_2,
+            std::f64::consts::FRAC_PI_2 - 1e-9,
+            -std::f64::consts::FRAC_PI_2 + 3e-7,
+            0.3,
+        ] {
+            let q = rpy_rotation([0.7, pitch, -2.2]);
+            let back = rpy_rotation(rotation_rpy(&q));
+            assert!(rotation_distance(&q, &back) < 1e-15, "pitch {pitch}");
+        }
+    }
 
     #[test]
     fn rpy_matches_urdf_convention() {

@@ -45,7 +45,7 @@ impl Target {
 #[non_exhaustive]
 pub enum IkError {
     /// No start converged to the target.
-    #[error("no joint configuration within the limits reaches the target (closest: {distance_m:.6} m away)")]
+    #[error("no joint configuration within the limits reaches the target (closest: {:.3} mm away)", distance_m * 1e3)]
     Unreachable {
         /// Smallest remaining position error, m.
         distance_m: f64,

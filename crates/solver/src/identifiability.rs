@@ -90,32 +90,87 @@ pub fn analyze(
     expected: &ExpectedSize,
     rank_tolerance: f64,
 ) -> Identifiability {
+    let none = vec![false; params.len()];
+    analyze_with(jacobian, params, expected, rank_tolerance, &none, &none)
+}
+
+/// Pivoted QR of the columns `cols` of `a`; returns those whose pivot
+/// exceeds `threshold`, in pivot order.
+fn independent(a: &DMatrix<f64>, cols: &[usize], threshold: f64) -> Vec<usize> {
+    if cols.is_empty() {
+        return Vec::new();
+    }
+    let sub = DMatrix::from_fn(a.nrows(), cols.len(), |i, k| a[(i, cols[k])]);
+    let qr = pivoted_qr(&sub);
+    qr.order
+        .iter()
+        .enumerate()
+        .filter(|&(k, _)| k < a.nrows() && qr.pivots[k] > threshold)
+        .map(|(_, &c)| cols[c])
+        .collect()
+}
+
+/// Rank analysis with preferences: `priority` columns are pivoted first (so
+/// that, of a redundant pair, the one already being estimated stays
+/// identifiable), the others only for what they add beyond them; `excluded`
+/// columns are never identifiable (frozen at nominal by the caller).
+pub fn analyze_with(
+    jacobian: &DMatrix<f64>,
+    params: &[Param],
+    expected: &ExpectedSize,
+    rank_tolerance: f64,
+    priority: &[bool],
+    excluded: &[bool],
+) -> Identifiability {
     let scaled = scale_columns(jacobian, params, expected);
     let norms: Vec<f64> = (0..scaled.ncols())
         .map(|j| scaled.column(j).norm())
         .collect();
-    let largest = norms.iter().copied().fold(0.0, f64::max);
+    let largest = norms
+        .iter()
+        .zip(excluded)
+        .filter(|(_, &x)| !x)
+        .map(|(n, _)| *n)
+        .fold(0.0, f64::max);
     let effective: Vec<usize> = (0..params.len())
         .filter(|&j| largest > 0.0 && norms[j] > NO_EFFECT * largest)
         .collect();
-    let mut identifiable = Vec::new();
-    let mut dependent = Vec::new();
-    if !effective.is_empty() {
-        let sub = DMatrix::from_fn(scaled.nrows(), effective.len(), |i, k| {
-            scaled[(i, effective[k])]
-        });
-        let qr = pivoted_qr(&sub);
-        let top = qr.pivots.first().copied().unwrap_or(0.0);
-        for (k, &col) in qr.order.iter().enumerate() {
-            let j = effective[col];
-            if qr.pivots[k] > rank_tolerance * top && k < scaled.nrows() {
-                identifiable.push(j);
-            } else {
-                dependent.push(j);
+    // The largest column norm is the first pivot of a pivoted QR: the rank
+    // threshold is relative to it whichever group it is in.
+    let threshold = rank_tolerance * largest;
+    let first: Vec<usize> = effective
+        .iter()
+        .copied()
+        .filter(|&j| priority[j] && !excluded[j])
+        .collect();
+    let mut identifiable = independent(&scaled, &first, threshold);
+    let rest: Vec<usize> = effective
+        .iter()
+        .copied()
+        .filter(|&j| !priority[j] && !excluded[j])
+        .collect();
+    if !rest.is_empty() {
+        // What the other columns add beyond the priority ones.
+        let mut residual = scaled.clone();
+        if !identifiable.is_empty() {
+            let basis = DMatrix::from_fn(scaled.nrows(), identifiable.len(), |i, k| {
+                scaled[(i, identifiable[k])]
+            });
+            for &j in &rest {
+                let col = scaled.column(j).into_owned();
+                let (c, _) = least_squares(&basis, &col);
+                residual.set_column(j, &(col - &basis * c));
             }
         }
+        identifiable.extend(independent(&residual, &rest, threshold));
     }
+    identifiable.truncate(scaled.nrows());
     identifiable.sort_unstable();
+    let dependent: Vec<usize> = effective
+        .iter()
+        .copied()
+        .filter(|j| !identifiable.contains(j))
+        .collect();
     let rank = identifiable.len();
     let basis = DMatrix::from_fn(scaled.nrows(), rank, |i, k| scaled[(i, identifiable[k])]);
     let mut unidentified: Vec<Unidentified> = (0..params.len())
@@ -181,4 +236,59 @@ pub(crate) fn scale_columns(
         scaled.column_mut(j).scale_mut(expected.of(p));
     }
     scaled
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robocal_model::{FrameCoord, RowParam};
+
+    #[test]
+    fn redundant_and_dead_columns_are_named() {
+        // Column 1 is twice column 0 (in physical units), column 2 is zero,
+        // column 3 is independent. Expected: rank 2; one of columns 0/1
+        // unidentifiable trading with the other by the factor 2 or 1/2.
+        let params = [
+            Param::Row(0, RowParam::Theta),
+            Param::Base(FrameCoord::Rz),
+            Param::Row(1, RowParam::A),
+            Param::Row(2, RowParam::A),
+        ];
+        let j = DMatrix::from_row_slice(
+            4,
+            4,
+            &[
+                1.0, 2.0, 0.0, 0.3, 0.5, 1.0, 0.0, -1.0, -2.0, -4.0, 0.0, 0.7, 0.1, 0.2, 0.0, 2.0,
+            ],
+        );
+        let id = analyze(&j, &params, &ExpectedSize::default(), 1e-6);
+        assert_eq!(id.rank, 2);
+        let dead = id.unidentified.iter().find(|u| u.index == 2).unwrap();
+        assert!(dead.no_effect);
+        let dep = id.unidentified.iter().find(|u| u.index < 2).unwrap();
+        let (other, k) = dep.trades_with[0];
+        assert_eq!(other, 1 - dep.index);
+        let expected = if dep.index == 1 { 2.0 } else { 0.5 };
+        assert!((k - expected).abs() < 1e-12, "{k}");
+        // With column 1 preferred, column 0 is the dependent one.
+        let id = analyze_with(
+            &j,
+            &params,
+            &ExpectedSize::default(),
+            1e-6,
+            &[false, true, false, false],
+            &[false; 4],
+        );
+        assert_eq!(id.identifiable, [1, 3]);
+        // Excluded columns are never identifiable.
+        let id = analyze_with(
+            &j,
+            &params,
+            &ExpectedSize::default(),
+            1e-6,
+            &[false; 4],
+            &[false, false, false, true],
+        );
+        assert!(!id.identifiable.contains(&3));
+    }
 }

@@ -24,7 +24,7 @@
 use nalgebra::{DMatrix, DVector};
 use robocal_model::{KinematicModel, Param};
 
-use crate::identifiability::{analyze, scale_columns, ExpectedSize, Identifiability};
+use crate::identifiability::{analyze_with, scale_columns, ExpectedSize, Identifiability};
 use crate::linalg::{inverse_gram, inverse_gram_diagonal, least_squares};
 use crate::measurement::{position_errors, rms_max, MeasurementSetup, Observation};
 use crate::problem::{linearize, residuals};
@@ -393,6 +393,8 @@ pub fn identify(
     // Parameters frozen at nominal: unidentifiable at an estimate after
     // having moved (a redundant pair whose pivot order flipped).
     let mut frozen = vec![false; params.len()];
+    // Parameters estimated in the previous iteration: pivoted first next time.
+    let mut estimated = vec![false; params.len()];
     let mut k = 0;
     let mut limit = opts.max_iterations;
     let ident = loop {
@@ -411,17 +413,22 @@ pub fn identify(
             } else {
                 (final_data.clone(), None)
             };
-            let mut lin = linearize(&model, setup, &data, params);
+            let lin = linearize(&model, setup, &data, params);
             if !lin.residuals.iter().all(|v| v.is_finite()) {
                 termination = Termination::Diverged;
                 break;
             }
-            for (j, &f) in frozen.iter().enumerate() {
-                if f {
-                    lin.jacobian.column_mut(j).fill(0.0);
-                }
+            let ident = analyze_with(
+                &lin.jacobian,
+                params,
+                &opts.expected,
+                opts.rank_tolerance,
+                &estimated,
+                &frozen,
+            );
+            for (j, e) in estimated.iter_mut().enumerate() {
+                *e = ident.identifiable.contains(&j);
             }
-            let ident = analyze(&lin.jacobian, params, &opts.expected, opts.rank_tolerance);
             if ident.rank == 0 {
                 return Err(IdentifyError::RankZero {
                     ids: params
@@ -475,7 +482,14 @@ pub fn identify(
         }
         // Rank analysis at the estimate, over all parameters.
         let lin = linearize(&model, setup, &final_data, params);
-        let ident = analyze(&lin.jacobian, params, &opts.expected, opts.rank_tolerance);
+        let ident = analyze_with(
+            &lin.jacobian,
+            params,
+            &opts.expected,
+            opts.rank_tolerance,
+            &estimated,
+            &frozen,
+        );
         let moved: Vec<usize> = ident
             .unidentified
             .iter()

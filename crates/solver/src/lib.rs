@@ -2,7 +2,7 @@
 //!
 //! [`measurement`] defines what was measured, [`problem`] the weighted
 //! residuals and Jacobian, [`identifiability`] the rank analysis,
-//! [`identify`] the iterated least squares, [`simulate`] synthetic campaigns
+//! [`mod@identify`] the iterated least squares, [`simulate`] synthetic campaigns
 //! and [`compensate`] inverse kinematics and joint-space compensation.
 //! faer, which does the dense linear algebra, stays private to this crate.
 
