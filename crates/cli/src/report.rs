@@ -138,7 +138,7 @@ fn mm(v: f64) -> String {
 /// A parameter value in display units: (value, unit) with mm or mrad for deviations.
 fn dev(p: robocal_model::Param, v: f64) -> String {
     format!(
-        "{:>10.4} {}",
+        "{:>10.4} {:<4}",
         v * 1e3,
         if p.is_angle() { "mrad" } else { "mm" }
     )
@@ -233,7 +233,7 @@ pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
         .unwrap_or(10)
         .max(10);
     s += &format!(
-        "  {:<width$}  {:<14}  {:>15}  {:>15}  {:>15}  {:>15}\n",
+        "  {:<width$}  {:<14}  {:>15}  {:>15}  {:>15}  {:>9}\n",
         "parameter", "status", "estimate-nom.", "std", "truth-nom.", "error/std"
     );
     for (j, &q) in cal.params.iter().enumerate() {
@@ -241,7 +241,7 @@ pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
         let est = cal.estimate[j] - cal.nominal[j];
         let z = cal.std[j].map_or("-".to_string(), |sd| format!("{:.2}", (est - truth) / sd));
         s += &format!(
-            "  {:<width$}  {:<14}  {}  {}  {}  {:>15}\n",
+            "  {:<width$}  {:<14}  {}  {}  {}  {:>9}\n",
             model.param_id(q),
             cal.status[j].as_str(),
             dev(q, est),

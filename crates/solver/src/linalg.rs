@@ -46,33 +46,30 @@ pub(crate) fn least_squares(a: &DMatrix<f64>, b: &DVector<f64>) -> (DVector<f64>
     (DVector::from_fn(n, |i, _| x[(i, 0)]), r)
 }
 
-/// diag((AᵀA)⁻¹) from the factor R of A = Q·R: since (AᵀA)⁻¹ = R⁻¹R⁻ᵀ, entry i
-/// is the squared norm of row i of R⁻¹, found by one triangular solve.
-pub(crate) fn inverse_gram_diagonal(r: &DMatrix<f64>) -> Vec<f64> {
+/// R⁻¹ of an upper-triangular R, by one triangular solve against I.
+fn r_inverse(r: &DMatrix<f64>) -> DMatrix<f64> {
     let n = r.nrows();
-    let rf = to_faer(r);
     let mut inv = Mat::<f64>::identity(n, n);
     faer::linalg::triangular_solve::solve_upper_triangular_in_place(
-        rf.as_ref(),
+        to_faer(r).as_ref(),
         inv.as_mut(),
         Par::Seq,
     );
-    (0..n)
-        .map(|i| (0..n).map(|j| inv[(i, j)] * inv[(i, j)]).sum())
+    DMatrix::from_fn(n, n, |i, j| inv[(i, j)])
+}
+
+/// diag((AᵀA)⁻¹) from the factor R of A = Q·R: since (AᵀA)⁻¹ = R⁻¹R⁻ᵀ, entry i
+/// is the squared norm of row i of R⁻¹.
+pub(crate) fn inverse_gram_diagonal(r: &DMatrix<f64>) -> Vec<f64> {
+    let inv = r_inverse(r);
+    (0..inv.nrows())
+        .map(|i| inv.row(i).norm_squared())
         .collect()
 }
 
-/// (AᵀA)⁻¹ from R (the full covariance shape), by the same triangular solve.
+/// (AᵀA)⁻¹ = R⁻¹R⁻ᵀ from R (the full covariance shape).
 pub(crate) fn inverse_gram(r: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = r.nrows();
-    let rf = to_faer(r);
-    let mut inv = Mat::<f64>::identity(n, n);
-    faer::linalg::triangular_solve::solve_upper_triangular_in_place(
-        rf.as_ref(),
-        inv.as_mut(),
-        Par::Seq,
-    );
-    let inv = DMatrix::from_fn(n, n, |i, j| inv[(i, j)]);
+    let inv = r_inverse(r);
     &inv * inv.transpose()
 }
 
