@@ -24,7 +24,7 @@ fn run_config(name: &str) -> (Run, Outcome) {
 }
 
 fn id(run: &Run, j: usize) -> String {
-    run.nominal.param_id(run.params[j])
+    run.params[j].id(&run.nominal)
 }
 
 /// Every parameter the data identify lies within 4σ of its injected truth.
@@ -32,13 +32,13 @@ fn assert_within_4_sigma(run: &Run, out: &Outcome) {
     let cal = &out.calibration;
     for (j, &p) in cal.params.iter().enumerate() {
         if cal.status[j] == Status::Identifiable {
-            let truth = out.simulation.truth.get(p);
+            let truth = robocal_cli::report::truth_of(run, out, p);
             let std = cal.std[j].unwrap();
             assert!(
-                (cal.estimate[j] - truth).abs() < 4.0 * std,
+                (cal.estimate()[j] - truth).abs() < 4.0 * std,
                 "{}: estimate {} truth {} std {}",
                 id(run, j),
-                cal.estimate[j],
+                cal.estimate()[j],
                 truth,
                 std
             );
@@ -57,7 +57,7 @@ fn puma_yaml_reproduces_the_paper_honestly() {
         1.5489,
     ];
     for (j, &p) in cal.params.iter().enumerate() {
-        let dev = out.simulation.truth.get(p) - run.nominal.get(p);
+        let dev = robocal_cli::report::truth_of(&run, &out, p) - cal.nominal[j];
         assert!((dev - table3[j] * 1e-3).abs() < 1e-15, "{}", id(&run, j));
     }
     // The flange origin lies on the wrist axes: θ4..θ6 act only through the
@@ -129,7 +129,9 @@ fn puma_tool_yaml_identifies_all_twelve() {
         .iter()
         .enumerate()
         .map(|(j, &p)| {
-            ((cal.estimate[j] - out.simulation.truth.get(p)) / cal.std[j].unwrap()).powi(2)
+            ((cal.estimate()[j] - robocal_cli::report::truth_of(&run, &out, p))
+                / cal.std[j].unwrap())
+            .powi(2)
         })
         .sum::<f64>()
         / 12.0;
@@ -150,17 +152,10 @@ fn monte_carlo_spread_matches_reported_sigma() {
     let mut reported = vec![0.0; p];
     for k in 0..draws {
         run.spec.noise_seed = Some(1000 + k as u64);
-        let sim = simulate(&run.nominal, &run.setup, &run.spec);
-        let cal = identify(
-            &run.nominal,
-            &run.params,
-            &run.setup,
-            &sim.batches,
-            &run.options,
-        )
-        .unwrap();
+        let sim = simulate(&run.nominal, &run.frames, &run.setup, &run.spec);
+        let cal = identify(&run.problem(), &sim.batches, &run.options).unwrap();
         for j in 0..p {
-            estimates[j].push(cal.estimate[j]);
+            estimates[j].push(cal.estimate()[j]);
             reported[j] += cal.std[j].unwrap() / draws as f64;
         }
     }
@@ -203,23 +198,16 @@ fn newest_batch_variant_is_noisier_and_needs_the_cap() {
 fn levenberg_marquardt_finds_the_gauss_newton_estimate() {
     let path = repo().join("configs/puma-tool.yaml");
     let run = prepare(&path).unwrap();
-    let sim = simulate(&run.nominal, &run.setup, &run.spec);
-    let gn = identify(
-        &run.nominal,
-        &run.params,
-        &run.setup,
-        &sim.batches,
-        &run.options,
-    )
-    .unwrap();
+    let sim = simulate(&run.nominal, &run.frames, &run.setup, &run.spec);
+    let gn = identify(&run.problem(), &sim.batches, &run.options).unwrap();
     let mut opts = run.options.clone();
     opts.method = robocal_solver::Method::LevenbergMarquardt;
-    let lm = identify(&run.nominal, &run.params, &run.setup, &sim.batches, &opts).unwrap();
+    let lm = identify(&run.problem(), &sim.batches, &opts).unwrap();
     assert_eq!(lm.termination, Termination::Converged);
     for j in 0..run.params.len() {
         let std = gn.std[j].unwrap();
         assert!(
-            (gn.estimate[j] - lm.estimate[j]).abs() < 1e-3 * std,
+            (gn.estimate()[j] - lm.estimate()[j]).abs() < 1e-3 * std,
             "{}",
             id(&run, j)
         );
@@ -263,11 +251,11 @@ fn complete_puma_model_has_the_theoretical_rank() {
         // The frames' redundancies are named: joint 1's offset trades with the base yaw.
         let pair = |a: &str, b: &str| {
             cal.identifiability.unidentified.iter().any(|u| {
-                let me = run.nominal.param_id(cal.params[u.index]);
+                let me = cal.params[u.index].id(&run.nominal);
                 let other = u
                     .trades_with
                     .first()
-                    .map(|&(i, _)| run.nominal.param_id(cal.params[i]));
+                    .map(|&(i, _)| cal.params[i].id(&run.nominal));
                 (me == a && other.as_deref() == Some(b)) || (me == b && other.as_deref() == Some(a))
             })
         };

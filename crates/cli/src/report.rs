@@ -11,6 +11,15 @@ use crate::run_cmd::{
     error_sets, ids_with, paper_check, stats, unidentified_details, Outcome, Run,
 };
 
+/// The true value of an unknown in a simulation.
+pub fn truth_of(run: &Run, outcome: &Outcome, u: robocal_solver::Unknown) -> f64 {
+    let truth = robocal_solver::Estimate {
+        model: outcome.simulation.truth.clone(),
+        frames: run.frames.clone(),
+    };
+    truth.value(u, &run.frames)
+}
+
 /// report.json, SI units throughout.
 pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Value {
     let cal = &outcome.calibration;
@@ -19,15 +28,15 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
         .params
         .iter()
         .enumerate()
-        .map(|(j, &p)| {
+        .map(|(j, &u)| {
             json!({
-                "id": model.param_id(p),
-                "unit": if p.is_angle() { "rad" } else { "m" },
+                "id": u.id(model),
+                "unit": if u.is_angle() { "rad" } else { "m" },
                 "nominal": cal.nominal[j],
-                "estimate": cal.estimate[j],
+                "estimate": cal.estimate()[j],
                 "std": cal.std[j],
                 "status": cal.status[j].as_str(),
-                "truth": outcome.simulation.truth.get(p),
+                "truth": truth_of(run, outcome, u),
             })
         })
         .collect();
@@ -37,9 +46,9 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
         .iter()
         .map(|u| {
             json!({
-                "id": model.param_id(cal.params[u.index]),
+                "id": cal.params[u.index].id(model),
                 "no_effect": u.no_effect,
-                "trades_with": u.trades_with.iter().map(|&(i, k)| json!({"id": model.param_id(cal.params[i]), "factor": k})).collect::<Vec<_>>(),
+                "trades_with": u.trades_with.iter().map(|&(i, k)| json!({"id": cal.params[i].id(model), "factor": k})).collect::<Vec<_>>(),
             })
         })
         .collect();
@@ -54,7 +63,7 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
                 "rms_m": it.rms_m,
                 "max_m": it.max_m,
                 "lambda": it.lambda,
-                "estimates": cal.params.iter().zip(&it.estimates).map(|(&p, v)| (model.param_id(p), json!(v))).collect::<serde_json::Map<_, _>>(),
+                "estimates": cal.params.iter().zip(&it.estimates).map(|(&u, v)| (u.id(model), json!(v))).collect::<serde_json::Map<_, _>>(),
                 "pose_errors_m": it.pose_errors_m,
             })
         })
@@ -90,7 +99,7 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
         "chain": {"base_link": run.chain.base_link, "tip_link": run.chain.tip_link, "joints": names},
         "measurement": {
             "type": match run.setup.kind { MeasurementKind::Position => "position", MeasurementKind::Pose => "pose" },
-            "point_m": run.setup.marker.translation.vector.as_slice(),
+            "point_m": run.marker().translation.vector.as_slice(),
             "noise_position_m": run.setup.noise.position_m,
             "noise_orientation_rad": (run.setup.kind == MeasurementKind::Pose).then_some(run.setup.noise.orientation_rad),
             "source": "simulate",
@@ -136,7 +145,7 @@ fn mm(v: f64) -> String {
 }
 
 /// A parameter value in display units: (value, unit) with mm or mrad for deviations.
-fn dev(p: robocal_model::Param, v: f64) -> String {
+fn dev(p: robocal_solver::Unknown, v: f64) -> String {
     format!(
         "{:>10.4} {:<4}",
         v * 1e3,
@@ -157,7 +166,7 @@ pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
         model.dof(),
         cal.params.len()
     );
-    let p = run.setup.marker.translation.vector;
+    let p = run.marker().translation.vector;
     s += &format!(
         "measured: {} of ({}, {}, {}) mm on {}, noise σ = {} mm{} per axis\n",
         match run.setup.kind {
@@ -228,7 +237,7 @@ pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
     let width = cal
         .params
         .iter()
-        .map(|&q| model.param_id(q).chars().count())
+        .map(|&q| q.id(model).chars().count())
         .max()
         .unwrap_or(10)
         .max(10);
@@ -237,12 +246,12 @@ pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
         "parameter", "status", "estimate-nom.", "std", "truth-nom.", "error/std"
     );
     for (j, &q) in cal.params.iter().enumerate() {
-        let truth = outcome.simulation.truth.get(q) - cal.nominal[j];
-        let est = cal.estimate[j] - cal.nominal[j];
+        let truth = truth_of(run, outcome, q) - cal.nominal[j];
+        let est = cal.estimate()[j] - cal.nominal[j];
         let z = cal.std[j].map_or("-".to_string(), |sd| format!("{:.2}", (est - truth) / sd));
         s += &format!(
             "  {:<width$}  {:<14}  {}  {}  {}  {:>9}\n",
-            model.param_id(q),
+            q.id(model),
             cal.status[j].as_str(),
             dev(q, est),
             cal.std[j].map_or(format!("{:>15}", "-"), |sd| dev(q, sd)),

@@ -13,8 +13,8 @@ use robocal_solver::identify::describe_unidentified;
 use robocal_solver::measurement::{position_errors, rms_max};
 use robocal_solver::simulate::{simulate, RandomDeviations, Simulation, SimulationSpec};
 use robocal_solver::{
-    identify, Calibration, ExpectedSize, IdentifyOptions, MeasurementKind, MeasurementSetup,
-    Method, Noise, Scheme, Select, Status,
+    identify, Calibration, Estimate, ExpectedSize, Frames, IdentifyOptions, MeasurementKind,
+    MeasurementSetup, Method, Noise, Problem, Scheme, Select, Status, Unknown,
 };
 
 use crate::config::{self, Config, KindConfig, SourceConfig};
@@ -47,12 +47,15 @@ pub struct Run {
     pub chain: SerialChain,
     /// Its nominal model.
     pub nominal: KinematicModel,
-    /// Parameters to identify, canonical order.
-    pub params: Vec<Param>,
+    /// Unknowns to identify, canonical order.
+    pub params: Vec<Unknown>,
     /// Notes for the user (parameters left out, ...).
     pub notes: Vec<String>,
     /// The measurement setup.
     pub setup: MeasurementSetup,
+    /// The frames between robot and instrument: the truth of a simulation
+    /// and the start of identification.
+    pub frames: Frames,
     /// Simulation specification.
     pub spec: SimulationSpec,
     /// Identification options.
@@ -169,6 +172,7 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
         .copied()
         .filter(|p| chosen.contains(p))
         .collect();
+    let unknowns: Vec<Unknown> = params.iter().map(|&p| Unknown::Model(p)).collect();
     if params.is_empty() {
         bail!("{cfg}: parameters.identify: no parameter selected");
     }
@@ -211,12 +215,12 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
     };
     let setup = MeasurementSetup {
         kind,
-        marker: Isometry3::translation(point[0], point[1], point[2]),
         noise: Noise {
             position_m,
             orientation_rad,
         },
     };
+    let frames = Frames::single_point(Vector3::new(point[0], point[1], point[2]));
 
     // Simulation.
     let SourceConfig {
@@ -337,8 +341,8 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
             "{cfg}: fit: newest uses one batch of {} poses ({} equations) for {} parameters: use at least {} poses per batch",
             sim.poses,
             sim.poses * kind.equations(),
-            params.len(),
-            params.len().div_ceil(kind.equations())
+            unknowns.len(),
+            unknowns.len().div_ceil(kind.equations())
         );
     }
     Ok(Run {
@@ -349,12 +353,36 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
         tree,
         chain,
         nominal,
-        params,
+        params: unknowns,
         notes,
         setup,
+        frames,
         spec,
         options,
     })
+}
+
+impl Run {
+    /// The identification problem: start at the nominal model and known frames.
+    pub fn problem(&self) -> Problem {
+        Problem {
+            start: Estimate {
+                model: self.nominal.clone(),
+                frames: self.frames.clone(),
+            },
+            unknowns: self.params.clone(),
+            setup: self.setup.clone(),
+        }
+    }
+
+    /// The controlled point for compensation: the first marker.
+    pub fn marker(&self) -> Isometry3<f64> {
+        self.frames
+            .markers
+            .first()
+            .copied()
+            .unwrap_or_else(Isometry3::identity)
+    }
 }
 
 /// Compensation targets and joints, resolved against the model.
@@ -434,42 +462,40 @@ pub struct Outcome {
 /// Simulates, identifies, compensates and exports.
 pub fn execute(run: &Run, cfg: &str) -> Result<Outcome, Failure> {
     let (targets, joints) = compensation_plan(run, cfg).input()?;
-    let simulation = simulate(&run.nominal, &run.setup, &run.spec);
+    let simulation = simulate(&run.nominal, &run.frames, &run.setup, &run.spec);
     let t0 = Instant::now();
-    let calibration = identify(
-        &run.nominal,
-        &run.params,
-        &run.setup,
-        &simulation.batches,
-        &run.options,
-    )
-    .map_err(|e| match e {
-        robocal_solver::IdentifyError::TooFewEquations { .. }
-        | robocal_solver::IdentifyError::NoParameters => Failure::input(anyhow!("{cfg}: {e}")),
-        e => Failure::calibration(anyhow!("{cfg}: calibration failed: {e}")),
-    })?;
+    let calibration =
+        identify(&run.problem(), &simulation.batches, &run.options).map_err(|e| match e {
+            robocal_solver::IdentifyError::TooFewEquations { .. }
+            | robocal_solver::IdentifyError::NoParameters => Failure::input(anyhow!("{cfg}: {e}")),
+            e => Failure::calibration(anyhow!("{cfg}: calibration failed: {e}")),
+        })?;
     let identify_s = t0.elapsed().as_secs_f64();
+    let marker = run.marker();
     let mut compensation = Vec::new();
     for target in &targets {
         let c = compensate(
             &run.nominal,
             &calibration.model,
-            &run.setup.marker,
+            &marker,
             target,
             &joints,
             &IkOptions::default(),
         )
         .map_err(|e| {
+            let t = target.position() * 1e3;
             Failure::calibration(anyhow!(
-                "{cfg}: compensation target {:?} m: {e}",
-                target.position().as_slice()
+                "{cfg}: compensation target ({:.3}, {:.3}, {:.3}) mm: {e}",
+                t.x,
+                t.y,
+                t.z
             ))
         })?;
         compensation.push(TargetResult {
             target: *target,
             correction: c.correction(),
-            before: target_error(&simulation.truth, &run.setup.marker, target, &c.q_nominal),
-            after: target_error(&simulation.truth, &run.setup.marker, target, &c.q_corrected),
+            before: target_error(&simulation.truth, &marker, target, &c.q_nominal),
+            after: target_error(&simulation.truth, &marker, target, &c.q_corrected),
             residual_m: c.residual_m,
         });
     }
@@ -576,7 +602,7 @@ pub fn ids_with(run: &Run, cal: &Calibration, status: Status) -> Vec<String> {
         .iter()
         .zip(&cal.status)
         .filter(|(_, s)| **s == status)
-        .map(|(&p, _)| run.nominal.param_id(p))
+        .map(|(&u, _)| u.id(&run.nominal))
         .collect()
 }
 
@@ -607,11 +633,12 @@ pub fn error_sets(run: &Run, outcome: &Outcome) -> [Vec<f64>; 4] {
             .unwrap_or_default(),
     };
     let v = &outcome.simulation.validation;
+    let after = &outcome.calibration.estimate;
     [
-        position_errors(&run.nominal, &run.setup, &fitted),
-        position_errors(&outcome.calibration.model, &run.setup, &fitted),
-        position_errors(&run.nominal, &run.setup, v),
-        position_errors(&outcome.calibration.model, &run.setup, v),
+        position_errors(&run.nominal, &run.frames, &fitted),
+        position_errors(&after.model, &after.frames, &fitted),
+        position_errors(&run.nominal, &run.frames, v),
+        position_errors(&after.model, &after.frames, v),
     ]
 }
 

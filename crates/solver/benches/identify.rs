@@ -8,14 +8,16 @@ use nalgebra::{Isometry3, Vector3};
 use robocal_model::{reference, Param, RowParam};
 use robocal_solver::compensate::{compensate, IkOptions, Target};
 use robocal_solver::simulate::{simulate, SimulationSpec};
-use robocal_solver::{identify, IdentifyOptions, MeasurementKind, MeasurementSetup, Noise};
+use robocal_solver::{
+    identify, Estimate, Frames, IdentifyOptions, MeasurementKind, MeasurementSetup, Noise, Problem,
+    Unknown,
+};
 use std::hint::black_box;
 
 fn paper(c: &mut Criterion) {
     let nominal = reference::puma560();
     let setup = MeasurementSetup {
         kind: MeasurementKind::Position,
-        marker: Isometry3::identity(),
         noise: Noise {
             position_m: 1e-5,
             orientation_rad: 1e-4,
@@ -40,22 +42,31 @@ fn paper(c: &mut Criterion) {
         poses_per_batch: 10,
         validation_poses: 100,
     };
-    let sim = simulate(&nominal, &setup, &spec);
+    let frames = Frames::single_point(Vector3::zeros());
+    let sim = simulate(&nominal, &frames, &setup, &spec);
+    let problem = Problem {
+        start: Estimate {
+            model: nominal.clone(),
+            frames: frames.clone(),
+        },
+        unknowns: params.iter().map(|&p| Unknown::Model(p)).collect(),
+        setup: setup.clone(),
+    };
     let opts = IdentifyOptions::default();
     c.bench_function("puma_paper/simulate", |b| {
-        b.iter(|| simulate(&nominal, &setup, black_box(&spec)))
+        b.iter(|| simulate(&nominal, &frames, &setup, black_box(&spec)))
     });
     c.bench_function("puma_paper/identify", |b| {
-        b.iter(|| identify(&nominal, &params, &setup, black_box(&sim.batches), &opts).unwrap())
+        b.iter(|| identify(&problem, black_box(&sim.batches), &opts).unwrap())
     });
-    let cal = identify(&nominal, &params, &setup, &sim.batches, &opts).unwrap();
+    let cal = identify(&problem, &sim.batches, &opts).unwrap();
     let target = Target::Position(Vector3::new(0.8, 0.3, -0.3));
     c.bench_function("puma_paper/compensate", |b| {
         b.iter(|| {
             compensate(
                 &nominal,
                 &cal.model,
-                &setup.marker,
+                &Isometry3::identity(),
                 black_box(&target),
                 &[0, 1, 2],
                 &IkOptions::default(),

@@ -22,7 +22,8 @@
 //! parameter j looks like changes k_i·δ of the parameters i.
 
 use nalgebra::DMatrix;
-use robocal_model::Param;
+
+use crate::problem::Unknown;
 
 use crate::linalg::{least_squares, pivoted_qr};
 
@@ -45,9 +46,9 @@ impl Default for ExpectedSize {
 }
 
 impl ExpectedSize {
-    /// The expected size of parameter `p` (m or rad).
-    pub fn of(&self, p: Param) -> f64 {
-        if p.is_angle() {
+    /// The expected size of unknown `u` (m or rad).
+    pub fn of(&self, u: Unknown) -> f64 {
+        if u.is_angle() {
             self.angle_rad
         } else {
             self.length_m
@@ -83,15 +84,11 @@ pub struct Identifiability {
 /// exactly zero (no effect), not merely small.
 const NO_EFFECT: f64 = 1e-12;
 
-/// Rank analysis of a weighted Jacobian whose columns are `params`.
-pub fn analyze(
-    jacobian: &DMatrix<f64>,
-    params: &[Param],
-    expected: &ExpectedSize,
-    rank_tolerance: f64,
-) -> Identifiability {
-    let none = vec![false; params.len()];
-    analyze_with(jacobian, params, expected, rank_tolerance, &none, &none)
+/// Rank analysis of a weighted Jacobian; `sizes` are the columns' expected
+/// deviation sizes (m or rad).
+pub fn analyze(jacobian: &DMatrix<f64>, sizes: &[f64], rank_tolerance: f64) -> Identifiability {
+    let none = vec![false; sizes.len()];
+    analyze_with(jacobian, sizes, rank_tolerance, &none, &none)
 }
 
 /// Pivoted QR of the columns `cols` of `a`; returns those whose pivot
@@ -116,13 +113,12 @@ fn independent(a: &DMatrix<f64>, cols: &[usize], threshold: f64) -> Vec<usize> {
 /// columns are never identifiable (frozen at nominal by the caller).
 pub fn analyze_with(
     jacobian: &DMatrix<f64>,
-    params: &[Param],
-    expected: &ExpectedSize,
+    sizes: &[f64],
     rank_tolerance: f64,
     priority: &[bool],
     excluded: &[bool],
 ) -> Identifiability {
-    let scaled = scale_columns(jacobian, params, expected);
+    let scaled = scale_columns(jacobian, sizes);
     let norms: Vec<f64> = (0..scaled.ncols())
         .map(|j| scaled.column(j).norm())
         .collect();
@@ -132,7 +128,7 @@ pub fn analyze_with(
         .filter(|(_, &x)| !x)
         .map(|(n, _)| *n)
         .fold(0.0, f64::max);
-    let effective: Vec<usize> = (0..params.len())
+    let effective: Vec<usize> = (0..sizes.len())
         .filter(|&j| largest > 0.0 && norms[j] > NO_EFFECT * largest)
         .collect();
     // The largest column norm is the first pivot of a pivoted QR: the rank
@@ -173,7 +169,7 @@ pub fn analyze_with(
         .collect();
     let rank = identifiable.len();
     let basis = DMatrix::from_fn(scaled.nrows(), rank, |i, k| scaled[(i, identifiable[k])]);
-    let mut unidentified: Vec<Unidentified> = (0..params.len())
+    let mut unidentified: Vec<Unidentified> = (0..sizes.len())
         .filter(|j| !effective.contains(j))
         .map(|index| Unidentified {
             index,
@@ -192,7 +188,7 @@ pub fn analyze_with(
                 .map(|(k, v)| {
                     let i = identifiable[k];
                     // Back from scaled units: k_i = c_i · e_i / e_j.
-                    (i, v * expected.of(params[i]) / expected.of(params[j]))
+                    (i, v * sizes[i] / sizes[j])
                 })
                 .collect();
             terms.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
@@ -225,15 +221,11 @@ pub fn analyze_with(
     }
 }
 
-/// J · diag(expected size of each parameter).
-pub(crate) fn scale_columns(
-    jacobian: &DMatrix<f64>,
-    params: &[Param],
-    expected: &ExpectedSize,
-) -> DMatrix<f64> {
+/// J · diag(expected size of each column's unknown).
+pub(crate) fn scale_columns(jacobian: &DMatrix<f64>, sizes: &[f64]) -> DMatrix<f64> {
     let mut scaled = jacobian.clone();
-    for (j, &p) in params.iter().enumerate() {
-        scaled.column_mut(j).scale_mut(expected.of(p));
+    for (j, &size) in sizes.iter().enumerate() {
+        scaled.column_mut(j).scale_mut(size);
     }
     scaled
 }
@@ -241,19 +233,14 @@ pub(crate) fn scale_columns(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use robocal_model::{FrameCoord, RowParam};
 
     #[test]
     fn redundant_and_dead_columns_are_named() {
         // Column 1 is twice column 0 (in physical units), column 2 is zero,
         // column 3 is independent. Expected: rank 2; one of columns 0/1
         // unidentifiable trading with the other by the factor 2 or 1/2.
-        let params = [
-            Param::Row(0, RowParam::Theta),
-            Param::Base(FrameCoord::Rz),
-            Param::Row(1, RowParam::A),
-            Param::Row(2, RowParam::A),
-        ];
+        // Expected sizes of an angle, an angle, a length, a length: 1e-3 each.
+        let params = [1e-3; 4];
         let j = DMatrix::from_row_slice(
             4,
             4,
@@ -261,7 +248,7 @@ mod tests {
                 1.0, 2.0, 0.0, 0.3, 0.5, 1.0, 0.0, -1.0, -2.0, -4.0, 0.0, 0.7, 0.1, 0.2, 0.0, 2.0,
             ],
         );
-        let id = analyze(&j, &params, &ExpectedSize::default(), 1e-6);
+        let id = analyze(&j, &params, 1e-6);
         assert_eq!(id.rank, 2);
         let dead = id.unidentified.iter().find(|u| u.index == 2).unwrap();
         assert!(dead.no_effect);
@@ -271,24 +258,10 @@ mod tests {
         let expected = if dep.index == 1 { 2.0 } else { 0.5 };
         assert!((k - expected).abs() < 1e-12, "{k}");
         // With column 1 preferred, column 0 is the dependent one.
-        let id = analyze_with(
-            &j,
-            &params,
-            &ExpectedSize::default(),
-            1e-6,
-            &[false, true, false, false],
-            &[false; 4],
-        );
+        let id = analyze_with(&j, &params, 1e-6, &[false, true, false, false], &[false; 4]);
         assert_eq!(id.identifiable, [1, 3]);
         // Excluded columns are never identifiable.
-        let id = analyze_with(
-            &j,
-            &params,
-            &ExpectedSize::default(),
-            1e-6,
-            &[false; 4],
-            &[false, false, false, true],
-        );
+        let id = analyze_with(&j, &params, 1e-6, &[false; 4], &[false, false, false, true]);
         assert!(!id.identifiable.contains(&3));
     }
 }

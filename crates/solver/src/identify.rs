@@ -16,18 +16,23 @@
 //! σ̂ is dimensionless (residuals are weighted by the instrument σ): ≈ 1 when
 //! the instrument is as precise as declared.
 //!
+//! With a robust loss (Huber or Cauchy) the poses are reweighted before each
+//! iteration (iteratively reweighted least squares): u_i, the RMS weighted
+//! residual of pose i per coordinate, against the scale c gives Huber
+//! w = min(1, c/u_i) or Cauchy w = 1/(1 + (u_i/c)²).
+//!
 //! A parameter is `weak` when it is identifiable but its standard deviation
 //! exceeds `weak_ratio` (default 0.1) times its expected deviation size: the
 //! data cannot resolve a deviation of the size it is meant to find to better
 //! than 10 %.
 
 use nalgebra::{DMatrix, DVector};
-use robocal_model::{KinematicModel, Param};
+use robocal_model::KinematicModel;
 
 use crate::identifiability::{analyze_with, scale_columns, ExpectedSize, Identifiability};
 use crate::linalg::{inverse_gram, inverse_gram_diagonal, least_squares};
 use crate::measurement::{position_errors, rms_max, MeasurementSetup, Observation};
-use crate::problem::{linearize, residuals};
+use crate::problem::{linearize, residuals, Estimate, Unknown};
 
 /// The step rule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,6 +63,33 @@ pub enum Scheme {
     Newest,
 }
 
+/// A robust loss for iteratively reweighted least squares.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Loss {
+    /// w = min(1, c/u).
+    Huber,
+    /// w = 1 / (1 + (u/c)²).
+    Cauchy,
+}
+
+/// The scale c of the robust loss.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RobustScale {
+    /// c = k × the median pose's RMS residual (adapts to the real noise).
+    Median(f64),
+    /// c in units of the declared instrument σ.
+    Sigma(f64),
+}
+
+/// Robust estimation settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Robust {
+    /// The loss.
+    pub loss: Loss,
+    /// Its scale.
+    pub scale: RobustScale,
+}
+
 /// Solver settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IdentifyOptions {
@@ -77,6 +109,8 @@ pub struct IdentifyOptions {
     pub select: Select,
     /// Use of the batches.
     pub scheme: Scheme,
+    /// Robust loss, if any.
+    pub robust: Option<Robust>,
 }
 
 impl Default for IdentifyOptions {
@@ -90,6 +124,7 @@ impl Default for IdentifyOptions {
             weak_ratio: 0.1,
             select: Select::Auto,
             scheme: Scheme::Cumulative,
+            robust: None,
         }
     }
 }
@@ -164,17 +199,38 @@ pub struct Iteration {
     pub pose_errors_m: Vec<f64>,
 }
 
+/// What to identify: the starting point (nominal model, starting frames),
+/// the unknowns, and how measurements are weighted.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    /// Nominal model and starting frames.
+    pub start: Estimate,
+    /// The unknowns, in report order.
+    pub unknowns: Vec<Unknown>,
+    /// Measurement kind and noise.
+    pub setup: MeasurementSetup,
+}
+
+impl Problem {
+    /// Expected deviation size of each unknown (m, rad).
+    pub fn sizes(&self, expected: &ExpectedSize) -> Vec<f64> {
+        self.unknowns.iter().map(|&u| expected.of(u)).collect()
+    }
+}
+
 /// The result of identification.
 #[derive(Clone, Debug)]
 pub struct Calibration {
-    /// The identified model.
+    /// The identified model and frames.
+    pub estimate: Estimate,
+    /// The identified model (same as `estimate.model`).
     pub model: KinematicModel,
-    /// The parameters asked for.
-    pub params: Vec<Param>,
-    /// Their nominal values (m, rad).
+    /// The unknowns.
+    pub params: Vec<Unknown>,
+    /// Their starting values (m, rad; rotations relative to the start: 0).
     pub nominal: Vec<f64>,
-    /// Their estimates (nominal for unidentifiable ones).
-    pub estimate: Vec<f64>,
+    /// Their estimates (the start for unidentifiable ones).
+    pub estimate_values: Vec<f64>,
     /// Standard deviations (m, rad); `None` when not estimated or m = p.
     pub std: Vec<Option<f64>>,
     /// Status of each parameter.
@@ -192,6 +248,15 @@ pub struct Calibration {
     pub iterations: Vec<Iteration>,
     /// Why the iterations stopped.
     pub termination: Termination,
+    /// Robust weight of each observation of the final fit (1 without a robust loss).
+    pub weights: Vec<f64>,
+}
+
+impl Calibration {
+    /// The estimates (m, rad), in unknown order.
+    pub fn estimate(&self) -> &[f64] {
+        &self.estimate_values
+    }
 }
 
 /// Why identification could not run.
@@ -230,10 +295,10 @@ pub enum IdentifyError {
 /// Describes an unidentifiable parameter: "id (trades with a ×k, b ×k)".
 pub fn describe_unidentified(
     model: &KinematicModel,
-    params: &[Param],
+    params: &[Unknown],
     u: &crate::identifiability::Unidentified,
 ) -> String {
-    let id = model.param_id(params[u.index]);
+    let id = params[u.index].id(model);
     if u.no_effect {
         return format!("{id} (no effect on the measurements)");
     }
@@ -243,7 +308,7 @@ pub fn describe_unidentified(
     let terms: Vec<String> = u
         .trades_with
         .iter()
-        .map(|&(i, k)| format!("{} ×{k:.4}", model.param_id(params[i])))
+        .map(|&(i, k)| format!("{} ×{k:.4}", params[i].id(model)))
         .collect();
     format!("{id} (trades with {})", terms.join(", "))
 }
@@ -252,58 +317,63 @@ fn cost(e: &DVector<f64>) -> f64 {
     e.norm_squared()
 }
 
-fn apply(model: &KinematicModel, params: &[Param], step: &[f64]) -> KinematicModel {
-    let mut m = model.clone();
-    for (&p, &d) in params.iter().zip(step) {
-        if d != 0.0 {
-            m.set(p, model.get(p) + d);
-        }
-    }
-    m
-}
-
 struct Step {
-    model: KinematicModel,
+    estimate: Estimate,
     step: Vec<f64>,
     scaled_norm: f64,
     lambda: Option<f64>,
 }
 
+/// Everything a step needs besides the point and the data.
+struct StepContext<'a> {
+    problem: &'a Problem,
+    sizes: &'a [f64],
+    opts: &'a IdentifyOptions,
+    weights: &'a [f64],
+}
+
 /// One step on `data`: Gauss–Newton, or Levenberg–Marquardt with damping
 /// `lambda` (updated). `None` when no trial lowered the cost.
-#[allow(clippy::too_many_arguments)]
 fn take_step(
-    model: &KinematicModel,
-    setup: &MeasurementSetup,
+    ctx: &StepContext<'_>,
+    current: &Estimate,
     data: &[Observation],
-    params: &[Param],
     ident: &Identifiability,
     jacobian: &DMatrix<f64>,
     e: &DVector<f64>,
-    opts: &IdentifyOptions,
     lambda: &mut f64,
 ) -> Option<Step> {
+    let (unknowns, opts) = (&ctx.problem.unknowns, ctx.opts);
     let cols = &ident.identifiable;
-    let scaled = scale_columns(jacobian, params, &opts.expected);
+    let scaled = scale_columns(jacobian, ctx.sizes);
     let js = DMatrix::from_fn(scaled.nrows(), cols.len(), |i, k| scaled[(i, cols[k])]);
     let to_step = |y: &DVector<f64>| {
-        let mut step = vec![0.0; params.len()];
+        let mut step = vec![0.0; unknowns.len()];
         for (k, &j) in cols.iter().enumerate() {
-            step[j] = y[k] * opts.expected.of(params[j]);
+            step[j] = y[k] * ctx.sizes[j];
         }
         let scaled_norm = y.iter().map(|v| v.abs()).fold(0.0, f64::max);
         (step, scaled_norm)
+    };
+    let trial_cost = |step: &[f64]| {
+        let trial = current.apply(unknowns, step);
+        let c = cost(&residuals(
+            &trial,
+            &ctx.problem.setup,
+            data,
+            Some(ctx.weights),
+        ));
+        (trial, c)
     };
     let c0 = cost(e);
     if opts.method == Method::GaussNewton {
         let (y, _) = least_squares(&js, e);
         let (step, scaled_norm) = to_step(&y);
-        let trial = apply(model, params, &step);
-        let c1 = cost(&residuals(&trial, setup, data));
+        let (trial, c1) = trial_cost(&step);
         // At the optimum a tiny step may not lower the cost by rounding: accept it.
         if c1.is_finite() && (c1 <= c0 || scaled_norm < opts.tolerance) {
             return Some(Step {
-                model: trial,
+                estimate: trial,
                 step,
                 scaled_norm,
                 lambda: None,
@@ -326,13 +396,12 @@ fn take_step(
         rhs.rows_mut(0, e.len()).copy_from(e);
         let (y, _) = least_squares(&aug, &rhs);
         let (step, scaled_norm) = to_step(&y);
-        let trial = apply(model, params, &step);
-        let c1 = cost(&residuals(&trial, setup, data));
+        let (trial, c1) = trial_cost(&step);
         if c1.is_finite() && c1 < c0 {
             let used = *lambda;
             *lambda = (*lambda / 10.0).max(1e-12 * mean_sq);
             return Some(Step {
-                model: trial,
+                estimate: trial,
                 step,
                 scaled_norm,
                 lambda: Some(used),
@@ -341,8 +410,8 @@ fn take_step(
         if scaled_norm < opts.tolerance {
             // Even the damped step is negligible: nothing left to gain.
             return Some(Step {
-                model: model.clone(),
-                step: vec![0.0; params.len()],
+                estimate: current.clone(),
+                step: vec![0.0; unknowns.len()],
                 scaled_norm: 0.0,
                 lambda: Some(*lambda),
             });
@@ -352,49 +421,99 @@ fn take_step(
     None
 }
 
-/// Identifies `params` of `nominal` from measurement `batches`.
-///
-/// `campaign` lists every pose whose error the history should track (for
-/// the paper's figures: all measured poses); pass the concatenated batches.
-pub fn identify(
-    nominal: &KinematicModel,
-    params: &[Param],
+/// Robust weights of `data` at `estimate` (all 1 without a robust loss).
+pub fn robust_weights(
+    estimate: &Estimate,
     setup: &MeasurementSetup,
+    data: &[Observation],
+    robust: Option<&Robust>,
+) -> Vec<f64> {
+    let Some(robust) = robust else {
+        return vec![1.0; data.len()];
+    };
+    let e = residuals(estimate, setup, data, None);
+    let d = setup.kind.equations();
+    let mut u = Vec::with_capacity(data.len());
+    let mut row = 0;
+    for o in data {
+        let n = o.readings.len() * d;
+        let ss: f64 = e.rows(row, n).norm_squared();
+        u.push((ss / n.max(1) as f64).sqrt());
+        row += n;
+    }
+    let c = match robust.scale {
+        RobustScale::Sigma(k) => k,
+        RobustScale::Median(k) => {
+            let mut sorted = u.clone();
+            sorted.sort_by(f64::total_cmp);
+            k * sorted.get(sorted.len() / 2).copied().unwrap_or(1.0)
+        }
+    };
+    u.iter()
+        .map(|&ui| {
+            if c <= 0.0 {
+                return 1.0;
+            }
+            match robust.loss {
+                Loss::Huber => (c / ui).min(1.0),
+                Loss::Cauchy => 1.0 / (1.0 + (ui / c).powi(2)),
+            }
+        })
+        .collect()
+}
+
+/// Identifies `problem.unknowns` from measurement `batches`.
+pub fn identify(
+    problem: &Problem,
     batches: &[Vec<Observation>],
     opts: &IdentifyOptions,
 ) -> Result<Calibration, IdentifyError> {
-    if params.is_empty() {
+    let unknowns = &problem.unknowns;
+    let setup = &problem.setup;
+    let start = &problem.start;
+    let model_of = |e: &Estimate| e.model.clone();
+    if unknowns.is_empty() {
         return Err(IdentifyError::NoParameters);
     }
+    let sizes = problem.sizes(&opts.expected);
     let campaign: Vec<Observation> = batches.iter().flatten().cloned().collect();
-    let per_pose = setup.kind.equations();
+    let equations = |obs: &[Observation]| crate::problem::rows(setup, obs);
     let final_data: Vec<Observation> = match opts.scheme {
         Scheme::Cumulative => campaign.clone(),
         Scheme::Newest => batches.last().cloned().unwrap_or_default(),
     };
-    let smallest = match opts.scheme {
-        Scheme::Cumulative => final_data.len(),
-        Scheme::Newest => batches.iter().map(Vec::len).min().unwrap_or(0),
+    let (smallest_eq, smallest_poses) = match opts.scheme {
+        Scheme::Cumulative => (equations(&final_data), final_data.len()),
+        Scheme::Newest => batches
+            .iter()
+            .map(|b| (equations(b), b.len()))
+            .min()
+            .unwrap_or((0, 0)),
     };
-    if smallest * per_pose < params.len() {
+    if smallest_eq < unknowns.len() {
+        let per_pose = smallest_eq
+            .checked_div(smallest_poses)
+            .unwrap_or(setup.kind.equations())
+            .max(1);
         return Err(IdentifyError::TooFewEquations {
-            equations: smallest * per_pose,
-            poses: smallest,
-            parameters: params.len(),
-            needed: params.len().div_ceil(per_pose),
+            equations: smallest_eq,
+            poses: smallest_poses,
+            parameters: unknowns.len(),
+            needed: unknowns.len().div_ceil(per_pose),
         });
     }
 
-    let mut model = nominal.clone();
+    let mut current = start.clone();
     let mut iterations = Vec::new();
     let mut lambda = 0.0;
     let mut termination = Termination::MaxIterations;
     let n_batches = batches.len();
-    // Parameters frozen at nominal: unidentifiable at an estimate after
+    // Unknowns frozen at their start: unidentifiable at an estimate after
     // having moved (a redundant pair whose pivot order flipped).
-    let mut frozen = vec![false; params.len()];
-    // Parameters estimated in the previous iteration: pivoted first next time.
-    let mut estimated = vec![false; params.len()];
+    let mut frozen = vec![false; unknowns.len()];
+    // Unknowns estimated in the previous iteration: pivoted first next time.
+    let mut estimated = vec![false; unknowns.len()];
+    let mut weights = vec![1.0; final_data.len()];
     let mut k = 0;
     let mut limit = opts.max_iterations;
     let ident = loop {
@@ -413,58 +532,65 @@ pub fn identify(
             } else {
                 (final_data.clone(), None)
             };
-            let lin = linearize(&model, setup, &data, params);
+            let w = robust_weights(&current, setup, &data, opts.robust.as_ref());
+            let lin = linearize(&current, setup, &data, unknowns, Some(&w));
             if !lin.residuals.iter().all(|v| v.is_finite()) {
                 termination = Termination::Diverged;
                 break;
             }
             let ident = analyze_with(
                 &lin.jacobian,
-                params,
-                &opts.expected,
+                &sizes,
                 opts.rank_tolerance,
                 &estimated,
                 &frozen,
             );
-            for (j, e) in estimated.iter_mut().enumerate() {
-                *e = ident.identifiable.contains(&j);
-            }
             if ident.rank == 0 {
                 return Err(IdentifyError::RankZero {
-                    ids: params
+                    ids: unknowns
                         .iter()
-                        .map(|&p| nominal.param_id(p))
+                        .map(|u| u.id(&start.model))
                         .collect::<Vec<_>>()
                         .join(", "),
                 });
             }
+            for (j, e) in estimated.iter_mut().enumerate() {
+                *e = ident.identifiable.contains(&j);
+            }
+            let ctx = StepContext {
+                problem,
+                sizes: &sizes,
+                opts,
+                weights: &w,
+            };
             let Some(step) = take_step(
-                &model,
-                setup,
+                &ctx,
+                &current,
                 &data,
-                params,
                 &ident,
                 &lin.jacobian,
                 &lin.residuals,
-                opts,
                 &mut lambda,
             ) else {
                 termination = Termination::Stalled;
                 break;
             };
-            model = step.model;
-            let fitted = position_errors(&model, setup, &data);
+            current = step.estimate;
+            let fitted = position_errors(&current.model, &current.frames, &data);
             let (rms_m, max_m) = rms_max(&fitted);
             iterations.push(Iteration {
                 batch,
                 poses: data.len(),
                 step_norm: step.scaled_norm,
                 step: step.step,
-                estimates: params.iter().map(|&p| model.get(p)).collect(),
+                estimates: unknowns
+                    .iter()
+                    .map(|&u| current.value(u, &start.frames))
+                    .collect(),
                 lambda: step.lambda,
                 rms_m,
                 max_m,
-                pose_errors_m: position_errors(&model, setup, &campaign),
+                pose_errors_m: position_errors(&current.model, &current.frames, &campaign),
             });
             k += 1;
             let batches_done = batch.is_none_or(|b| b == n_batches);
@@ -480,12 +606,12 @@ pub fn identify(
                 None => termination,
             };
         }
-        // Rank analysis at the estimate, over all parameters.
-        let lin = linearize(&model, setup, &final_data, params);
+        // Rank analysis at the estimate.
+        weights = robust_weights(&current, setup, &final_data, opts.robust.as_ref());
+        let lin = linearize(&current, setup, &final_data, unknowns, Some(&weights));
         let ident = analyze_with(
             &lin.jacobian,
-            params,
-            &opts.expected,
+            &sizes,
             opts.rank_tolerance,
             &estimated,
             &frozen,
@@ -494,21 +620,25 @@ pub fn identify(
             .unidentified
             .iter()
             .map(|u| u.index)
-            .filter(|&j| !frozen[j] && model.get(params[j]) != nominal.get(params[j]))
+            .filter(|&j| {
+                !frozen[j]
+                    && current.value(unknowns[j], &start.frames)
+                        != start.value(unknowns[j], &start.frames)
+            })
             .collect();
         let can_refine = opts.scheme == Scheme::Cumulative || n_batches == 1;
         if moved.is_empty() || !can_refine || termination == Termination::Diverged {
             break ident;
         }
-        // Reset them to nominal and let the identifiable ones re-converge.
+        // Put them back at the start and let the identifiable ones re-converge.
         for &j in &moved {
             frozen[j] = true;
-            model.set(params[j], nominal.get(params[j]));
+            current.reset(unknowns[j], start);
         }
         k = k.max(n_batches);
         limit = k + opts.max_iterations;
     };
-    let lin = linearize(&model, setup, &final_data, params);
+    let lin = linearize(&current, setup, &final_data, unknowns, Some(&weights));
     let m = lin.residuals.len();
     let p = ident.rank;
     let dof = m.saturating_sub(p);
@@ -517,57 +647,59 @@ pub fn identify(
     } else {
         f64::NAN
     };
-    let scaled = scale_columns(&lin.jacobian, params, &opts.expected);
+    let scaled = scale_columns(&lin.jacobian, &sizes);
     let basis = DMatrix::from_fn(m, p, |i, k| scaled[(i, ident.identifiable[k])]);
-    let mut std = vec![None; params.len()];
+    let mut std = vec![None; unknowns.len()];
     let mut covariance = DMatrix::zeros(p, p);
     if p > 0 && dof > 0 {
         let (_, r) = least_squares(&basis, &lin.residuals);
         let diag = inverse_gram_diagonal(&r);
         let cov_scaled = inverse_gram(&r);
         for (k, &j) in ident.identifiable.iter().enumerate() {
-            std[j] = Some(sigma_hat * opts.expected.of(params[j]) * diag[k].sqrt());
+            std[j] = Some(sigma_hat * sizes[j] * diag[k].sqrt());
         }
         covariance = DMatrix::from_fn(p, p, |a, b| {
             let (ja, jb) = (ident.identifiable[a], ident.identifiable[b]);
-            sigma_hat
-                * sigma_hat
-                * cov_scaled[(a, b)]
-                * opts.expected.of(params[ja])
-                * opts.expected.of(params[jb])
+            sigma_hat * sigma_hat * cov_scaled[(a, b)] * sizes[ja] * sizes[jb]
         });
     }
-    let status: Vec<Status> = (0..params.len())
+    let status: Vec<Status> = (0..unknowns.len())
         .map(|j| {
             if !ident.identifiable.contains(&j) {
                 Status::Unidentifiable
-            } else if std[j].is_some_and(|s| s > opts.weak_ratio * opts.expected.of(params[j])) {
+            } else if std[j].is_some_and(|s| s > opts.weak_ratio * sizes[j]) {
                 Status::Weak
             } else {
                 Status::Identifiable
             }
         })
         .collect();
-    // Parameters unidentifiable at the end keep their nominal values.
+    // Unknowns unidentifiable at the end keep their starting values.
     for u in &ident.unidentified {
-        let p = params[u.index];
-        model.set(p, nominal.get(p));
+        current.reset(unknowns[u.index], start);
     }
     if opts.select == Select::Strict && !ident.unidentified.is_empty() {
         let details: Vec<String> = ident
             .unidentified
             .iter()
-            .map(|u| describe_unidentified(nominal, params, u))
+            .map(|u| describe_unidentified(&start.model, unknowns, u))
             .collect();
         return Err(IdentifyError::Unidentifiable {
             details: details.join("; "),
         });
     }
     Ok(Calibration {
-        nominal: params.iter().map(|&p| nominal.get(p)).collect(),
-        estimate: params.iter().map(|&p| model.get(p)).collect(),
-        model,
-        params: params.to_vec(),
+        nominal: unknowns
+            .iter()
+            .map(|&u| start.value(u, &start.frames))
+            .collect(),
+        estimate_values: unknowns
+            .iter()
+            .map(|&u| current.value(u, &start.frames))
+            .collect(),
+        model: model_of(&current),
+        estimate: current,
+        params: unknowns.clone(),
         std,
         status,
         identifiability: ident,
@@ -576,5 +708,6 @@ pub fn identify(
         dof,
         iterations,
         termination,
+        weights,
     })
 }

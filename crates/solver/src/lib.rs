@@ -17,8 +17,11 @@ pub mod table;
 
 pub use identifiability::{ExpectedSize, Identifiability, Unidentified};
 pub use identify::{
-    identify, Calibration, IdentifyError, IdentifyOptions, Iteration, Method, Scheme, Select,
-    Status, Termination,
+    identify, Calibration, IdentifyError, IdentifyOptions, Iteration, Loss, Method, Problem,
+    Robust, RobustScale, Scheme, Select, Status, Termination,
 };
-pub use measurement::{MeasurementKind, MeasurementSetup, Noise, Observation};
+pub use measurement::{
+    Frames, MarkerReading, MeasurementKind, MeasurementSetup, Noise, Observation,
+};
+pub use problem::{Estimate, Unknown};
 pub use table::{NumericTable, TableError};

@@ -1,22 +1,26 @@
-//! Measurements: what was measured at which joint values, and how precisely.
+//! Measurements: what was measured at which joint values, how precisely, and
+//! the frames between the robot and the instrument.
 //!
-//! A measurement is the position (and, for pose data, the orientation) of a
-//! point fixed on the tip link, expressed in the base link frame.
+//! A marker k is a frame rigidly attached to the tip link (`markers[k]`, its
+//! pose in the tip link frame). The instrument reports marker positions (and,
+//! for pose data, orientations) in its own measurement frame; `frame` is the
+//! pose of the robot's base link in that frame, so a marker's predicted pose
+//! is `frame · base_from_tip(q) · markers[k]`.
 
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use robocal_model::{tip_pose, KinematicModel, Workspace};
 
-/// What each measurement holds.
+/// What each marker measurement holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MeasurementKind {
-    /// Position of the measured point (3 equations a pose).
+    /// Marker positions (3 equations a marker).
     Position,
-    /// Position and orientation of the measured frame (6 equations a pose).
+    /// Marker positions and orientations (6 equations a marker).
     Pose,
 }
 
 impl MeasurementKind {
-    /// Equations contributed by one measurement.
+    /// Equations contributed by one marker measurement.
     pub fn equations(self) -> usize {
         match self {
             MeasurementKind::Position => 3,
@@ -34,15 +38,43 @@ pub struct Noise {
     pub orientation_rad: f64,
 }
 
-/// How the measurements relate to the model.
+/// How the measurements are weighted.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MeasurementSetup {
     /// Position or pose.
     pub kind: MeasurementKind,
-    /// The measured frame on the tip link: its origin is the measured point.
-    pub marker: Isometry3<f64>,
     /// Instrument noise, used to weight the equations.
     pub noise: Noise,
+}
+
+/// The frames between the robot model and the instrument.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frames {
+    /// Pose of the robot's base link in the measurement frame.
+    pub frame: Isometry3<f64>,
+    /// Each marker's pose in the tip link frame.
+    pub markers: Vec<Isometry3<f64>>,
+}
+
+impl Frames {
+    /// The instrument measures in the base link frame, one marker at `point`.
+    pub fn single_point(point: Vector3<f64>) -> Frames {
+        Frames {
+            frame: Isometry3::identity(),
+            markers: vec![Isometry3::translation(point.x, point.y, point.z)],
+        }
+    }
+}
+
+/// One marker's measurement in one configuration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MarkerReading {
+    /// Index of the marker in [`Frames::markers`].
+    pub marker: usize,
+    /// Measured position, m, measurement frame.
+    pub position: Vector3<f64>,
+    /// Measured orientation (pose data), measurement frame.
+    pub orientation: Option<UnitQuaternion<f64>>,
 }
 
 /// One measured configuration.
@@ -50,36 +82,79 @@ pub struct MeasurementSetup {
 pub struct Observation {
     /// Joint values (rad, m), chain order.
     pub q: Vec<f64>,
-    /// Measured position, m, base link frame.
-    pub position: Vector3<f64>,
-    /// Measured orientation (pose data), base link frame.
-    pub orientation: Option<UnitQuaternion<f64>>,
+    /// The markers measured in it.
+    pub readings: Vec<MarkerReading>,
+    /// Line of the measurement file it came from, if any.
+    pub line: Option<usize>,
 }
 
-/// Pose of the measured frame predicted by `model` at `q`.
+impl Observation {
+    /// A single-marker observation (marker 0).
+    pub fn single(
+        q: Vec<f64>,
+        position: Vector3<f64>,
+        orientation: Option<UnitQuaternion<f64>>,
+    ) -> Observation {
+        Observation {
+            q,
+            readings: vec![MarkerReading {
+                marker: 0,
+                position,
+                orientation,
+            }],
+            line: None,
+        }
+    }
+}
+
+/// Predicted pose of marker `marker` in the measurement frame at `q`.
 pub fn predict(
     model: &KinematicModel,
-    setup: &MeasurementSetup,
+    frames: &Frames,
+    marker: usize,
     q: &[f64],
     ws: &mut Workspace,
 ) -> Isometry3<f64> {
-    tip_pose(model, q, ws) * setup.marker
+    frames.frame * tip_pose(model, q, ws) * frames.markers[marker]
 }
 
-/// Position error (m) of each observation under `model`.
+/// Position error (m) of every marker reading, observation by observation.
 pub fn position_errors(
     model: &KinematicModel,
-    setup: &MeasurementSetup,
+    frames: &Frames,
     observations: &[Observation],
 ) -> Vec<f64> {
     let mut ws = Workspace::new(model);
-    observations
-        .iter()
-        .map(|o| {
-            let p = predict(model, setup, &o.q, &mut ws) * Point3::origin();
-            (o.position - p.coords).norm()
-        })
-        .collect()
+    let mut out = Vec::new();
+    for o in observations {
+        for r in &o.readings {
+            let p = predict(model, frames, r.marker, &o.q, &mut ws) * Point3::origin();
+            out.push((r.position - p.coords).norm());
+        }
+    }
+    out
+}
+
+/// Orientation error (rad) of every marker reading that has an orientation.
+pub fn orientation_errors(
+    model: &KinematicModel,
+    frames: &Frames,
+    observations: &[Observation],
+) -> Vec<f64> {
+    let mut ws = Workspace::new(model);
+    let mut out = Vec::new();
+    for o in observations {
+        for r in &o.readings {
+            if let Some(measured) = &r.orientation {
+                let pose = predict(model, frames, r.marker, &o.q, &mut ws);
+                out.push(robocal_model::frame::rotation_distance(
+                    measured,
+                    &pose.rotation,
+                ));
+            }
+        }
+    }
+    out
 }
 
 /// Root mean square and maximum of a list of errors (0 for none).

@@ -17,7 +17,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robocal_model::{KinematicModel, Param, Workspace};
 
-use crate::measurement::{predict, MeasurementKind, MeasurementSetup, Observation};
+use crate::measurement::{
+    predict, Frames, MarkerReading, MeasurementKind, MeasurementSetup, Observation,
+};
 
 /// Random parameter deviations.
 #[derive(Clone, Debug, PartialEq)]
@@ -88,36 +90,48 @@ pub fn random_configuration(model: &KinematicModel, rng: &mut impl Rng) -> Vec<f
         .collect()
 }
 
-/// The true measurement of `model` at `q`, plus noise when `rng` is given.
+/// The true measurement of every marker of `frames` at `q`, plus noise
+/// when `rng` is given.
 pub fn measure(
     model: &KinematicModel,
+    frames: &Frames,
     setup: &MeasurementSetup,
     q: Vec<f64>,
     ws: &mut Workspace,
-    noise: Option<&mut ChaCha8Rng>,
+    mut noise: Option<&mut ChaCha8Rng>,
 ) -> Observation {
-    let pose = predict(model, setup, &q, ws);
-    let mut position = (pose * Point3::origin()).coords;
-    let mut rotation = pose.rotation;
-    if let Some(rng) = noise {
-        position +=
-            Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng)) * setup.noise.position_m;
-        if setup.kind == MeasurementKind::Pose {
-            let v = Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng))
-                * setup.noise.orientation_rad;
-            rotation = UnitQuaternion::from_scaled_axis(v) * rotation;
-        }
-    }
+    let readings = (0..frames.markers.len())
+        .map(|marker| {
+            let pose = predict(model, frames, marker, &q, ws);
+            let mut position = (pose * Point3::origin()).coords;
+            let mut rotation = pose.rotation;
+            if let Some(rng) = noise.as_deref_mut() {
+                position += Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng))
+                    * setup.noise.position_m;
+                if setup.kind == MeasurementKind::Pose {
+                    let v = Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng))
+                        * setup.noise.orientation_rad;
+                    rotation = UnitQuaternion::from_scaled_axis(v) * rotation;
+                }
+            }
+            MarkerReading {
+                marker,
+                position,
+                orientation: (setup.kind == MeasurementKind::Pose).then_some(rotation),
+            }
+        })
+        .collect();
     Observation {
         q,
-        position,
-        orientation: (setup.kind == MeasurementKind::Pose).then_some(rotation),
+        readings,
+        line: None,
     }
 }
 
-/// Runs a simulated campaign on `nominal`.
+/// Runs a simulated campaign on `nominal`, measured through the true `frames`.
 pub fn simulate(
     nominal: &KinematicModel,
+    frames: &Frames,
     setup: &MeasurementSetup,
     spec: &SimulationSpec,
 ) -> Simulation {
@@ -145,7 +159,7 @@ pub fn simulate(
             (0..spec.poses_per_batch)
                 .map(|_| {
                     let q = random_configuration(nominal, &mut config_rng);
-                    measure(&truth, setup, q, &mut ws, Some(&mut noise_rng))
+                    measure(&truth, frames, setup, q, &mut ws, Some(&mut noise_rng))
                 })
                 .collect()
         })
@@ -153,7 +167,7 @@ pub fn simulate(
     let validation = (0..spec.validation_poses)
         .map(|_| {
             let q = random_configuration(nominal, &mut config_rng);
-            measure(&truth, setup, q, &mut ws, None)
+            measure(&truth, frames, setup, q, &mut ws, None)
         })
         .collect();
     Simulation {
