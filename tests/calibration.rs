@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use rand::{Rng, SeedableRng};
-use robocal_cli::run_cmd::{error_sets, execute, prepare, stats, Outcome, Run};
+use robocal_cli::run_cmd::{execute, prepare, stats, Outcome, Run};
 use robocal_model::{chain_fk, tip_pose, urdf, SerialChain, Workspace};
 use robocal_solver::simulate::simulate;
 use robocal_solver::{identify, Scheme, Status, Termination};
@@ -32,7 +32,7 @@ fn assert_within_4_sigma(run: &Run, out: &Outcome) {
     let cal = &out.calibration;
     for (j, &p) in cal.params.iter().enumerate() {
         if cal.status[j] == Status::Identifiable {
-            let truth = robocal_cli::report::truth_of(run, out, p);
+            let truth = robocal_cli::report::truth_of(run, out, p).unwrap();
             let std = cal.std[j].unwrap();
             assert!(
                 (cal.estimate()[j] - truth).abs() < 4.0 * std,
@@ -57,7 +57,7 @@ fn puma_yaml_reproduces_the_paper_honestly() {
         1.5489,
     ];
     for (j, &p) in cal.params.iter().enumerate() {
-        let dev = robocal_cli::report::truth_of(&run, &out, p) - cal.nominal[j];
+        let dev = robocal_cli::report::truth_of(&run, &out, p).unwrap() - cal.nominal[j];
         assert!((dev - table3[j] * 1e-3).abs() < 1e-15, "{}", id(&run, j));
     }
     // The flange origin lies on the wrist axes: θ4..θ6 act only through the
@@ -85,9 +85,10 @@ fn puma_yaml_reproduces_the_paper_honestly() {
         "σ̂ = {}",
         cal.sigma_hat
     );
-    let [_, _, vb, va] = error_sets(&run, &out);
-    let (before, _) = stats(&vb);
-    let (after, _) = stats(&va);
+    let v = out.validation.as_ref().unwrap();
+    assert_eq!(v.kind, "simulated");
+    let (before, _) = stats(&v.before_m);
+    let (after, _) = stats(&v.after_m);
     assert!(
         (2e-3..10e-3).contains(&before),
         "validation before {before} m"
@@ -129,7 +130,7 @@ fn puma_tool_yaml_identifies_all_twelve() {
         .iter()
         .enumerate()
         .map(|(j, &p)| {
-            ((cal.estimate()[j] - robocal_cli::report::truth_of(&run, &out, p))
+            ((cal.estimate()[j] - robocal_cli::report::truth_of(&run, &out, p).unwrap())
                 / cal.std[j].unwrap())
             .powi(2)
         })
@@ -242,12 +243,8 @@ fn complete_puma_model_has_the_theoretical_rank() {
             "{kind}: σ̂ {}",
             cal.sigma_hat
         );
-        let [_, _, _, va] = error_sets(&run, &out);
-        assert!(
-            stats(&va).0 < 0.02e-3,
-            "{kind}: validation {}",
-            stats(&va).0
-        );
+        let va = &out.validation.as_ref().unwrap().after_m;
+        assert!(stats(va).0 < 0.02e-3, "{kind}: validation {}", stats(va).0);
         // The frames' redundancies are named: joint 1's offset trades with the base yaw.
         let pair = |a: &str, b: &str| {
             cal.identifiability.unidentified.iter().any(|u| {

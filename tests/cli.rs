@@ -736,3 +736,54 @@ fn tool_parameters_need_a_fixed_tip_joint() {
         &["note: left out", "tool.x", "wrist_3_joint.a"],
     );
 }
+
+/// Measurement files in the shared datasets' layout; their errors name the file.
+#[test]
+fn measurement_file_errors_name_file_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let urdf = repo().join("tests/data/mocap/ur10_robot.urdf");
+    let data =
+        std::fs::read_to_string(repo().join("tests/data/mocap/ur10_measurements.csv")).unwrap();
+    let cfg = |csv: &str| {
+        format!(
+            "robot: {{urdf: {}, base: world, tip: wrist_3_link}}\nparameters: {{identify: [joints.theta]}}\nmeasurements:\n  type: pose\n  noise: {{position: 2 mm, orientation: 10 mrad}}\n  source: {{file: {{path: {csv}}}}}\n",
+            urdf.display()
+        )
+    };
+    let write_csv = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let no_joint = write_csv("nojoint.csv", &data.replace("elbow_joint", "elbow"));
+    run_fails(
+        d,
+        &cfg(&no_joint),
+        2,
+        &["nojoint.csv", "no column for joint 'elbow_joint'"],
+    );
+    let mut lines: Vec<String> = data.lines().map(str::to_string).collect();
+    lines[3] = lines[3].replacen("0.", "NaN", 1);
+    let nan = write_csv("nan.csv", &(lines.join("\n") + "\n"));
+    run_fails(d, &cfg(&nan), 2, &["nan.csv", "line 4"]);
+    run_fails(d, &cfg("/no/such.csv"), 2, &["/no/such.csv", "cannot read"]);
+    // The file as shipped loads and calibrates.
+    let ok = d.join("ok.yaml");
+    std::fs::write(
+        &ok,
+        cfg(&repo()
+            .join("tests/data/mocap/ur10_measurements.csv")
+            .display()
+            .to_string()),
+    )
+    .unwrap();
+    let out = robocal(&[
+        "run",
+        ok.to_str().unwrap(),
+        "--out",
+        d.join("o").to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_has(&stdout(&out), &["frames fitted", "noise estimated"]);
+}

@@ -28,6 +28,45 @@ pub struct Config {
     /// Output file names.
     #[serde(default)]
     pub output: OutputConfig,
+    /// How to validate the calibration.
+    #[serde(default)]
+    pub validation: Option<ValidationConfig>,
+}
+
+/// `validation:` exactly one of its keys.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ValidationConfig {
+    /// Leave-one-out cross-validation.
+    #[serde(default)]
+    pub loo: Option<bool>,
+    /// K-fold cross-validation.
+    #[serde(default)]
+    pub kfold: Option<usize>,
+    /// Hold out this fraction of the poses.
+    #[serde(default)]
+    pub holdout: Option<f64>,
+    /// Seed of the kfold/holdout split.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// A separate measurement file (same layout and options as the source file).
+    #[serde(default)]
+    pub file: Option<PathBuf>,
+}
+
+/// Model selection among nested parameter sets.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SelectModelConfig {
+    /// Identify the whole configured set.
+    #[default]
+    None,
+    /// Nested sets (offsets → + lengths → all), by BIC.
+    Bic,
+    /// Single parameters added one at a time while the BIC falls.
+    BicForward,
+    /// Nested sets by 5-fold cross-validation.
+    Cv,
 }
 
 /// `robot:`
@@ -53,6 +92,9 @@ pub struct ParametersConfig {
     /// Ids and shorthands removed from that list.
     #[serde(default)]
     pub exclude: Vec<String>,
+    /// Choose among nested subsets of them.
+    #[serde(default)]
+    pub select_model: SelectModelConfig,
 }
 
 /// Position or pose measurements.
@@ -79,6 +121,62 @@ pub struct MeasurementsConfig {
     pub noise: NoiseConfig,
     /// Where the measurements come from.
     pub source: SourceConfig,
+    /// `estimate` the measurement frame and marker offsets, or take them as
+    /// `known` (default: estimate for files, known for simulations).
+    #[serde(default)]
+    pub frames: Option<FramesMode>,
+    /// Starting guess of the base link's pose in the measurement frame.
+    #[serde(default)]
+    pub frame_guess: Option<PoseConfig>,
+}
+
+/// Whether the frames are estimated.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FramesMode {
+    /// Estimated with the robot's parameters.
+    Estimate,
+    /// Known: identity measurement frame, the marker at `point`.
+    Known,
+}
+
+/// A pose as xyz and rpy.
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct PoseConfig {
+    /// Translation.
+    pub xyz: Vector3Q,
+    /// Roll, pitch, yaw.
+    pub rpy: Vector3Q,
+}
+
+/// `measurements.source.file:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FileConfig {
+    /// The CSV file.
+    pub path: PathBuf,
+    /// Units of the file's numbers (default m and rad).
+    #[serde(default)]
+    pub units: Option<UnitsConfig>,
+    /// Marker numbers to use (default: all in the file).
+    #[serde(default)]
+    pub markers: Option<Vec<usize>>,
+    /// Skip columns that are neither joints nor markers (default: error).
+    #[serde(default)]
+    pub ignore_extra_columns: bool,
+}
+
+/// `units:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnitsConfig {
+    /// `m` or `mm`.
+    #[serde(default)]
+    pub length: Option<String>,
+    /// `rad` or `deg`.
+    #[serde(default)]
+    pub angle: Option<String>,
 }
 
 /// `measurements.noise:`
@@ -99,6 +197,9 @@ pub struct SourceConfig {
     /// A simulated campaign.
     #[serde(default)]
     pub simulate: Option<SimulateConfig>,
+    /// A measurement file.
+    #[serde(default)]
+    pub file: Option<FileConfig>,
 }
 
 /// Use of the batches of a multi-batch campaign.

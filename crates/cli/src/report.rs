@@ -11,13 +11,18 @@ use crate::run_cmd::{
     error_sets, ids_with, paper_check, stats, unidentified_details, Outcome, Run,
 };
 
-/// The true value of an unknown in a simulation.
-pub fn truth_of(run: &Run, outcome: &Outcome, u: robocal_solver::Unknown) -> f64 {
+/// The true value of an unknown in a simulation (relative to the start frames).
+pub fn truth_of(run: &Run, outcome: &Outcome, u: robocal_solver::Unknown) -> Option<f64> {
     let truth = robocal_solver::Estimate {
-        model: outcome.simulation.truth.clone(),
+        model: outcome.truth.clone()?,
         frames: run.frames.clone(),
     };
-    truth.value(u, &run.frames)
+    Some(truth.value(u, &outcome.fit.start))
+}
+
+fn frame_json(t: &nalgebra::Isometry3<f64>) -> Value {
+    let f = robocal_model::XyzRpy::from_isometry(t);
+    json!({"xyz": f.xyz, "rpy": f.rpy})
 }
 
 /// report.json, SI units throughout.
@@ -68,11 +73,32 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
             })
         })
         .collect();
-    let [fit_before, fit_after, val_before, val_after] = error_sets(run, outcome);
+    let [fit_before, fit_after] = error_sets(run, outcome);
     let (fb, fbm) = stats(&fit_before);
     let (fa, fam) = stats(&fit_after);
-    let (vb, vbm) = stats(&val_before);
-    let (va, vam) = stats(&val_after);
+    let validation = outcome.validation.as_ref().map(|v| {
+        let (vb, vbm) = stats(&v.before_m);
+        let (va, vam) = stats(&v.after_m);
+        json!({"kind": v.kind, "poses": v.before_m.len(), "rms_before_m": vb, "rms_after_m": va, "max_before_m": vbm, "max_after_m": vam, "chosen_per_fold": v.chosen})
+    });
+    let est = &cal.estimate;
+    let frames = json!({
+        "estimated": run.plan.known_frames.is_none(),
+        "base_in_measurement_frame": frame_json(&est.frames.frame),
+        "measurement_frame_in_base": frame_json(&est.frames.frame.inverse()),
+        "markers_in_tip": est.frames.markers.iter().map(frame_json).collect::<Vec<_>>(),
+        "marker_numbers": run.file_data.as_ref().map_or(vec![1], |d| d.markers.clone()),
+    });
+    // Noise level per coordinate estimated from the residuals: σ̂ times the declared σ.
+    let noise_estimate = json!({
+        "position_m": cal.sigma_hat * run.setup.noise.position_m,
+        "orientation_rad": (run.setup.kind == MeasurementKind::Pose).then_some(cal.sigma_hat * run.setup.noise.orientation_rad),
+    });
+    let selection = json!({
+        "method": format!("{:?}", run.plan.selection),
+        "chosen": outcome.fit.chosen,
+        "scores": outcome.fit.scores,
+    });
     let compensation: Vec<Value> = outcome
         .compensation
         .iter()
@@ -131,7 +157,10 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
             "met": c.first_below.is_some(),
         })),
         "fit": {"poses": fit_before.len(), "rms_before_m": fb, "rms_after_m": fa, "max_before_m": fbm, "max_after_m": fam},
-        "validation": {"kind": "simulated", "poses": val_before.len(), "rms_before_m": vb, "rms_after_m": va, "max_before_m": vbm, "max_after_m": vam},
+        "validation": validation,
+        "frames": frames,
+        "noise_estimate": noise_estimate,
+        "model_selection": selection,
         "compensation_joints": outcome.compensation_joints.iter().map(|&i| names[i]).collect::<Vec<_>>(),
         "compensation": compensation,
         "termination": cal.termination.as_str(),
@@ -151,6 +180,15 @@ fn dev(p: robocal_solver::Unknown, v: f64) -> String {
         v * 1e3,
         if p.is_angle() { "mrad" } else { "mm" }
     )
+}
+
+fn fb_len(outcome: &Outcome) -> usize {
+    outcome
+        .batches
+        .iter()
+        .flatten()
+        .map(|o| o.readings.len())
+        .sum()
 }
 
 /// The human summary printed by `robocal run`.
@@ -246,16 +284,19 @@ pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
         "parameter", "status", "estimate-nom.", "std", "truth-nom.", "error/std"
     );
     for (j, &q) in cal.params.iter().enumerate() {
-        let truth = truth_of(run, outcome, q) - cal.nominal[j];
+        let truth = truth_of(run, outcome, q).map(|t| t - cal.nominal[j]);
         let est = cal.estimate()[j] - cal.nominal[j];
-        let z = cal.std[j].map_or("-".to_string(), |sd| format!("{:.2}", (est - truth) / sd));
+        let z = match (cal.std[j], truth) {
+            (Some(sd), Some(t)) => format!("{:.2}", (est - t) / sd),
+            _ => "-".to_string(),
+        };
         s += &format!(
             "  {:<width$}  {:<14}  {}  {}  {}  {:>9}\n",
             q.id(model),
             cal.status[j].as_str(),
             dev(q, est),
             cal.std[j].map_or(format!("{:>15}", "-"), |sd| dev(q, sd)),
-            dev(q, truth),
+            truth.map_or(format!("{:>15}", "-"), |t| dev(q, t)),
             z
         );
     }
@@ -270,31 +311,52 @@ pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
             weak.join(", ")
         );
     }
-    let [fb, fa, vb, va] = error_sets(run, outcome);
+    let [fb, fa] = error_sets(run, outcome);
     let (fb, fbm) = stats(&fb);
     let (fa, fam) = stats(&fa);
-    let (vbr, vbm) = stats(&vb);
-    let (var, vam) = stats(&va);
+    let before_label = if run.plan.known_frames.is_some() {
+        "nominal"
+    } else {
+        "nominal geometry, frames fitted"
+    };
     s += &format!(
-        "\nfit ({} poses): RMS {} mm → {} mm, max {} mm → {} mm\n",
-        outcome
-            .simulation
-            .batches
-            .iter()
-            .map(Vec::len)
-            .sum::<usize>(),
+        "\nfit ({} marker readings): RMS {} mm ({before_label}) → {} mm, max {} mm → {} mm\n",
+        fb_len(outcome),
         mm(fb),
         mm(fa),
         mm(fbm),
         mm(fam)
     );
+    if let Some(v) = &outcome.validation {
+        let (vb, vbm) = stats(&v.before_m);
+        let (va, vam) = stats(&v.after_m);
+        let what = match v.kind {
+            "simulated" => "fresh poses, true robot",
+            "loo" => "leave-one-out, every choice re-made per fold",
+            "kfold" => "k-fold cross-validation",
+            "holdout" => "held-out poses",
+            _ => "validation file",
+        };
+        s += &format!(
+            "validation ({} readings, {what}): RMS {} mm → {} mm, max {} mm → {} mm\n",
+            v.before_m.len(),
+            mm(vb),
+            mm(va),
+            mm(vbm),
+            mm(vam)
+        );
+    }
     s += &format!(
-        "validation ({} fresh poses, true robot): RMS {} mm → {} mm, max {} mm → {} mm\n",
-        vb.len(),
-        mm(vbr),
-        mm(var),
-        mm(vbm),
-        mm(vam)
+        "noise estimated from the residuals: {} mm per coordinate{}\n",
+        mm(cal.sigma_hat * run.setup.noise.position_m),
+        if run.setup.kind == MeasurementKind::Pose {
+            format!(
+                ", {} mrad",
+                mm(cal.sigma_hat * run.setup.noise.orientation_rad)
+            )
+        } else {
+            String::new()
+        }
     );
     if !outcome.compensation.is_empty() {
         let names = model.joint_names();

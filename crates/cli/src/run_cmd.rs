@@ -8,16 +8,19 @@ use anyhow::{anyhow, bail, Context};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use robocal_model::export::{calibrated_urdf, non_exportable};
 use robocal_model::{urdf, KinematicModel, Param, RowParam, SerialChain};
+use robocal_solver::calibrate::{holdout, kfold, loo, CrossValidation, Fit, ModelSelection, Plan};
 use robocal_solver::compensate::{compensate, target_error, IkOptions, Target};
 use robocal_solver::identify::describe_unidentified;
 use robocal_solver::measurement::{position_errors, rms_max};
-use robocal_solver::simulate::{simulate, RandomDeviations, Simulation, SimulationSpec};
+use robocal_solver::measurement_file::{self, FileLayout, MeasurementFile};
+use robocal_solver::simulate::{simulate, RandomDeviations, SimulationSpec};
+use robocal_solver::Observation;
 use robocal_solver::{
-    identify, Calibration, Estimate, ExpectedSize, Frames, IdentifyOptions, MeasurementKind,
+    Calibration, Estimate, ExpectedSize, Frames, IdentifyOptions, MeasurementKind,
     MeasurementSetup, Method, Noise, Problem, Scheme, Select, Status, Unknown,
 };
 
-use crate::config::{self, Config, KindConfig, SourceConfig};
+use crate::config::{self, Config, KindConfig};
 use crate::units::Dimension;
 use crate::{FailExt, Failure};
 
@@ -60,6 +63,172 @@ pub struct Run {
     pub spec: SimulationSpec,
     /// Identification options.
     pub options: IdentifyOptions,
+    /// The whole calibration plan (frames, candidates, selection).
+    pub plan: Plan,
+    /// Measurements read from a file, if the source is one.
+    pub file_data: Option<MeasurementFile>,
+    /// How to validate.
+    pub validation: Option<Validation>,
+}
+
+/// A validation scheme.
+#[derive(Clone, Debug)]
+pub enum Validation {
+    /// Leave-one-out cross-validation.
+    Loo,
+    /// K-fold cross-validation over a seeded permutation.
+    Kfold {
+        /// Folds.
+        k: usize,
+        /// Seed.
+        seed: u64,
+    },
+    /// One held-out random fraction.
+    Holdout {
+        /// Fraction held out.
+        fraction: f64,
+        /// Seed.
+        seed: u64,
+    },
+    /// A separate measurement file.
+    File(PathBuf, Vec<Observation>),
+}
+
+impl Validation {
+    /// `loo`, `kfold`, `holdout` or `file`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Validation::Loo => "loo",
+            Validation::Kfold { .. } => "kfold",
+            Validation::Holdout { .. } => "holdout",
+            Validation::File(..) => "file",
+        }
+    }
+
+    /// Held-out index sets for `n` poses (empty for a file).
+    pub fn folds(&self, n: usize) -> Vec<Vec<usize>> {
+        match *self {
+            Validation::Loo => loo(n),
+            Validation::Kfold { k, seed } => kfold(n, k, seed),
+            Validation::Holdout { fraction, seed } => holdout(n, fraction, seed),
+            Validation::File(..) => Vec::new(),
+        }
+    }
+}
+
+/// Reads a measurement file as the configuration says.
+fn read_measurement_file(
+    path: &Path,
+    f: &config::FileConfig,
+    chain: &SerialChain,
+    kind: MeasurementKind,
+    cfg: &str,
+) -> anyhow::Result<MeasurementFile> {
+    let unit = |name: &Option<String>,
+                default: &str,
+                table: &[(&str, f64)],
+                what: &str|
+     -> anyhow::Result<f64> {
+        let name = name.as_deref().unwrap_or(default);
+        table
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|&(_, v)| v)
+            .ok_or_else(|| {
+                anyhow!("{cfg}: measurements.source.file.units.{what}: unknown unit '{name}'")
+            })
+    };
+    let units = f.units.as_ref();
+    let layout = FileLayout {
+        length_unit_m: unit(
+            &units.and_then(|u| u.length.clone()),
+            "m",
+            &[("m", 1.0), ("mm", 1e-3)],
+            "length",
+        )?,
+        angle_unit_rad: unit(
+            &units.and_then(|u| u.angle.clone()),
+            "rad",
+            &[("rad", 1.0), ("deg", std::f64::consts::PI / 180.0)],
+            "angle",
+        )?,
+        markers: f.markers.clone(),
+        ignore_extra_columns: f.ignore_extra_columns,
+        orientation: kind == MeasurementKind::Pose,
+    };
+    let text = std::fs::read_to_string(path).with_context(|| {
+        format!(
+            "{cfg}: measurements.source.file: cannot read {}",
+            path.display()
+        )
+    })?;
+    let joints: Vec<(&str, bool)> = chain
+        .joints
+        .iter()
+        .map(|j| {
+            (
+                j.name.as_str(),
+                j.kind == robocal_model::JointKind::Prismatic,
+            )
+        })
+        .collect();
+    let data = measurement_file::read(&text, &joints, &layout)
+        .with_context(|| format!("{}", path.display()))?;
+    if data.observations.is_empty() {
+        bail!("{}: no measurements", path.display());
+    }
+    Ok(data)
+}
+
+fn validation_plan(
+    v: &config::ValidationConfig,
+    config_dir: &Path,
+    chain: &SerialChain,
+    kind: MeasurementKind,
+    file_cfg: Option<&config::FileConfig>,
+    cfg: &str,
+) -> anyhow::Result<Validation> {
+    let given = [
+        v.loo.is_some(),
+        v.kfold.is_some(),
+        v.holdout.is_some(),
+        v.file.is_some(),
+    ]
+    .iter()
+    .filter(|&&b| b)
+    .count();
+    if given != 1 {
+        bail!("{cfg}: validation: give exactly one of loo, kfold, holdout, file");
+    }
+    let seed = v.seed.unwrap_or(0);
+    if v.loo == Some(true) {
+        return Ok(Validation::Loo);
+    }
+    if v.loo == Some(false) {
+        bail!("{cfg}: validation.loo: write `loo: true` or leave validation out");
+    }
+    if let Some(k) = v.kfold {
+        if k < 2 {
+            bail!("{cfg}: validation.kfold must be at least 2, got {k}");
+        }
+        return Ok(Validation::Kfold { k, seed });
+    }
+    if let Some(fr) = v.holdout {
+        if !(fr > 0.0 && fr < 1.0) {
+            bail!("{cfg}: validation.holdout must be a fraction between 0 and 1, got {fr}");
+        }
+        return Ok(Validation::Holdout { fraction: fr, seed });
+    }
+    let path = config_dir.join(
+        v.file
+            .as_ref()
+            .ok_or_else(|| anyhow!("{cfg}: validation: nothing given"))?,
+    );
+    let f = file_cfg.ok_or_else(|| {
+        anyhow!("{cfg}: validation.file needs a file source (its layout options are reused)")
+    })?;
+    let data = read_measurement_file(&path, f, chain, kind, cfg)?;
+    Ok(Validation::File(path, data.observations))
 }
 
 fn param_set(model: &KinematicModel, word: &str) -> Result<Vec<Param>, String> {
@@ -222,63 +391,103 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
     };
     let frames = Frames::single_point(Vector3::new(point[0], point[1], point[2]));
 
-    // Simulation.
-    let SourceConfig {
-        simulate: Some(sim),
-    } = &m.source
-    else {
-        bail!("{cfg}: measurements.source: give one source, `simulate:`");
+    // Source: a simulation or a measurement file.
+    let (sim, file_cfg) = match (&m.source.simulate, &m.source.file) {
+        (Some(sim), None) => (Some(sim), None),
+        (None, Some(f)) => (None, Some(f)),
+        _ => bail!("{cfg}: measurements.source: give exactly one of `simulate:` or `file:`"),
     };
-    if sim.poses == 0 || sim.batches == 0 {
-        bail!("{cfg}: measurements.source.simulate: poses and batches must be at least 1 (got {} poses, {} batches)", sim.poses, sim.batches);
-    }
-    let mut deviations = Vec::new();
-    for (id, q) in &sim.deviations {
-        let p = nominal
-            .param_by_id(id)
-            .map_err(|e| anyhow!("{cfg}: measurements.source.simulate.deviations: {e}"))?;
-        let dim = if p.is_angle() {
-            Dimension::Angle
-        } else {
-            Dimension::Length
-        };
-        deviations.push((p, q.get(dim, &format!("{cfg}: deviation of {id}"))?));
-    }
-    let random = match &sim.random {
-        Some(r) => {
-            let params = match &r.parameters {
-                Some(words) => {
-                    let mut out = Vec::new();
-                    for w in words {
-                        out.extend(
-                            param_set(&nominal, w)
-                                .map_err(|e| anyhow!("{cfg}: simulate.random.parameters: {e}"))?,
-                        );
-                    }
-                    out
-                }
-                None => params.clone(),
+    let mut file_data = None;
+    let spec = if let Some(sim) = sim {
+        if sim.poses == 0 || sim.batches == 0 {
+            bail!("{cfg}: measurements.source.simulate: poses and batches must be at least 1 (got {} poses, {} batches)", sim.poses, sim.batches);
+        }
+        let mut deviations = Vec::new();
+        for (id, q) in &sim.deviations {
+            let p = nominal
+                .param_by_id(id)
+                .map_err(|e| anyhow!("{cfg}: measurements.source.simulate.deviations: {e}"))?;
+            let dim = if p.is_angle() {
+                Dimension::Angle
+            } else {
+                Dimension::Length
             };
-            Some(RandomDeviations {
-                params,
-                length_m: r
-                    .length
-                    .get(Dimension::Length, &format!("{cfg}: simulate.random.length"))?,
-                angle_rad: r
-                    .angle
-                    .get(Dimension::Angle, &format!("{cfg}: simulate.random.angle"))?,
+            deviations.push((p, q.get(dim, &format!("{cfg}: deviation of {id}"))?));
+        }
+        let random = match &sim.random {
+            Some(r) => {
+                let params =
+                    match &r.parameters {
+                        Some(words) => {
+                            let mut out = Vec::new();
+                            for w in words {
+                                out.extend(param_set(&nominal, w).map_err(|e| {
+                                    anyhow!("{cfg}: simulate.random.parameters: {e}")
+                                })?);
+                            }
+                            out
+                        }
+                        None => params.clone(),
+                    };
+                Some(RandomDeviations {
+                    params,
+                    length_m: r
+                        .length
+                        .get(Dimension::Length, &format!("{cfg}: simulate.random.length"))?,
+                    angle_rad: r
+                        .angle
+                        .get(Dimension::Angle, &format!("{cfg}: simulate.random.angle"))?,
+                })
+            }
+            None => None,
+        };
+        SimulationSpec {
+            deviations,
+            random,
+            seed: sim.seed,
+            noise_seed: None,
+            batches: sim.batches,
+            poses_per_batch: sim.poses,
+            validation_poses: sim.validation_poses,
+        }
+    } else {
+        let f = file_cfg.ok_or_else(|| anyhow!("{cfg}: measurements.source: no source"))?;
+        let data =
+            read_measurement_file(&config_dir.join(&f.path), f, &chain, kind, &cfg.to_string())?;
+        let spec = SimulationSpec {
+            deviations: Vec::new(),
+            random: None,
+            seed: 0,
+            noise_seed: None,
+            batches: 1,
+            poses_per_batch: data.observations.len(),
+            validation_poses: 0,
+        };
+        file_data = Some(data);
+        spec
+    };
+    let n_markers = file_data.as_ref().map_or(1, |d| d.markers.len());
+    let estimate_frames = match m.frames {
+        Some(config::FramesMode::Estimate) => true,
+        Some(config::FramesMode::Known) => false,
+        None => file_data.is_some(),
+    };
+    let frame_guess = match &m.frame_guess {
+        Some(g) => {
+            let xyz = g.xyz.get(
+                Dimension::Length,
+                &format!("{cfg}: measurements.frame_guess.xyz"),
+            )?;
+            let rpy = g.rpy.get(
+                Dimension::Angle,
+                &format!("{cfg}: measurements.frame_guess.rpy"),
+            )?;
+            Some(Frames {
+                frame: robocal_model::XyzRpy { xyz, rpy }.to_isometry(),
+                markers: vec![Isometry3::identity(); n_markers],
             })
         }
         None => None,
-    };
-    let spec = SimulationSpec {
-        deviations,
-        random,
-        seed: sim.seed,
-        noise_seed: None,
-        batches: sim.batches,
-        poses_per_batch: sim.poses,
-        validation_poses: sim.validation_poses,
     };
 
     // Solver.
@@ -292,7 +501,7 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
             config::SelectConfig::Auto => Select::Auto,
             config::SelectConfig::Strict => Select::Strict,
         },
-        scheme: match sim.fit {
+        scheme: match sim.map_or(config::FitConfig::Cumulative, |s| s.fit) {
             config::FitConfig::Cumulative => Scheme::Cumulative,
             config::FitConfig::Newest => Scheme::Newest,
         },
@@ -334,18 +543,68 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
         }
     }
     if options.scheme == Scheme::Newest
-        && sim.batches > 1
-        && sim.poses * kind.equations() < params.len()
+        && spec.batches > 1
+        && spec.poses_per_batch * kind.equations() < params.len()
     {
         bail!(
             "{cfg}: fit: newest uses one batch of {} poses ({} equations) for {} parameters: use at least {} poses per batch",
-            sim.poses,
-            sim.poses * kind.equations(),
+            spec.poses_per_batch,
+            spec.poses_per_batch * kind.equations(),
             unknowns.len(),
             unknowns.len().div_ceil(kind.equations())
         );
     }
+    let row_set = |kinds: &[RowParam]| -> Vec<Unknown> {
+        unknowns
+            .iter()
+            .copied()
+            .filter(|u| matches!(u, Unknown::Model(Param::Row(_, r)) if kinds.contains(r)))
+            .collect()
+    };
+    let (candidates, selection) = match config.parameters.select_model {
+        config::SelectModelConfig::None => (vec![unknowns.clone()], ModelSelection::None),
+        config::SelectModelConfig::BicForward => (vec![unknowns.clone()], ModelSelection::Forward),
+        sel @ (config::SelectModelConfig::Bic | config::SelectModelConfig::Cv) => {
+            let mut sets = vec![
+                Vec::new(),
+                row_set(&[RowParam::Theta]),
+                row_set(&[RowParam::Theta, RowParam::D, RowParam::A, RowParam::Beta]),
+                unknowns.clone(),
+            ];
+            sets.dedup();
+            let how = if sel == config::SelectModelConfig::Bic {
+                ModelSelection::Bic
+            } else {
+                ModelSelection::Cv(5)
+            };
+            (sets, how)
+        }
+    };
+    let plan = Plan {
+        nominal: nominal.clone(),
+        setup: setup.clone(),
+        known_frames: (!estimate_frames).then(|| frames.clone()),
+        frame_guess,
+        markers: n_markers,
+        candidates,
+        selection,
+        options: options.clone(),
+    };
+    let validation = match &config.validation {
+        None => None,
+        Some(v) => Some(validation_plan(
+            v,
+            &config_dir,
+            &chain,
+            kind,
+            file_cfg,
+            &cfg.to_string(),
+        )?),
+    };
     Ok(Run {
+        plan,
+        file_data,
+        validation,
         config,
         config_dir,
         urdf_path,
@@ -443,12 +702,34 @@ pub struct TargetResult {
     pub residual_m: f64,
 }
 
+/// Held-out errors of the configured validation.
+pub struct ValidationResult {
+    /// `loo`, `kfold`, `holdout`, `file` or `simulated`.
+    pub kind: &'static str,
+    /// Marker position errors (m) before calibration (frames fitted on nominal geometry).
+    pub before_m: Vec<f64>,
+    /// Marker position errors (m) after calibration.
+    pub after_m: Vec<f64>,
+    /// Candidate chosen in each fold (cross-validation with model selection).
+    pub chosen: Vec<usize>,
+}
+
 /// What a run produced.
 pub struct Outcome {
-    /// The simulated campaign.
-    pub simulation: Simulation,
-    /// The calibration.
+    /// The data fitted, batch by batch.
+    pub batches: Vec<Vec<Observation>>,
+    /// The true robot (simulations).
+    pub truth: Option<KinematicModel>,
+    /// Noise-free validation poses of the true robot (simulations).
+    pub simulated_validation: Vec<Observation>,
+    /// The chosen fit with its model-selection scores.
+    pub fit: Fit,
+    /// The calibration (the fit's).
     pub calibration: Calibration,
+    /// Nominal geometry with the frames fitted (or known): the "before".
+    pub baseline: Estimate,
+    /// The configured validation, if any.
+    pub validation: Option<ValidationResult>,
     /// Compensation results.
     pub compensation: Vec<TargetResult>,
     /// Joints used for compensation.
@@ -459,19 +740,93 @@ pub struct Outcome {
     pub identify_s: f64,
 }
 
-/// Simulates, identifies, compensates and exports.
+fn identify_failure(cfg: &str, e: robocal_solver::IdentifyError) -> Failure {
+    match e {
+        robocal_solver::IdentifyError::TooFewEquations { .. }
+        | robocal_solver::IdentifyError::NoParameters => Failure::input(anyhow!("{cfg}: {e}")),
+        e => Failure::calibration(anyhow!("{cfg}: calibration failed: {e}")),
+    }
+}
+
+/// Measures (or reads), identifies, validates, compensates and exports.
 pub fn execute(run: &Run, cfg: &str) -> Result<Outcome, Failure> {
     let (targets, joints) = compensation_plan(run, cfg).input()?;
-    let simulation = simulate(&run.nominal, &run.frames, &run.setup, &run.spec);
+    let (batches, truth, simulated_validation) = match &run.file_data {
+        Some(data) => (vec![data.observations.clone()], None, Vec::new()),
+        None => {
+            let sim = simulate(&run.nominal, &run.frames, &run.setup, &run.spec);
+            (sim.batches, Some(sim.truth), sim.validation)
+        }
+    };
     let t0 = Instant::now();
-    let calibration =
-        identify(&run.problem(), &simulation.batches, &run.options).map_err(|e| match e {
-            robocal_solver::IdentifyError::TooFewEquations { .. }
-            | robocal_solver::IdentifyError::NoParameters => Failure::input(anyhow!("{cfg}: {e}")),
-            e => Failure::calibration(anyhow!("{cfg}: calibration failed: {e}")),
-        })?;
+    let fit = run
+        .plan
+        .fit(&batches)
+        .map_err(|e| identify_failure(cfg, e))?;
     let identify_s = t0.elapsed().as_secs_f64();
-    let marker = run.marker();
+    let calibration = fit.calibration.clone();
+    let all: Vec<Observation> = batches.iter().flatten().cloned().collect();
+    let baseline = if run.plan.known_frames.is_some() {
+        Estimate {
+            model: run.nominal.clone(),
+            frames: run.frames.clone(),
+        }
+    } else {
+        run.plan
+            .frames_only()
+            .fit(std::slice::from_ref(&all))
+            .map_err(|e| identify_failure(cfg, e))?
+            .calibration
+            .estimate
+    };
+    let validation = match &run.validation {
+        None if truth.is_some() => {
+            let after = &calibration.estimate;
+            // The true robot is measured through the true frames; with
+            // estimated frames the estimate's own frames are compared.
+            Some(ValidationResult {
+                kind: "simulated",
+                before_m: position_errors(&baseline.model, &baseline.frames, &simulated_validation),
+                after_m: position_errors(&after.model, &after.frames, &simulated_validation),
+                chosen: Vec::new(),
+            })
+        }
+        None => None,
+        Some(Validation::File(_, obs)) => {
+            let after = &calibration.estimate;
+            Some(ValidationResult {
+                kind: "file",
+                before_m: position_errors(&baseline.model, &baseline.frames, obs),
+                after_m: position_errors(&after.model, &after.frames, obs),
+                chosen: Vec::new(),
+            })
+        }
+        Some(v) => {
+            let folds = v.folds(all.len());
+            let CrossValidation {
+                before_m,
+                after_m,
+                chosen,
+            } = run
+                .plan
+                .cross_validate(&all, &folds)
+                .map_err(|e| identify_failure(cfg, e))?;
+            Some(ValidationResult {
+                kind: v.kind(),
+                before_m,
+                after_m,
+                chosen,
+            })
+        }
+    };
+    let marker = calibration
+        .estimate
+        .frames
+        .markers
+        .first()
+        .copied()
+        .unwrap_or_else(Isometry3::identity);
+    let judge = truth.clone().unwrap_or_else(|| calibration.model.clone());
     let mut compensation = Vec::new();
     for target in &targets {
         let c = compensate(
@@ -494,8 +849,8 @@ pub fn execute(run: &Run, cfg: &str) -> Result<Outcome, Failure> {
         compensation.push(TargetResult {
             target: *target,
             correction: c.correction(),
-            before: target_error(&simulation.truth, &marker, target, &c.q_nominal),
-            after: target_error(&simulation.truth, &marker, target, &c.q_corrected),
+            before: target_error(&judge, &marker, target, &c.q_nominal),
+            after: target_error(&judge, &marker, target, &c.q_corrected),
             residual_m: c.residual_m,
         });
     }
@@ -508,7 +863,12 @@ pub fn execute(run: &Run, cfg: &str) -> Result<Outcome, Failure> {
     )
     .map_err(|e| Failure::calibration(anyhow!("{}: {e}", run.urdf_path.display())))?;
     Ok(Outcome {
-        simulation,
+        batches,
+        truth,
+        simulated_validation,
+        fit,
+        baseline,
+        validation,
         calibration,
         compensation,
         compensation_joints: joints,
@@ -615,30 +975,16 @@ pub fn unidentified_details(run: &Run, cal: &Calibration) -> Vec<String> {
         .collect()
 }
 
-/// Fit and validation position errors (m): (fit before, fit after, validation before, validation after).
-pub fn error_sets(run: &Run, outcome: &Outcome) -> [Vec<f64>; 4] {
+/// Fit position errors (m): (before, after) on the fitted poses.
+pub fn error_sets(run: &Run, outcome: &Outcome) -> [Vec<f64>; 2] {
     let fitted: Vec<_> = match run.options.scheme {
-        Scheme::Cumulative => outcome
-            .simulation
-            .batches
-            .iter()
-            .flatten()
-            .cloned()
-            .collect(),
-        Scheme::Newest => outcome
-            .simulation
-            .batches
-            .last()
-            .cloned()
-            .unwrap_or_default(),
+        Scheme::Cumulative => outcome.batches.iter().flatten().cloned().collect(),
+        Scheme::Newest => outcome.batches.last().cloned().unwrap_or_default(),
     };
-    let v = &outcome.simulation.validation;
-    let after = &outcome.calibration.estimate;
+    let (b, a) = (&outcome.baseline, &outcome.calibration.estimate);
     [
-        position_errors(&run.nominal, &run.frames, &fitted),
-        position_errors(&after.model, &after.frames, &fitted),
-        position_errors(&run.nominal, &run.frames, v),
-        position_errors(&after.model, &after.frames, v),
+        position_errors(&b.model, &b.frames, &fitted),
+        position_errors(&a.model, &a.frames, &fitted),
     ]
 }
 

@@ -253,6 +253,11 @@ pub struct Calibration {
 }
 
 impl Calibration {
+    /// The unknowns (same as `params`).
+    pub fn calibration_unknowns(&self) -> Vec<Unknown> {
+        self.params.clone()
+    }
+
     /// The estimates (m, rad), in unknown order.
     pub fn estimate(&self) -> &[f64] {
         &self.estimate_values

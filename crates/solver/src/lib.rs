@@ -6,11 +6,14 @@
 //! and [`compensate`] inverse kinematics and joint-space compensation.
 //! faer, which does the dense linear algebra, stays private to this crate.
 
+pub mod calibrate;
 pub mod compensate;
+pub mod frames_start;
 pub mod identifiability;
 pub mod identify;
 mod linalg;
 pub mod measurement;
+pub mod measurement_file;
 pub mod problem;
 pub mod simulate;
 pub mod table;

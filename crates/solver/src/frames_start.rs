@@ -1,0 +1,147 @@
+//! Automatic starting values for the measurement frame and marker offsets,
+//! so a real campaign needs no hand-entered guesses.
+//!
+//! With the nominal model's tip poses T_i = (R_i, t_i) and marker offsets m_k
+//! (all 0 at first), alternate a few times:
+//! 1. the measurement frame W from a closed-form point-set registration
+//!    (Kabsch/Horn: SVD of the cross-covariance) of the predicted marker
+//!    points T_i·m_k onto the measured points p_ik;
+//! 2. each marker's offset from the linear least squares
+//!    (W_R·R_i)·m_k ≈ p_ik − W·t_i.
+//!
+//! For pose markers the marker rotation is the chordal mean of
+//! (W_R·R_i)ᵀ·R_meas,ik, projected onto SO(3). Gauss–Newton then refines
+//! everything jointly.
+
+use nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3,
+};
+use robocal_model::{tip_pose, KinematicModel, Workspace};
+
+use crate::linalg::least_squares;
+use crate::measurement::{Frames, Observation};
+
+/// The rigid transform T minimising Σ‖b_i − T·a_i‖² (needs 3 non-collinear points).
+pub fn register(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> Isometry3<f64> {
+    let n = a.len().min(b.len()).max(1) as f64;
+    let ca = a.iter().sum::<Vector3<f64>>() / n;
+    let cb = b.iter().sum::<Vector3<f64>>() / n;
+    let mut h = Matrix3::zeros();
+    for (p, q) in a.iter().zip(b) {
+        h += (p - ca) * (q - cb).transpose();
+    }
+    let rotation = project_to_rotation(&h.transpose());
+    let t = cb - rotation * ca;
+    Isometry3::from_parts(Translation3::from(t), rotation)
+}
+
+/// The rotation closest to `m` in the Frobenius norm (SVD, det = +1).
+fn project_to_rotation(m: &Matrix3<f64>) -> UnitQuaternion<f64> {
+    let svd = m.svd(true, true);
+    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+        return UnitQuaternion::identity();
+    };
+    let mut d = Matrix3::identity();
+    if (u * v_t).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(u * d * v_t))
+}
+
+/// Starting frames for `observations` under `model`, for `n_markers`
+/// markers; orientations are used when the readings have them.
+pub fn initial_frames(
+    model: &KinematicModel,
+    observations: &[Observation],
+    n_markers: usize,
+) -> Frames {
+    let mut ws = Workspace::new(model);
+    let tips: Vec<Isometry3<f64>> = observations
+        .iter()
+        .map(|o| tip_pose(model, &o.q, &mut ws))
+        .collect();
+    let mut frames = Frames {
+        frame: Isometry3::identity(),
+        markers: vec![Isometry3::identity(); n_markers],
+    };
+    for _ in 0..8 {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for (o, tip) in observations.iter().zip(&tips) {
+            for r in &o.readings {
+                a.push((tip * frames.markers[r.marker]).translation.vector);
+                b.push(r.position);
+            }
+        }
+        frames.frame = register(&a, &b);
+        for k in 0..n_markers {
+            let rows: Vec<(
+                &Observation,
+                &Isometry3<f64>,
+                &crate::measurement::MarkerReading,
+            )> = observations
+                .iter()
+                .zip(&tips)
+                .flat_map(|(o, t)| {
+                    o.readings
+                        .iter()
+                        .filter(|r| r.marker == k)
+                        .map(move |r| (o, t, r))
+                })
+                .collect();
+            if rows.is_empty() {
+                continue;
+            }
+            let mut m = DMatrix::zeros(3 * rows.len(), 3);
+            let mut y = DVector::zeros(3 * rows.len());
+            for (i, (_, tip, r)) in rows.iter().enumerate() {
+                let rot = (frames.frame.rotation * tip.rotation)
+                    .to_rotation_matrix()
+                    .into_inner();
+                m.view_mut((3 * i, 0), (3, 3)).copy_from(&rot);
+                let rhs = r.position
+                    - (frames.frame * nalgebra::Point3::from(tip.translation.vector)).coords;
+                y.rows_mut(3 * i, 3).copy_from(&rhs);
+            }
+            let (offset, _) = least_squares(&m, &y);
+            frames.markers[k].translation.vector = Vector3::new(offset[0], offset[1], offset[2]);
+            let mut sum = Matrix3::zeros();
+            let mut any = false;
+            for (_, tip, r) in &rows {
+                if let Some(measured) = &r.orientation {
+                    let predicted = frames.frame.rotation * tip.rotation;
+                    sum += (predicted.inverse() * measured)
+                        .to_rotation_matrix()
+                        .into_inner();
+                    any = true;
+                }
+            }
+            if any {
+                frames.markers[k].rotation = project_to_rotation(&sum);
+            }
+        }
+    }
+    frames
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn registration_recovers_a_known_transform() {
+        let t = Isometry3::from_parts(
+            Translation3::new(0.5, -1.0, 2.0),
+            UnitQuaternion::from_euler_angles(-1.57, 0.4, 2.9),
+        );
+        let a: Vec<Vector3<f64>> = (0..10)
+            .map(|i| Vector3::new((i as f64).sin(), (2.0 * i as f64).cos(), 0.1 * i as f64))
+            .collect();
+        let b: Vec<Vector3<f64>> = a
+            .iter()
+            .map(|p| (t * nalgebra::Point3::from(*p)).coords)
+            .collect();
+        let r = register(&a, &b);
+        assert!((r.translation.vector - t.translation.vector).norm() < 1e-12);
+        assert!(r.rotation.angle_to(&t.rotation) < 1e-12);
+    }
+}

@@ -1,0 +1,396 @@
+//! Measurement files: CSV, a header row, one configuration a row.
+//!
+//! Columns: one per moving joint, named by its URDF name; for each marker k
+//! (1, 2, ...), its position `x<k>,y<k>,z<k>` and optionally its orientation,
+//! either `phix<k>,phiy<k>,phiz<k>` (roll, pitch, yaw as in URDF:
+//! R = Rz(phiz)·Ry(phiy)·Rx(phix)) or `qw<k>,qx<k>,qy<k>,qz<k>`. A single
+//! marker may be written without the number (`x,y,z`, ...). This is the
+//! layout of the FIGAROH peer tool's files, which load unchanged.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+use crate::measurement::{MarkerReading, Observation};
+use crate::table::{parse_csv, TableError};
+
+/// How to read a measurement file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FileLayout {
+    /// Metres per length unit of the file (1 for m, 0.001 for mm).
+    pub length_unit_m: f64,
+    /// Radians per angle unit of the file (1 for rad, π/180 for deg).
+    pub angle_unit_rad: f64,
+    /// Marker numbers to use (as in the column names); `None`: all.
+    pub markers: Option<Vec<usize>>,
+    /// Ignore columns that are neither joints nor markers (else an error).
+    pub ignore_extra_columns: bool,
+    /// Read orientations (pose data); they must then be present.
+    pub orientation: bool,
+}
+
+/// A measurement file's contents.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeasurementFile {
+    /// One observation a data row; reading i refers to `markers[i]`.
+    pub observations: Vec<Observation>,
+    /// Marker numbers as in the file, in reading order.
+    pub markers: Vec<usize>,
+}
+
+/// What is wrong with a measurement file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MeasurementFileError {
+    /// The CSV itself is malformed.
+    #[error(transparent)]
+    Table(#[from] TableError),
+    /// A moving joint of the chain has no column.
+    #[error("no column for joint '{joint}' (the header has: {header})")]
+    MissingJoint {
+        /// The joint.
+        joint: String,
+        /// The header, comma separated.
+        header: String,
+    },
+    /// A column that is neither a joint nor a marker coordinate.
+    #[error("column '{column}' is neither a joint of the chain nor a marker coordinate; set ignore_extra_columns: true to skip it")]
+    ExtraColumn {
+        /// The column.
+        column: String,
+    },
+    /// No marker position columns.
+    #[error("no marker position columns (x<k>, y<k>, z<k> or x, y, z)")]
+    NoMarkers,
+    /// A marker asked for is not in the file.
+    #[error("marker {marker} is not in the file (it has markers {found})")]
+    UnknownMarker {
+        /// The marker number.
+        marker: usize,
+        /// The markers present.
+        found: String,
+    },
+    /// A marker lacks some of its columns.
+    #[error("marker {marker}: column '{missing}' is missing")]
+    IncompleteMarker {
+        /// The marker number.
+        marker: usize,
+        /// The missing column.
+        missing: String,
+    },
+    /// A marker has both orientation forms, or none when one is needed.
+    #[error("marker {marker}: {problem}")]
+    Orientation {
+        /// The marker number.
+        marker: usize,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A quaternion that is far from unit length.
+    #[error("line {line}: marker {marker}: quaternion of norm {norm:.4} is not a rotation")]
+    BadQuaternion {
+        /// File line.
+        line: usize,
+        /// The marker number.
+        marker: usize,
+        /// Its norm.
+        norm: f64,
+    },
+    /// Both `x` and `x1` (the unnumbered marker is marker 1).
+    #[error("columns '{a}' and '{b}' both name marker 1")]
+    AmbiguousMarker {
+        /// One column.
+        a: String,
+        /// The other.
+        b: String,
+    },
+}
+
+const FIELDS: [&str; 10] = [
+    "x", "y", "z", "phix", "phiy", "phiz", "qw", "qx", "qy", "qz",
+];
+
+/// Splits a header name into (field, marker number) if it is a marker coordinate.
+fn marker_column(name: &str) -> Option<(&'static str, usize)> {
+    // Longest field names first, so "phix1" is not read as field "x".
+    let mut fields = FIELDS;
+    fields.sort_by_key(|f| std::cmp::Reverse(f.len()));
+    for field in fields {
+        if let Some(rest) = name.strip_prefix(field) {
+            if rest.is_empty() {
+                return Some((field, 1));
+            }
+            if rest.chars().all(|c| c.is_ascii_digit()) {
+                return rest.parse().ok().filter(|&k| k > 0).map(|k| (field, k));
+            }
+        }
+    }
+    None
+}
+
+/// Reads a measurement file for a chain with joints `joints` (name, is prismatic).
+pub fn read(
+    text: &str,
+    joints: &[(&str, bool)],
+    layout: &FileLayout,
+) -> Result<MeasurementFile, MeasurementFileError> {
+    let table = parse_csv(text)?;
+    let header = &table.header;
+    let mut joint_cols = Vec::with_capacity(joints.len());
+    for (name, _) in joints {
+        let col = table
+            .column(name)
+            .ok_or_else(|| MeasurementFileError::MissingJoint {
+                joint: name.to_string(),
+                header: header.join(", "),
+            })?;
+        joint_cols.push(col);
+    }
+    // marker number -> field -> column
+    let mut markers: BTreeMap<usize, BTreeMap<&'static str, usize>> = BTreeMap::new();
+    for (c, name) in header.iter().enumerate() {
+        if joint_cols.contains(&c) {
+            continue;
+        }
+        match marker_column(name) {
+            Some((field, k)) => {
+                if let Some(&other) = markers.entry(k).or_default().get(field) {
+                    return Err(MeasurementFileError::AmbiguousMarker {
+                        a: header[other].clone(),
+                        b: name.clone(),
+                    });
+                }
+                markers.entry(k).or_default().insert(field, c);
+            }
+            None if layout.ignore_extra_columns => {}
+            None => {
+                return Err(MeasurementFileError::ExtraColumn {
+                    column: name.clone(),
+                })
+            }
+        }
+    }
+    if markers.is_empty() {
+        return Err(MeasurementFileError::NoMarkers);
+    }
+    let found: Vec<usize> = markers.keys().copied().collect();
+    let chosen = match &layout.markers {
+        Some(list) => {
+            for k in list {
+                if !markers.contains_key(k) {
+                    return Err(MeasurementFileError::UnknownMarker {
+                        marker: *k,
+                        found: found
+                            .iter()
+                            .map(|k| k.to_string())
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                    });
+                }
+            }
+            list.clone()
+        }
+        None => found,
+    };
+    // Column name as written for a marker field (for messages).
+    let written = |k: usize, field: &str| format!("{field}{k}");
+    struct MarkerCols {
+        xyz: [usize; 3],
+        rpy: Option<[usize; 3]>,
+        quat: Option<[usize; 4]>,
+    }
+    let mut cols = Vec::new();
+    for &k in &chosen {
+        let m = &markers[&k];
+        let get = |f: &str| m.get(f).copied();
+        let need = |f: &str| {
+            get(f).ok_or_else(|| MeasurementFileError::IncompleteMarker {
+                marker: k,
+                missing: written(k, f),
+            })
+        };
+        let xyz = [need("x")?, need("y")?, need("z")?];
+        let has_rpy = ["phix", "phiy", "phiz"].iter().any(|f| get(f).is_some());
+        let has_quat = ["qw", "qx", "qy", "qz"].iter().any(|f| get(f).is_some());
+        if has_rpy && has_quat {
+            return Err(MeasurementFileError::Orientation {
+                marker: k,
+                problem: "has both phix/phiy/phiz and qw/qx/qy/qz columns".into(),
+            });
+        }
+        let rpy = if has_rpy {
+            Some([need("phix")?, need("phiy")?, need("phiz")?])
+        } else {
+            None
+        };
+        let quat = if has_quat {
+            Some([need("qw")?, need("qx")?, need("qy")?, need("qz")?])
+        } else {
+            None
+        };
+        if layout.orientation && rpy.is_none() && quat.is_none() {
+            return Err(MeasurementFileError::Orientation {
+                marker: k,
+                problem:
+                    "pose measurements need orientation columns (phix/phiy/phiz or qw/qx/qy/qz)"
+                        .into(),
+            });
+        }
+        cols.push(MarkerCols { xyz, rpy, quat });
+    }
+    let mut observations = Vec::with_capacity(table.rows.len());
+    for (row, &line) in table.rows.iter().zip(&table.lines) {
+        let q = joint_cols
+            .iter()
+            .zip(joints)
+            .map(|(&c, (_, prismatic))| {
+                row[c]
+                    * if *prismatic {
+                        layout.length_unit_m
+                    } else {
+                        layout.angle_unit_rad
+                    }
+            })
+            .collect();
+        let mut readings = Vec::with_capacity(cols.len());
+        for (i, mc) in cols.iter().enumerate() {
+            let position =
+                Vector3::new(row[mc.xyz[0]], row[mc.xyz[1]], row[mc.xyz[2]]) * layout.length_unit_m;
+            let orientation = if !layout.orientation {
+                None
+            } else if let Some(r) = mc.rpy {
+                let a = layout.angle_unit_rad;
+                Some(UnitQuaternion::from_euler_angles(
+                    row[r[0]] * a,
+                    row[r[1]] * a,
+                    row[r[2]] * a,
+                ))
+            } else if let Some(qc) = mc.quat {
+                let q = Quaternion::new(row[qc[0]], row[qc[1]], row[qc[2]], row[qc[3]]);
+                let norm = q.norm();
+                if (norm - 1.0).abs() > 1e-3 {
+                    return Err(MeasurementFileError::BadQuaternion {
+                        line,
+                        marker: chosen[i],
+                        norm,
+                    });
+                }
+                Some(UnitQuaternion::from_quaternion(q))
+            } else {
+                None
+            };
+            readings.push(MarkerReading {
+                marker: i,
+                position,
+                orientation,
+            });
+        }
+        observations.push(Observation {
+            q,
+            readings,
+            line: Some(line),
+        });
+    }
+    Ok(MeasurementFile {
+        observations,
+        markers: chosen,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layout() -> FileLayout {
+        FileLayout {
+            length_unit_m: 1.0,
+            angle_unit_rad: 1.0,
+            markers: None,
+            ignore_extra_columns: false,
+            orientation: false,
+        }
+    }
+
+    #[test]
+    fn reads_numbered_and_plain_markers() {
+        let text = "x1,y1,z1,x2,y2,z2,j1,j2\n1,2,3,4,5,6,0.1,0.2\n";
+        let f = read(text, &[("j1", false), ("j2", true)], &layout()).unwrap();
+        assert_eq!(f.markers, [1, 2]);
+        assert_eq!(f.observations[0].q, [0.1, 0.2]);
+        assert_eq!(
+            f.observations[0].readings[1].position,
+            Vector3::new(4.0, 5.0, 6.0)
+        );
+        let mm = FileLayout {
+            length_unit_m: 1e-3,
+            angle_unit_rad: std::f64::consts::PI / 180.0,
+            ..layout()
+        };
+        let f = read(
+            "j1,j2,x,y,z\n90,500,1000,0,0\n",
+            &[("j1", false), ("j2", true)],
+            &mm,
+        )
+        .unwrap();
+        assert!((f.observations[0].q[0] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        assert!((f.observations[0].q[1] - 0.5).abs() < 1e-15);
+        assert!((f.observations[0].readings[0].position.x - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn orientation_forms_agree() {
+        let (r, p, y) = (0.3, -0.4, 1.2);
+        let q = UnitQuaternion::from_euler_angles(r, p, y);
+        let with = |header: &str, values: String| {
+            let l = FileLayout {
+                orientation: true,
+                ..layout()
+            };
+            read(&format!("j,{header}\n0,{values}\n"), &[("j", false)], &l)
+                .unwrap()
+                .observations[0]
+                .readings[0]
+                .orientation
+                .unwrap()
+        };
+        let a = with("x,y,z,phix,phiy,phiz", format!("0,0,0,{r},{p},{y}"));
+        let b = with(
+            "x,y,z,qw,qx,qy,qz",
+            format!("0,0,0,{},{},{},{}", q.w, q.i, q.j, q.k),
+        );
+        assert!(a.angle_to(&q) < 1e-12 && b.angle_to(&q) < 1e-12);
+    }
+
+    #[test]
+    fn errors_name_what_is_wrong() {
+        let j = [("j1", false)];
+        let e = |text: &str, l: &FileLayout| read(text, &j, l).unwrap_err().to_string();
+        assert!(e("x,y,z\n0,0,0\n", &layout()).contains("no column for joint 'j1'"));
+        assert!(e("j1,x,y,z,temp\n0,0,0,0,20\n", &layout()).contains("column 'temp'"));
+        assert!(read(
+            "j1,x,y,z,temp\n0,0,0,0,20\n",
+            &j,
+            &FileLayout {
+                ignore_extra_columns: true,
+                ..layout()
+            }
+        )
+        .is_ok());
+        assert!(e("j1,x1,y1\n0,0,0\n", &layout()).contains("'z1' is missing"));
+        assert!(e("j1,x,y,z,x1\n0,0,0,0,0\n", &layout()).contains("both name marker 1"));
+        assert!(e("j1,x,y,z\n0,0,nan,0\n", &layout()).contains("line 2"));
+        assert!(e("j1,x,y,z\n0,0,0\n", &layout()).contains("line 2"));
+        let pose = FileLayout {
+            orientation: true,
+            ..layout()
+        };
+        assert!(e("j1,x,y,z\n0,0,0,0\n", &pose).contains("orientation columns"));
+        assert!(e("j1,x,y,z,qw,qx,qy,qz\n0,0,0,0,2,0,0,0\n", &pose).contains("norm 2.0000"));
+        let two = FileLayout {
+            markers: Some(vec![3]),
+            ..layout()
+        };
+        assert!(e("j1,x1,y1,z1\n0,0,0,0\n", &two).contains("marker 3 is not in the file"));
+        assert!(e("j1\n0\n", &layout()).contains("no marker position columns"));
+    }
+}

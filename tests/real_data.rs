@@ -1,0 +1,124 @@
+//! Real motion-capture data (FIGAROH examples, tests/data/README.md) and
+//! unknown measurement frames.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use robocal_cli::run_cmd::{execute, prepare, stats};
+use robocal_model::{reference, FrameCoord};
+use robocal_solver::calibrate::{frame_unknowns, ModelSelection, Plan};
+use robocal_solver::simulate::{simulate, SimulationSpec};
+use robocal_solver::{Frames, IdentifyOptions, MeasurementKind, MeasurementSetup, Noise};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// (LOO RMS before, after), m.
+fn loo_of(config: &str) -> (f64, f64, f64) {
+    let run = prepare(&repo().join("configs").join(config)).unwrap();
+    let out = execute(&run, config).map_err(|f| f.error).unwrap();
+    let v = out.validation.as_ref().unwrap();
+    assert_eq!(v.kind, "loo");
+    assert_eq!(
+        v.before_m.len(),
+        out.batches[0]
+            .iter()
+            .map(|o| o.readings.len())
+            .sum::<usize>()
+    );
+    (
+        stats(&v.before_m).0,
+        stats(&v.after_m).0,
+        out.calibration.sigma_hat,
+    )
+}
+
+/// Reference (a Python peer tool on the same files, leave-one-out marker
+/// position RMS): UR10 4.02 mm frames only / 4.27 mm full calibration;
+/// TIAGo marker 1: 4.56 mm frames only / 4.19 mm full.
+#[test]
+fn ur10_leave_one_out_beats_the_peer_and_frames_only() {
+    let (before, after, _) = loo_of("ur10-mocap.yaml");
+    // Our frames-only figure agrees with the peer's (same data, same model).
+    assert!((before - 4.02e-3).abs() < 0.05e-3, "frames only {before}");
+    assert!(
+        after < 4.02e-3 && after < before,
+        "after {after}, before {before}"
+    );
+}
+
+#[test]
+fn tiago_leave_one_out_beats_the_peer_and_frames_only() {
+    let (before, after, _) = loo_of("tiago-mocap.yaml");
+    assert!((before - 4.56e-3).abs() < 0.05e-3, "frames only {before}");
+    assert!(
+        after < 4.19e-3 && after < before,
+        "after {after}, before {before}"
+    );
+    let (before3, after3, _) = loo_of("tiago-mocap-3markers.yaml");
+    assert!(after3 < before3, "3 markers: {after3} vs {before3}");
+}
+
+/// A measurement frame anywhere (here pitched 90°, where rpy would lock)
+/// and an unknown marker: recovered from the automatic start.
+#[test]
+fn unknown_frames_are_recovered_from_the_automatic_start() {
+    let nominal = reference::puma560();
+    let truth = Frames {
+        frame: Isometry3::from_parts(
+            Translation3::new(1.7, -0.4, 0.9),
+            UnitQuaternion::from_euler_angles(0.3, std::f64::consts::FRAC_PI_2, -2.0),
+        ),
+        markers: vec![Isometry3::translation(0.06, -0.03, 0.12)],
+    };
+    let setup = MeasurementSetup {
+        kind: MeasurementKind::Position,
+        noise: Noise {
+            position_m: 1e-5,
+            orientation_rad: 1.0,
+        },
+    };
+    let spec = SimulationSpec {
+        deviations: Vec::new(),
+        random: None,
+        seed: 21,
+        noise_seed: None,
+        batches: 1,
+        poses_per_batch: 30,
+        validation_poses: 0,
+    };
+    let sim = simulate(&nominal, &truth, &setup, &spec);
+    let plan = Plan {
+        nominal: nominal.clone(),
+        setup,
+        known_frames: None,
+        frame_guess: None,
+        markers: 1,
+        candidates: vec![Vec::new()],
+        selection: ModelSelection::None,
+        options: IdentifyOptions::default(),
+    };
+    assert_eq!(
+        plan.unknowns(0),
+        frame_unknowns(1, MeasurementKind::Position)
+    );
+    assert!(plan
+        .unknowns(0)
+        .contains(&robocal_solver::Unknown::Frame(FrameCoord::Ry)));
+    let fit = plan.fit(&sim.batches).unwrap();
+    let est = &fit.calibration.estimate.frames;
+    let dp = (est.frame.translation.vector - truth.frame.translation.vector).norm();
+    let dr = est.frame.rotation.angle_to(&truth.frame.rotation);
+    let dm = (est.markers[0].translation.vector - truth.markers[0].translation.vector).norm();
+    assert!(
+        dp < 0.05e-3 && dr < 0.05e-3 && dm < 0.05e-3,
+        "{dp:e} m, {dr:e} rad, marker {dm:e} m"
+    );
+    assert!((0.8..1.25).contains(&fit.calibration.sigma_hat));
+    // The automatic start alone is already close (millimetres at most).
+    let dm0 = (fit.start.markers[0].translation.vector - Vector3::new(0.06, -0.03, 0.12)).norm();
+    assert!(dm0 < 2e-3, "start marker {dm0}");
+}
