@@ -339,3 +339,45 @@ fn pose_data_and_pose_target_compensate_orientation() {
     assert!(c.before.0 > 1e-3 && c.before.1 > 1e-4, "{:?}", c.before);
     assert!(c.after.0 < 0.05e-3 && c.after.1 < 0.05e-3, "{:?}", c.after);
 }
+
+/// 5 % gross outliers (5 mm): with a Huber loss the validation RMS stays
+/// within 1.2× of the same campaign without outliers, and the outliers are
+/// the poses it down-weights.
+#[test]
+fn huber_loss_resists_gross_outliers() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = |outliers: &str, robust: &str| {
+        format!(
+            "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a]}}\nmeasurements:\n  type: position\n  point: 50 0 100 mm\n  noise: {{position: 0.01 mm}}\n  source:\n    simulate: {{seed: 4, poses: 80, random: {{length: 1 mm, angle: 1 mrad}}{outliers}}}\n{robust}",
+            repo().join("robots/puma560.urdf").display()
+        )
+    };
+    let run_text = |name: &str, t: String| {
+        let path = write_config(dir.path(), name, &t);
+        let run = prepare(&path).unwrap();
+        let out = execute(&run, name).map_err(|f| f.error).unwrap();
+        (run, out)
+    };
+    let val = |out: &Outcome| stats(&out.validation.as_ref().unwrap().after_m).0;
+    let (_, clean) = run_text("clean.yaml", text("", ""));
+    let outliers = ", outliers: {fraction: 0.05, size: 5 mm}";
+    let (_, plain) = run_text("plain.yaml", text(outliers, ""));
+    let (_, robust) = run_text(
+        "robust.yaml",
+        text(outliers, "solver: {robust: {loss: huber, scale: 3}}"),
+    );
+    let (c, p, r) = (val(&clean), val(&plain), val(&robust));
+    eprintln!("validation RMS: clean {c:e} m, outliers plain {p:e} m, outliers huber {r:e} m");
+    assert!(
+        p > 2.0 * c,
+        "the outliers do hurt plain least squares: {p} vs {c}"
+    );
+    assert!(r < 1.2 * c, "robust {r} vs clean {c}");
+    let down = robust
+        .calibration
+        .weights
+        .iter()
+        .filter(|&&w| w < 0.5)
+        .count();
+    assert!((2..=8).contains(&down), "{down} poses down-weighted");
+}

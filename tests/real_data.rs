@@ -89,6 +89,7 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
         batches: 1,
         poses_per_batch: 30,
         validation_poses: 0,
+        outliers: None,
     };
     let sim = simulate(&nominal, &truth, &setup, &spec);
     let plan = Plan {

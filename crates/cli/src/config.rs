@@ -236,6 +236,39 @@ pub struct SimulateConfig {
     /// Fresh noise-free validation poses on the true robot.
     #[serde(default = "hundred")]
     pub validation_poses: usize,
+    /// Gross outliers to add.
+    #[serde(default)]
+    pub outliers: Option<OutliersConfig>,
+}
+
+/// `simulate.outliers:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutliersConfig {
+    /// Fraction of poses that are outliers.
+    pub fraction: f64,
+    /// Size of the gross error.
+    pub size: Quantity,
+}
+
+/// `solver.robust:`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobustConfig {
+    /// `huber` or `cauchy`.
+    pub loss: LossConfig,
+    /// A number: multiple of the median pose's RMS residual; a length: absolute.
+    pub scale: Quantity,
+}
+
+/// Robust loss.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum LossConfig {
+    /// Huber.
+    Huber,
+    /// Cauchy.
+    Cauchy,
 }
 
 fn one() -> usize {
@@ -320,6 +353,9 @@ pub struct SolverConfig {
     /// and mrad (default 0.01).
     #[serde(default)]
     pub paper_tolerance: Option<f64>,
+    /// Robust loss (iteratively reweighted least squares).
+    #[serde(default)]
+    pub robust: Option<RobustConfig>,
 }
 
 /// `compensation:`

@@ -25,6 +25,91 @@ fn frame_json(t: &nalgebra::Isometry3<f64>) -> Value {
     json!({"xyz": f.xyz, "rpy": f.rpy})
 }
 
+/// Pairs of identifiable unknowns whose estimates correlate with |ρ| > 0.95.
+pub fn strong_correlations(run: &Run, outcome: &Outcome) -> Vec<(String, String, f64)> {
+    let cal = &outcome.calibration;
+    let ids = &cal.identifiability.identifiable;
+    let c = &cal.covariance;
+    let mut out = Vec::new();
+    for a in 0..ids.len() {
+        for b in a + 1..ids.len() {
+            let rho = c[(a, b)] / (c[(a, a)] * c[(b, b)]).sqrt();
+            if rho.abs() > 0.95 {
+                out.push((
+                    cal.params[ids[a]].id(&run.nominal),
+                    cal.params[ids[b]].id(&run.nominal),
+                    rho,
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// The held-out marker position RMS (m) the covariance predicts: per reading,
+/// 3·σ̂_p² (a new measurement's noise, σ̂_p the noise estimated from the
+/// residuals) plus trace(J Σ Jᵀ) (the estimate's uncertainty propagated to
+/// the predicted position), averaged over the validation readings (the
+/// fitted ones for cross-validation).
+pub fn predicted_validation_rms(run: &Run, outcome: &Outcome) -> f64 {
+    let cal = &outcome.calibration;
+    let ids = &cal.identifiability.identifiable;
+    let unknowns: Vec<robocal_solver::Unknown> = ids.iter().map(|&j| cal.params[j]).collect();
+    let data: Vec<robocal_solver::Observation> =
+        match (&run.validation, outcome.simulated_validation.is_empty()) {
+            (Some(crate::run_cmd::Validation::File(_, obs)), _) => obs.clone(),
+            (None, false) => outcome.simulated_validation.clone(),
+            _ => outcome.batches.iter().flatten().cloned().collect(),
+        };
+    let setup = robocal_solver::MeasurementSetup {
+        kind: robocal_solver::MeasurementKind::Position,
+        noise: robocal_solver::Noise {
+            position_m: 1.0,
+            orientation_rad: 1.0,
+        },
+    };
+    let lin = robocal_solver::problem::linearize(&cal.estimate, &setup, &data, &unknowns, None);
+    let j = &lin.jacobian;
+    let readings = j.nrows() / 3;
+    if readings == 0 {
+        return 0.0;
+    }
+    let propagated = (j * &cal.covariance * j.transpose()).trace() / readings as f64;
+    let noise = cal.sigma_hat * run.setup.noise.position_m;
+    let new_noise = if outcome.simulated_validation.is_empty() || run.validation.is_some() {
+        3.0 * noise * noise
+    } else {
+        0.0
+    };
+    (new_noise + propagated).sqrt()
+}
+
+/// Overfitting: the calibrated validation error exceeds the frames-only
+/// (before) one, or 1.5 × the RMS the covariance predicts. Returns the reasons.
+pub fn overfitting(run: &Run, outcome: &Outcome) -> Vec<String> {
+    let Some(v) = &outcome.validation else {
+        return Vec::new();
+    };
+    let (before, after) = (stats(&v.before_m).0, stats(&v.after_m).0);
+    let predicted = predicted_validation_rms(run, outcome);
+    let mut out = Vec::new();
+    if after > before {
+        out.push(format!(
+            "validation RMS {:.4} mm after calibration is worse than {:.4} mm before",
+            after * 1e3,
+            before * 1e3
+        ));
+    }
+    if after > 1.5 * predicted {
+        out.push(format!(
+            "validation RMS {:.4} mm exceeds 1.5 × the {:.4} mm the covariance predicts",
+            after * 1e3,
+            predicted * 1e3
+        ));
+    }
+    out
+}
+
 /// report.json, SI units throughout.
 pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Value {
     let cal = &outcome.calibration;
@@ -94,6 +179,14 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
         "position_m": cal.sigma_hat * run.setup.noise.position_m,
         "orientation_rad": (run.setup.kind == MeasurementKind::Pose).then_some(cal.sigma_hat * run.setup.noise.orientation_rad),
     });
+    let fitted: Vec<&robocal_solver::Observation> = outcome.batches.iter().flatten().collect();
+    let down_weighted: Vec<Value> = cal
+        .weights
+        .iter()
+        .enumerate()
+        .filter(|(_, &w)| w < 0.99)
+        .map(|(i, &w)| json!({"pose": i, "line": fitted.get(i).and_then(|o| o.line), "weight": w}))
+        .collect();
     let selection = json!({
         "method": format!("{:?}", run.plan.selection),
         "chosen": outcome.fit.chosen,
@@ -161,6 +254,13 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
         "frames": frames,
         "noise_estimate": noise_estimate,
         "model_selection": selection,
+        "uncertainty": {
+            "noise_position_m": cal.sigma_hat * run.setup.noise.position_m,
+            "correlations_above_0_95": strong_correlations(run, outcome).iter().map(|(a, b, r)| json!({"a": a, "b": b, "rho": r})).collect::<Vec<_>>(),
+            "predicted_validation_rms_m": predicted_validation_rms(run, outcome),
+        },
+        "overfitting": overfitting(run, outcome),
+        "robust": {"loss": run.options.robust.map(|r| format!("{:?}", r.loss)), "down_weighted": down_weighted},
         "compensation_joints": outcome.compensation_joints.iter().map(|&i| names[i]).collect::<Vec<_>>(),
         "compensation": compensation,
         "termination": cal.termination.as_str(),
@@ -345,6 +445,16 @@ pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
             mm(vbm),
             mm(vam)
         );
+    }
+    for (a, b, r) in strong_correlations(run, outcome) {
+        s += &format!("correlated: {a} and {b}, ρ = {r:.3}\n");
+    }
+    s += &format!(
+        "validation RMS the covariance predicts: {} mm\n",
+        mm(predicted_validation_rms(run, outcome))
+    );
+    for reason in overfitting(run, outcome) {
+        s += &format!("warning: overfitting? {reason}\n");
     }
     s += &format!(
         "noise estimated from the residuals: {} mm per coordinate{}\n",

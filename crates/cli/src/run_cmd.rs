@@ -16,8 +16,8 @@ use robocal_solver::measurement_file::{self, FileLayout, MeasurementFile};
 use robocal_solver::simulate::{simulate, RandomDeviations, SimulationSpec};
 use robocal_solver::Observation;
 use robocal_solver::{
-    Calibration, Estimate, ExpectedSize, Frames, IdentifyOptions, MeasurementKind,
-    MeasurementSetup, Method, Noise, Problem, Scheme, Select, Status, Unknown,
+    Calibration, Estimate, ExpectedSize, Frames, IdentifyOptions, Loss, MeasurementKind,
+    MeasurementSetup, Method, Noise, Problem, Robust, RobustScale, Scheme, Select, Status, Unknown,
 };
 
 use crate::config::{self, Config, KindConfig};
@@ -449,6 +449,22 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
             batches: sim.batches,
             poses_per_batch: sim.poses,
             validation_poses: sim.validation_poses,
+            outliers: match &sim.outliers {
+                Some(o) => {
+                    if !(0.0..=1.0).contains(&o.fraction) {
+                        bail!(
+                            "{cfg}: simulate.outliers.fraction must be between 0 and 1, got {}",
+                            o.fraction
+                        );
+                    }
+                    Some((
+                        o.fraction,
+                        o.size
+                            .get(Dimension::Length, &format!("{cfg}: simulate.outliers.size"))?,
+                    ))
+                }
+                None => None,
+            },
         }
     } else {
         let f = file_cfg.ok_or_else(|| anyhow!("{cfg}: measurements.source: no source"))?;
@@ -462,6 +478,7 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
             batches: 1,
             poses_per_batch: data.observations.len(),
             validation_poses: 0,
+            outliers: None,
         };
         file_data = Some(data);
         spec
@@ -507,6 +524,32 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
         },
         ..IdentifyOptions::default()
     };
+    if let Some(r) = &s.robust {
+        let scale = match r.scale.dimension {
+            None => {
+                if r.scale.si.is_nan() || r.scale.si <= 0.0 {
+                    bail!("{cfg}: solver.robust.scale must be positive");
+                }
+                RobustScale::Median(r.scale.si)
+            }
+            Some(_) => {
+                let l = r
+                    .scale
+                    .get(Dimension::Length, &format!("{cfg}: solver.robust.scale"))?;
+                if l <= 0.0 {
+                    bail!("{cfg}: solver.robust.scale must be positive");
+                }
+                RobustScale::Sigma(l / position_m)
+            }
+        };
+        options.robust = Some(Robust {
+            loss: match r.loss {
+                config::LossConfig::Huber => Loss::Huber,
+                config::LossConfig::Cauchy => Loss::Cauchy,
+            },
+            scale,
+        });
+    }
     if let Some(v) = s.max_iterations {
         if v == 0 {
             bail!("{cfg}: solver.max_iterations must be at least 1");

@@ -41,6 +41,7 @@ fn paper(c: &mut Criterion) {
         batches: 4,
         poses_per_batch: 10,
         validation_poses: 100,
+        outliers: None,
     };
     let frames = Frames::single_point(Vector3::zeros());
     let sim = simulate(&nominal, &frames, &setup, &spec);

@@ -49,6 +49,9 @@ pub struct SimulationSpec {
     pub poses_per_batch: usize,
     /// Noise-free validation poses on the true robot.
     pub validation_poses: usize,
+    /// Gross outliers: (fraction of poses, size in m) added to every marker of
+    /// those poses in a random direction.
+    pub outliers: Option<(f64, f64)>,
 }
 
 /// A simulated campaign.
@@ -154,12 +157,26 @@ pub fn simulate(
         }
     }
     let mut ws = Workspace::new(&truth);
+    let mut outlier_rng = ChaCha8Rng::seed_from_u64(spec.seed ^ 0x0B5E_55ED_0B5E_55ED);
     let batches = (0..spec.batches)
         .map(|_| {
             (0..spec.poses_per_batch)
                 .map(|_| {
                     let q = random_configuration(nominal, &mut config_rng);
-                    measure(&truth, frames, setup, q, &mut ws, Some(&mut noise_rng))
+                    let mut o = measure(&truth, frames, setup, q, &mut ws, Some(&mut noise_rng));
+                    if let Some((fraction, size)) = spec.outliers {
+                        if outlier_rng.random::<f64>() < fraction {
+                            let v = Vector3::new(
+                                gaussian(&mut outlier_rng),
+                                gaussian(&mut outlier_rng),
+                                gaussian(&mut outlier_rng),
+                            );
+                            for r in &mut o.readings {
+                                r.position += v.normalize() * size;
+                            }
+                        }
+                    }
+                    o
                 })
                 .collect()
         })
