@@ -239,6 +239,12 @@ pub struct SimulateConfig {
     /// Gross outliers to add.
     #[serde(default)]
     pub outliers: Option<OutliersConfig>,
+    /// True pose of the base link in the measurement frame (default identity).
+    #[serde(default)]
+    pub frame: Option<PoseConfig>,
+    /// True marker positions on the tip link (default: `measurements.point`).
+    #[serde(default)]
+    pub markers: Option<Vec<Vector3Q>>,
 }
 
 /// `simulate.outliers:`

@@ -389,7 +389,7 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
             orientation_rad,
         },
     };
-    let frames = Frames::single_point(Vector3::new(point[0], point[1], point[2]));
+    let mut frames = Frames::single_point(Vector3::new(point[0], point[1], point[2]));
 
     // Source: a simulation or a measurement file.
     let (sim, file_cfg) = match (&m.source.simulate, &m.source.file) {
@@ -399,6 +399,27 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
     };
     let mut file_data = None;
     let spec = if let Some(sim) = sim {
+        if let Some(f) = &sim.frame {
+            let xyz = f
+                .xyz
+                .get(Dimension::Length, &format!("{cfg}: simulate.frame.xyz"))?;
+            let rpy = f
+                .rpy
+                .get(Dimension::Angle, &format!("{cfg}: simulate.frame.rpy"))?;
+            frames.frame = robocal_model::XyzRpy { xyz, rpy }.to_isometry();
+        }
+        if let Some(list) = &sim.markers {
+            if list.is_empty() {
+                bail!("{cfg}: simulate.markers: give at least one marker");
+            }
+            frames.markers = list
+                .iter()
+                .map(|v| {
+                    let p = v.get(Dimension::Length, &format!("{cfg}: simulate.markers"))?;
+                    Ok(Isometry3::translation(p[0], p[1], p[2]))
+                })
+                .collect::<anyhow::Result<_>>()?;
+        }
         if sim.poses == 0 || sim.batches == 0 {
             bail!("{cfg}: measurements.source.simulate: poses and batches must be at least 1 (got {} poses, {} batches)", sim.poses, sim.batches);
         }
@@ -483,7 +504,9 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
         file_data = Some(data);
         spec
     };
-    let n_markers = file_data.as_ref().map_or(1, |d| d.markers.len());
+    let n_markers = file_data
+        .as_ref()
+        .map_or(frames.markers.len(), |d| d.markers.len());
     let estimate_frames = match m.frames {
         Some(config::FramesMode::Estimate) => true,
         Some(config::FramesMode::Known) => false,

@@ -7,7 +7,9 @@
 //! left-multiplies the rotation by exp(δr), about the measurement frame's
 //! axes (frame) or the tip link's axes (marker), so no Euler-angle
 //! singularity exists; the frame's translation adds in the measurement
-//! frame, a marker's in the tip link frame. Their ids: `frame.x|y|z|rx|ry|rz`,
+//! frame, a marker's in the tip link frame. Rotations turn about the frame's
+//! (or marker's) own origin, so translation and rotation are independent
+//! coordinates: freezing one never lets a step of the other move it. Their ids: `frame.x|y|z|rx|ry|rz`,
 //! `marker<k>.x|y|z|rx|ry|rz` (k from 1).
 //!
 //! For marker reading k with predicted pose (p_k, R_k) in the measurement
@@ -91,8 +93,11 @@ impl Estimate {
                 }
             }
         }
+        // Translation and rotation are separate coordinates: the rotation turns
+        // about the frame's own origin, so it never moves the translation.
         let f = &mut out.frames.frame;
-        *f = Isometry3::from_parts(frame_t.into(), UnitQuaternion::from_scaled_axis(frame_r)) * *f;
+        f.translation.vector += frame_t;
+        f.rotation = UnitQuaternion::from_scaled_axis(frame_r) * f.rotation;
         for (k, m) in out.frames.markers.iter_mut().enumerate() {
             m.translation.vector += marker_t[k];
             m.rotation = UnitQuaternion::from_scaled_axis(marker_r[k]) * m.rotation;
@@ -260,6 +265,7 @@ pub fn linearize(
     let mut e = DVector::zeros(m);
     let mut jac = DMatrix::zeros(m, unknowns.len());
     let w_rot = frames.frame.rotation;
+    let frame_origin = frames.frame.translation.vector;
     let (sp, sr) = (
         1.0 / setup.noise.position_m,
         1.0 / setup.noise.orientation_rad,
@@ -296,7 +302,7 @@ pub fn linearize(
                     Unknown::Frame(fc) => {
                         let e_k = axis(fc);
                         if fc.is_angle() {
-                            (e_k.cross(&p_meas), e_k)
+                            (e_k.cross(&(p_meas - frame_origin)), e_k)
                         } else {
                             (e_k, Vector3::zeros())
                         }
