@@ -123,3 +123,99 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
     let dm0 = (fit.start.markers[0].translation.vector - Vector3::new(0.06, -0.03, 0.12)).norm();
     assert!(dm0 < 2e-3, "start marker {dm0}");
 }
+
+/// `robocal simulate` writes a campaign that replays as a file-based run:
+/// the calibrated predictions match the true robot seen through the true
+/// frames (read back from FILE.truth.json) to the noise-limited level.
+#[test]
+fn simulated_campaign_replays_from_its_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("campaign.csv");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_robocal"))
+        .args([
+            "simulate",
+            repo().join("configs/panda-sim.yaml").to_str().unwrap(),
+            "--out",
+            csv.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let truth: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("campaign.truth.json")).unwrap(),
+    )
+    .unwrap();
+    let config = dir.path().join("replay.yaml");
+    std::fs::write(
+        &config,
+        format!(
+            "robot: {{urdf: {}}}\nparameters: {{identify: [all]}}\nmeasurements:\n  type: position\n  noise: {{position: 0.02 mm}}\n  source: {{file: {{path: {}}}}}\n",
+            repo().join("robots/panda.urdf").display(),
+            csv.display()
+        ),
+    )
+    .unwrap();
+    let run = prepare(&config).unwrap();
+    assert!(
+        run.plan.known_frames.is_none(),
+        "files estimate the frames by default"
+    );
+    let result = execute(&run, "replay.yaml").map_err(|f| f.error).unwrap();
+    assert!(
+        (0.8..1.25).contains(&result.calibration.sigma_hat),
+        "σ̂ {}",
+        result.calibration.sigma_hat
+    );
+    // The true robot and frames from the truth file.
+    let mut model = run.nominal.clone();
+    for (id, v) in truth["parameters"].as_object().unwrap() {
+        model.set(model.param_by_id(id).unwrap(), v.as_f64().unwrap());
+    }
+    let f = &truth["base_in_measurement_frame"];
+    let get3 = |v: &serde_json::Value| {
+        [
+            v[0].as_f64().unwrap(),
+            v[1].as_f64().unwrap(),
+            v[2].as_f64().unwrap(),
+        ]
+    };
+    let m = get3(&truth["markers_in_tip"][0]);
+    let true_frames = Frames {
+        frame: robocal_model::XyzRpy {
+            xyz: get3(&f["xyz"]),
+            rpy: get3(&f["rpy"]),
+        }
+        .to_isometry(),
+        markers: vec![Isometry3::translation(m[0], m[1], m[2])],
+    };
+    let est = &result.calibration.estimate;
+    let mut ws = robocal_model::Workspace::new(&model);
+    let mut worst: f64 = 0.0;
+    for k in 0..50 {
+        let q: Vec<f64> = run
+            .nominal
+            .rows
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let (lo, hi) = (r.lower.unwrap(), r.upper.unwrap());
+                lo + (hi - lo) * (0.5 + 0.45 * ((k * 7 + i * 3) as f64).sin())
+            })
+            .collect();
+        let a = robocal_solver::measurement::predict(&model, &true_frames, 0, &q, &mut ws)
+            .translation
+            .vector;
+        let b = robocal_solver::measurement::predict(&est.model, &est.frames, 0, &q, &mut ws)
+            .translation
+            .vector;
+        worst = worst.max((a - b).norm());
+    }
+    assert!(
+        worst < 0.1e-3,
+        "replayed calibration off the truth by {worst} m"
+    );
+}

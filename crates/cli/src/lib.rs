@@ -13,6 +13,7 @@ pub mod files;
 pub mod fk_cmd;
 pub mod report;
 pub mod run_cmd;
+pub mod sim_cmd;
 pub mod units;
 
 use std::path::PathBuf;
@@ -33,6 +34,8 @@ pub struct Cli {
 enum Command {
     /// Calibrate as a configuration file says; write report.json and a calibrated URDF.
     Run(run_cmd::RunArgs),
+    /// Write a simulated campaign as a measurement file (and its truth as JSON).
+    Simulate(sim_cmd::SimulateArgs),
     /// Print the DH/Hayati table of a URDF chain (mm and deg; --json: SI units).
     Dh(dh_cmd::DhArgs),
     /// Forward kinematics of joint configurations read from a CSV file.
@@ -98,6 +101,7 @@ pub fn main_entry() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Run(args) => run_cmd::run(args),
+        Command::Simulate(args) => sim_cmd::run(args),
         Command::Dh(args) => dh_cmd::run(args).input(),
         Command::Fk(args) => fk_cmd::run(args).input(),
     };
