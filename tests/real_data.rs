@@ -219,3 +219,47 @@ fn simulated_campaign_replays_from_its_file() {
         "replayed calibration off the truth by {worst} m"
     );
 }
+
+/// k-fold, hold-out and file validation of a file-based run.
+#[test]
+fn every_validation_kind_runs_on_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = repo().join("tests/data/mocap/tiago_measurements.csv");
+    let text = std::fs::read_to_string(&data).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    // The last 8 poses as a separate validation file.
+    let (head, tail) = lines.split_at(lines.len() - 8);
+    std::fs::write(dir.path().join("fit.csv"), head.join("\n") + "\n").unwrap();
+    std::fs::write(
+        dir.path().join("check.csv"),
+        format!("{}\n{}\n", lines[0], tail.join("\n")),
+    )
+    .unwrap();
+    for (validation, kind, poses) in [
+        ("{kfold: 4, seed: 1}", "kfold", 26),
+        ("{holdout: 0.25, seed: 2}", "holdout", 7),
+        ("{file: check.csv}", "file", 8),
+    ] {
+        let cfg = dir.path().join(format!("{kind}.yaml"));
+        std::fs::write(
+            &cfg,
+            format!(
+                "robot: {{urdf: {}, base: base_footprint, tip: wrist_ft_tool_link}}\nparameters: {{identify: [joints.theta]}}\nmeasurements:\n  type: position\n  noise: {{position: 2 mm}}\n  source: {{file: {{path: fit.csv, markers: [1]}}}}\nvalidation: {validation}\n",
+                repo().join("tests/data/mocap/tiago_hey5.urdf").display()
+            ),
+        )
+        .unwrap();
+        let run = prepare(&cfg).unwrap();
+        let out = execute(&run, kind).map_err(|f| f.error).unwrap();
+        let v = out.validation.as_ref().unwrap();
+        assert_eq!(v.kind, kind);
+        assert_eq!(v.before_m.len(), poses, "{kind}");
+        assert_eq!(v.after_m.len(), poses, "{kind}");
+        // Millimetre motion capture: held-out errors of a few millimetres.
+        let (b, a) = (stats(&v.before_m).0, stats(&v.after_m).0);
+        assert!(
+            (1e-3..10e-3).contains(&b) && (1e-3..10e-3).contains(&a),
+            "{kind}: {b} {a}"
+        );
+    }
+}

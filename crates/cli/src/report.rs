@@ -110,6 +110,19 @@ pub fn overfitting(run: &Run, outcome: &Outcome) -> Vec<String> {
     out
 }
 
+/// Orientation RMS (rad) of the fitted readings before and after, for pose data.
+pub fn orientation_rms(run: &Run, outcome: &Outcome) -> Option<(f64, f64)> {
+    if run.setup.kind != MeasurementKind::Pose {
+        return None;
+    }
+    let data: Vec<robocal_solver::Observation> =
+        outcome.batches.iter().flatten().cloned().collect();
+    let (b, a) = (&outcome.baseline, &outcome.calibration.estimate);
+    let before = robocal_solver::measurement::orientation_errors(&b.model, &b.frames, &data);
+    let after = robocal_solver::measurement::orientation_errors(&a.model, &a.frames, &data);
+    Some((stats(&before).0, stats(&after).0))
+}
+
 /// report.json, SI units throughout.
 pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Value {
     let cal = &outcome.calibration;
@@ -159,6 +172,7 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
         })
         .collect();
     let [fit_before, fit_after] = error_sets(run, outcome);
+    let orientation = orientation_rms(run, outcome);
     let (fb, fbm) = stats(&fit_before);
     let (fa, fam) = stats(&fit_after);
     let validation = outcome.validation.as_ref().map(|v| {
@@ -249,7 +263,12 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
             "first_iteration_below": c.first_below,
             "met": c.first_below.is_some(),
         })),
-        "fit": {"poses": fit_before.len(), "rms_before_m": fb, "rms_after_m": fa, "max_before_m": fbm, "max_after_m": fam},
+        "fit": {
+            "poses": fit_before.len(),
+            "rms_before_m": fb, "rms_after_m": fa, "max_before_m": fbm, "max_after_m": fam,
+            "orientation_rms_before_rad": orientation.map(|o| o.0),
+            "orientation_rms_after_rad": orientation.map(|o| o.1),
+        },
         "validation": validation,
         "frames": frames,
         "noise_estimate": noise_estimate,
@@ -427,6 +446,9 @@ pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
         mm(fbm),
         mm(fam)
     );
+    if let Some((b, a)) = orientation_rms(run, outcome) {
+        s += &format!("fit orientation: RMS {} mrad → {} mrad\n", mm(b), mm(a));
+    }
     if let Some(v) = &outcome.validation {
         let (vb, vbm) = stats(&v.before_m);
         let (va, vam) = stats(&v.after_m);
