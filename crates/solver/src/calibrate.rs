@@ -46,7 +46,8 @@ pub struct Plan {
     pub setup: MeasurementSetup,
     /// Known frames, or `None` to estimate them.
     pub known_frames: Option<Frames>,
-    /// Starting guess for estimated frames (default: registration).
+    /// Starting guess of the measurement frame (default: registration);
+    /// marker offsets always start from the linear least squares given it.
     pub frame_guess: Option<Frames>,
     /// Number of markers.
     pub markers: usize,
@@ -88,7 +89,12 @@ impl Plan {
     fn start_frames(&self, data: &[Observation]) -> Frames {
         match (&self.known_frames, &self.frame_guess) {
             (Some(f), _) => f.clone(),
-            (None, Some(g)) => g.clone(),
+            (None, Some(g)) => crate::frames_start::initial_frames_from(
+                &self.nominal,
+                data,
+                self.markers,
+                Some(g.frame),
+            ),
             (None, None) => initial_frames(&self.nominal, data, self.markers),
         }
     }

@@ -55,6 +55,17 @@ pub fn initial_frames(
     observations: &[Observation],
     n_markers: usize,
 ) -> Frames {
+    initial_frames_from(model, observations, n_markers, None)
+}
+
+/// As [`initial_frames`], but with the measurement frame given (a user's
+/// guess): only the marker offsets are solved for.
+pub fn initial_frames_from(
+    model: &KinematicModel,
+    observations: &[Observation],
+    n_markers: usize,
+    frame: Option<Isometry3<f64>>,
+) -> Frames {
     let mut ws = Workspace::new(model);
     let tips: Vec<Isometry3<f64>> = observations
         .iter()
@@ -72,7 +83,10 @@ pub fn initial_frames(
                 b.push(r.position);
             }
         }
-        frames.frame = register(&a, &b);
+        frames.frame = match frame {
+            Some(f) => f,
+            None => register(&a, &b),
+        };
         for k in 0..n_markers {
             let rows: Vec<(
                 &Observation,
