@@ -119,6 +119,21 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
         "{dp:e} m, {dr:e} rad, marker {dm:e} m"
     );
     assert!((0.8..1.25).contains(&fit.calibration.sigma_hat));
+    // A user's guess of the frame, 5 mm and 20 mrad off, converges as well.
+    let mut guessed = plan.clone();
+    let off = Isometry3::from_parts(
+        Translation3::new(0.005, 0.0, -0.003),
+        UnitQuaternion::from_euler_angles(0.02, -0.01, 0.0),
+    );
+    guessed.frame_guess = Some(Frames {
+        frame: off * truth.frame,
+        markers: vec![Isometry3::identity()],
+    });
+    let g = guessed.fit(&sim.batches).unwrap();
+    let dg = (g.calibration.estimate.frames.frame.translation.vector
+        - truth.frame.translation.vector)
+        .norm();
+    assert!(dg < 0.05e-3, "from a guess: {dg:e} m");
     // The automatic start alone is already close (millimetres at most).
     let dm0 = (fit.start.markers[0].translation.vector - Vector3::new(0.06, -0.03, 0.12)).norm();
     assert!(dm0 < 2e-3, "start marker {dm0}");
