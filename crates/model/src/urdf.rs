@@ -214,6 +214,18 @@ pub fn parse_bytes(bytes: &[u8]) -> Result<RobotTree, ModelError> {
 pub fn parse_str(text: &str) -> Result<RobotTree, ModelError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let skeleton = Skeleton::extract(text)?;
+    // Name the joint before urdf-rs gets to say "missing field `child`".
+    for (joint, info) in &skeleton.joints {
+        for (has, element) in [(info.has_parent, "parent"), (info.has_child, "child")] {
+            if !has {
+                return Err(ModelError::MissingElement {
+                    line: info.line,
+                    joint: joint.clone(),
+                    element: element.into(),
+                });
+            }
+        }
+    }
     let robot = urdf_rs::read_from_string(&skeleton.xml).map_err(|e| ModelError::Urdf {
         message: e.to_string(),
     })?;

@@ -283,6 +283,14 @@ pub enum IdentifyError {
         /// Poses needed.
         needed: usize,
     },
+    /// Every pose has the same joint values: the data cannot tell anything apart.
+    #[error(
+        "all {poses} poses have the same joint values: measure the robot in varied configurations"
+    )]
+    IdenticalPoses {
+        /// Number of poses.
+        poses: usize,
+    },
     /// The data identify nothing.
     #[error("the data identify none of the parameters (rank 0): {ids}")]
     RankZero {
@@ -482,6 +490,17 @@ pub fn identify(
     }
     let sizes = problem.sizes(&opts.expected);
     let campaign: Vec<Observation> = batches.iter().flatten().cloned().collect();
+    if campaign.len() > 1
+        && campaign.iter().all(|o| {
+            o.q.iter()
+                .zip(&campaign[0].q)
+                .all(|(a, b)| (a - b).abs() <= 1e-12 * (1.0 + b.abs()))
+        })
+    {
+        return Err(IdentifyError::IdenticalPoses {
+            poses: campaign.len(),
+        });
+    }
     let equations = |obs: &[Observation]| crate::problem::rows(setup, obs);
     let final_data: Vec<Observation> = match opts.scheme {
         Scheme::Cumulative => campaign.clone(),

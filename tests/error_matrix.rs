@@ -1,0 +1,189 @@
+//! The bad-input matrix: each bad input gives its documented exit code
+//! (2 bad input, 1 calibration failed), a message with the words that locate
+//! the problem, no panic, and no output left behind.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
+
+use std::process::Command;
+
+const GOOD_URDF: &str = r#"<robot name="r">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.4" rpy="1.5707963267948966 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="t" type="fixed"><parent link="l2"/><child link="tip"/><origin xyz="0.5 0 0"/></joint>
+</robot>
+"#;
+
+fn config(urdf: &str, measurements: &str, extra: &str) -> String {
+    format!("robot: {{urdf: {urdf}}}\nparameters: {{identify: [joints.theta]}}\nmeasurements:\n{measurements}\n{extra}")
+}
+
+const SIM: &str =
+    "  type: position\n  noise: {position: 0.01 mm}\n  source: {simulate: {seed: 1, poses: 10}}";
+const FILE: &str =
+    "  type: position\n  noise: {position: 0.01 mm}\n  source: {file: {path: m.csv}}";
+const GOOD_CSV: &str = "j1,j2,x,y,z\n0.1,0.2,0.3,0.1,0.4\n0.5,-0.2,0.1,0.4,0.3\n-0.4,0.9,0.2,-0.3,0.35\n1.2,0.3,-0.2,0.3,0.3\n-1.0,-0.7,0.1,-0.2,0.5\n";
+
+/// The CSV with a column `t` that is neither a joint nor a marker coordinate.
+fn with_extra_column(csv: &str) -> String {
+    csv.lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                format!("{l},t\n")
+            } else {
+                format!("{l},0\n")
+            }
+        })
+        .collect()
+}
+
+struct Case {
+    name: &'static str,
+    urdf: String,
+    config: String,
+    csv: Option<String>,
+    code: i32,
+    words: &'static [&'static str],
+}
+
+fn case(
+    name: &'static str,
+    urdf: &str,
+    config: String,
+    csv: Option<&str>,
+    code: i32,
+    words: &'static [&'static str],
+) -> Case {
+    Case {
+        name,
+        urdf: urdf.to_string(),
+        config,
+        csv: csv.map(str::to_string),
+        code,
+        words,
+    }
+}
+
+fn urdf_case(name: &'static str, urdf: &str, words: &'static [&'static str]) -> Case {
+    case(name, urdf, config("robot.urdf", SIM, ""), None, 2, words)
+}
+
+fn cases() -> Vec<Case> {
+    let g = GOOD_URDF;
+    let sub = |a: &str, b: &str| g.replace(a, b);
+    let mut binary = String::from("\u{1}\u{2}");
+    binary.push_str(&"\u{0}".repeat(64));
+    vec![
+        // URDF
+        urdf_case("malformed XML", &g.replace("</robot>", ""), &["robot.urdf", "malformed XML"]),
+        urdf_case("mismatched tag", &sub("<link name=\"l2\"/>", "<link name=\"l2\">"), &["robot.urdf", "malformed XML", "line"]),
+        urdf_case("empty file", "", &["robot.urdf", "no <robot>"]),
+        urdf_case("binary garbage", &binary, &["robot.urdf"]),
+        urdf_case("not a robot", "<html><body/></html>", &["robot.urdf", "no <robot>", "<html>"]),
+        urdf_case("missing child link", &sub("<link name=\"tip\"/>", ""), &["joint 't'", "child link 'tip'"]),
+        urdf_case("missing parent link", &sub("<link name=\"base\"/>", ""), &["parent link 'base'"]),
+        urdf_case("no child element", &sub("<child link=\"l2\"/>", ""), &["joint 'j2'", "<child"]),
+        urdf_case("cycle", &sub("</robot>", "<joint name=\"c\" type=\"fixed\"><parent link=\"tip\"/><child link=\"base\"/></joint></robot>"), &["cycle"]),
+        urdf_case("two roots", &sub("</robot>", "<link name=\"stray\"/></robot>"), &["one root", "stray"]),
+        urdf_case("two parents", &sub("</robot>", "<joint name=\"p\" type=\"fixed\"><parent link=\"base\"/><child link=\"l2\"/></joint></robot>"), &["'l2' is the child of two joints"]),
+        urdf_case("duplicate link", &sub("<link name=\"l1\"/>", "<link name=\"l1\"/><link name=\"l1\"/>"), &["duplicate link name 'l1'"]),
+        urdf_case("duplicate joint", &sub("name=\"t\"", "name=\"j1\""), &["duplicate joint name 'j1'"]),
+        urdf_case("NaN in origin", &sub("0 0 0.4", "0 NaN 0.4"), &["line 6", "xyz", "NaN"]),
+        urdf_case("inf in origin", &sub("0 0 0.4", "0 inf 0.4"), &["line 6", "not finite"]),
+        urdf_case("1e300 in origin", &sub("0 0 0.4", "0 1e300 0.4"), &["line 6", "implausibly large"]),
+        urdf_case("two numbers in xyz", &sub("0 0 0.4", "0 0.4"), &["line 6", "expected 3 number"]),
+        urdf_case("word in rpy", &sub("rpy=\"1.5707963267948966 0 0\"", "rpy=\"pi/2 0 0\""), &["line 6", "rpy", "not a number"]),
+        urdf_case("zero axis", &sub("<origin xyz=\"0 0 0.4\" rpy=\"1.5707963267948966 0 0\"/><axis xyz=\"0 0 1\"/>", "<origin xyz=\"0 0 0.4\"/><axis xyz=\"0 0 0\"/>"), &["joint 'j2'", "zero-length axis"]),
+        urdf_case("xacro substitution", &sub("0 0 0.4", "0 0 ${l}"), &["xacro", "line 6"]),
+        urdf_case("xacro element", &sub("</robot>", "<xacro:include filename=\"x\"/></robot>"), &["xacro"]),
+        urdf_case("mimic in chain", &sub("<axis xyz=\"0 0 1\"/><limit lower=\"-3\" upper=\"3\" effort=\"1\" velocity=\"1\"/></joint>\n  <joint name=\"t\"", "<axis xyz=\"0 0 1\"/><mimic joint=\"j1\"/><limit lower=\"-3\" upper=\"3\" effort=\"1\" velocity=\"1\"/></joint>\n  <joint name=\"t\""), &["joint 'j2'", "mimics 'j1'"]),
+        urdf_case("floating in chain", &sub("name=\"j2\" type=\"revolute\"", "name=\"j2\" type=\"floating\""), &["joint 'j2'", "floating"]),
+        urdf_case("unknown joint type", &sub("name=\"j2\" type=\"revolute\"", "name=\"j2\" type=\"helical\""), &["line 5", "unknown joint type"]),
+        case("unknown tip link", g, config("robot.urdf", SIM, "").replace("robot: {urdf: robot.urdf}", "robot: {urdf: robot.urdf, tip: hand}"), None, 2, &["unknown link 'hand'"]),
+        case("tip above base", g, config("robot.urdf", SIM, "").replace("robot: {urdf: robot.urdf}", "robot: {urdf: robot.urdf, base: tip, tip: l1}"), None, 2, &["is not below base link"]),
+        // Config
+        case("unknown key", g, config("robot.urdf", SIM, "colour: red\n"), None, 2, &["c.yaml", "unknown field `colour`"]),
+        case("wrong type", g, config("robot.urdf", &SIM.replace("poses: 10", "poses: ten"), ""), None, 2, &["c.yaml", "invalid type"]),
+        case("urdf path missing", g, config("nowhere.urdf", SIM, ""), None, 2, &["nowhere.urdf", "cannot read"]),
+        case("urdf path is a folder", g, config(".", SIM, ""), None, 2, &["cannot read"]),
+        case("unknown parameter id", g, config("robot.urdf", SIM, "").replace("[joints.theta]", "[j3.theta]"), None, 2, &["unknown parameter id 'j3.theta'"]),
+        case("unknown parameter field", g, config("robot.urdf", SIM, "").replace("[joints.theta]", "[j1.length]"), None, 2, &["'length'"]),
+        case("two sources", g, config("robot.urdf", &SIM.replace("source: {simulate: {seed: 1, poses: 10}}", "source: {simulate: {seed: 1, poses: 10}, file: {path: m.csv}}"), ""), None, 2, &["exactly one of"]),
+        case("two validations", g, config("robot.urdf", SIM, "validation: {loo: true, kfold: 3}\n"), None, 2, &["validation", "exactly one"]),
+        case("kfold of one", g, config("robot.urdf", SIM, "validation: {kfold: 1}\n"), None, 2, &["kfold must be at least 2"]),
+        case("zero noise", g, config("robot.urdf", &SIM.replace("0.01 mm", "0 mm"), ""), None, 2, &["must be positive"]),
+        case("negative noise", g, config("robot.urdf", &SIM.replace("0.01 mm", "-1 mm"), ""), None, 2, &["must be positive"]),
+        case("noise in the wrong unit", g, config("robot.urdf", &SIM.replace("0.01 mm", "0.01 deg"), ""), None, 2, &["expected a length"]),
+        case("zero poses", g, config("robot.urdf", &SIM.replace("poses: 10", "poses: 0"), ""), None, 2, &["at least 1"]),
+        case("pose data without orientation noise", g, config("robot.urdf", &SIM.replace("type: position", "type: pose"), ""), None, 2, &["orientation is required"]),
+        case("zero iterations", g, config("robot.urdf", SIM, "solver: {max_iterations: 0}\n"), None, 2, &["max_iterations"]),
+        case("negative tolerance", g, config("robot.urdf", SIM, "solver: {tolerance: -1}\n"), None, 2, &["tolerance must be a positive"]),
+        // Measurements
+        case("missing joint column", g, config("robot.urdf", FILE, ""), Some(&GOOD_CSV.replace("j2,", "jx,")), 2, &["m.csv", "no column for joint 'j2'"]),
+        case("NaN measurement", g, config("robot.urdf", FILE, ""), Some(&GOOD_CSV.replace("0.3,0.1,0.4", "0.3,NaN,0.4")), 2, &["m.csv", "line 2", "'y'"]),
+        case("non-numeric cell", g, config("robot.urdf", FILE, ""), Some(&GOOD_CSV.replace("0.3,0.1,0.4", "0.3,abc,0.4")), 2, &["m.csv", "line 2", "\"abc\""]),
+        case("empty measurement file", g, config("robot.urdf", FILE, ""), Some(""), 2, &["m.csv", "empty"]),
+        case("header only", g, config("robot.urdf", FILE, ""), Some("j1,j2,x,y,z\n"), 2, &["m.csv", "no data rows"]),
+        case("ragged row", g, config("robot.urdf", FILE, ""), Some(&(GOOD_CSV.to_string() + "0.1,0.2,0.3\n")), 2, &["m.csv", "line 7", "3 values"]),
+        case("duplicate header", g, config("robot.urdf", FILE, ""), Some(&GOOD_CSV.replace("j1,j2,x,y,z", "j1,j2,x,x,z")), 2, &["m.csv", "'x' appears twice"]),
+        case("extra column", g, config("robot.urdf", FILE, ""), Some(&with_extra_column(GOOD_CSV)), 2, &["m.csv", "column 't'", "ignore_extra_columns"]),
+        case("fewer equations than parameters", g, config("robot.urdf", FILE, "").replace("[joints.theta]", "[joints]"), Some(&GOOD_CSV.lines().take(2).collect::<Vec<_>>().join("\n")), 2, &["equations", "parameters"]),
+        // Numerical
+        case("all poses identical", g, config("robot.urdf", FILE, ""), Some(&format!("j1,j2,x,y,z\n{}", "0.1,0.2,0.3,0.1,0.4\n".repeat(8))), 1, &["c.yaml", "same joint values"]),
+        case("rank 0", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "").replace("[joints.theta]", "[tool.rx]"), None, 1, &["rank 0", "tool.rx"]),
+        case("strict with redundancy", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "solver: {select: strict}\n").replace("[joints.theta]", "[joints.theta, base.rz]"), None, 1, &["select: strict", "base.rz"]),
+    ]
+}
+
+#[test]
+fn every_bad_input_fails_clearly_and_leaves_nothing() {
+    let all = cases();
+    assert!(all.len() >= 40, "{} cases", all.len());
+    for c in all {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        std::fs::write(d.join("robot.urdf"), &c.urdf).unwrap();
+        std::fs::write(d.join("c.yaml"), &c.config).unwrap();
+        if let Some(csv) = &c.csv {
+            std::fs::write(d.join("m.csv"), csv).unwrap();
+        }
+        let out_dir = d.join("out");
+        let out = Command::new(env!("CARGO_BIN_EXE_robocal"))
+            .args([
+                "run",
+                d.join("c.yaml").to_str().unwrap(),
+                "--out",
+                out_dir.to_str().unwrap(),
+            ])
+            .current_dir(d)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(c.code),
+            "{}: exit {:?}\n{err}",
+            c.name,
+            out.status.code()
+        );
+        assert!(
+            !err.contains("panicked") && !err.contains("RUST_BACKTRACE"),
+            "{}: {err}",
+            c.name
+        );
+        for w in c.words {
+            assert!(err.contains(w), "{}: expected '{w}' in: {err}", c.name);
+        }
+        assert!(!out_dir.exists(), "{}: output left behind", c.name);
+        // Inputs untouched.
+        assert_eq!(
+            std::fs::read_to_string(d.join("robot.urdf")).unwrap(),
+            c.urdf,
+            "{}",
+            c.name
+        );
+    }
+}
