@@ -88,3 +88,42 @@ fn identifiable_counts_match_theory_for_every_arm() {
         }
     }
 }
+
+/// A 30-joint chain converts and calibrates like a 6-joint one.
+#[test]
+fn a_thirty_joint_chain_calibrates() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 30;
+    let mut urdf = String::from("<robot name=\"snake\">\n  <link name=\"l0\"/>\n");
+    for i in 1..=n {
+        // Alternating axes, 0.08 m links, a twist every joint.
+        let axis = if i % 2 == 0 { "0 1 0" } else { "0 0 1" };
+        urdf += &format!(
+            "  <link name=\"l{i}\"/>\n  <joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{}\"/><child link=\"l{i}\"/><origin xyz=\"0.08 0.01 0\" rpy=\"0.3 0 0\"/><axis xyz=\"{axis}\"/><limit lower=\"-0.8\" upper=\"0.8\" effort=\"1\" velocity=\"1\"/></joint>\n",
+            i - 1
+        );
+    }
+    urdf += "  <link name=\"tip\"/>\n  <joint name=\"t\" type=\"fixed\"><parent link=\"l30\"/><child link=\"tip\"/><origin xyz=\"0.05 0 0\"/></joint>\n</robot>\n";
+    std::fs::write(dir.path().join("snake.urdf"), &urdf).unwrap();
+    let config = dir.path().join("snake.yaml");
+    std::fs::write(
+        &config,
+        "robot: {urdf: snake.urdf}\nparameters: {identify: [joints.theta]}\nmeasurements:\n  type: position\n  noise: {position: 0.01 mm}\n  source: {simulate: {seed: 5, poses: 60, validation_poses: 50, random: {length: 0.2 mm, angle: 0.5 mrad}}}\n",
+    )
+    .unwrap();
+    let run = prepare(&config).unwrap();
+    assert_eq!(run.nominal.dof(), n);
+    let out = execute(&run, "snake.yaml").map_err(|f| f.error).unwrap();
+    assert_eq!(
+        out.calibration.termination,
+        robocal_solver::Termination::Converged
+    );
+    let v = out.validation.as_ref().unwrap();
+    let (before, after) = (stats(&v.before_m).0, stats(&v.after_m).0);
+    let predicted = predicted_validation_rms(&run, &out);
+    assert!(after < before / 10.0, "{before} → {after}");
+    assert!(
+        after < 2.0 * predicted,
+        "after {after}, predicted {predicted}"
+    );
+}

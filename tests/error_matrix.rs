@@ -40,6 +40,22 @@ fn with_extra_column(csv: &str) -> String {
         .collect()
 }
 
+/// GOOD_CSV's joint values with positions the robot reaches, written in mm.
+fn mm_csv() -> String {
+    let mut out = String::from("j1,j2,x,y,z\n");
+    for (k, q1) in [0.1_f64, 0.5, -0.4, 1.2, -1.0, 2.0].iter().enumerate() {
+        let q2 = 0.3 * k as f64 - 0.6;
+        // Tip of GOOD_URDF: 0.4 up, then 0.5 along x of link 2.
+        let (x, y, z) = (
+            0.5 * q1.cos() * q2.cos(),
+            0.5 * q1.sin() * q2.cos(),
+            0.4 + 0.5 * q2.sin(),
+        );
+        out += &format!("{q1},{q2},{},{},{}\n", x * 1e3, y * 1e3, z * 1e3);
+    }
+    out
+}
+
 struct Case {
     name: &'static str,
     urdf: String,
@@ -131,6 +147,7 @@ fn cases() -> Vec<Case> {
         case("duplicate header", g, config("robot.urdf", FILE, ""), Some(&GOOD_CSV.replace("j1,j2,x,y,z", "j1,j2,x,x,z")), 2, &["m.csv", "'x' appears twice"]),
         case("extra column", g, config("robot.urdf", FILE, ""), Some(&with_extra_column(GOOD_CSV)), 2, &["m.csv", "column 't'", "ignore_extra_columns"]),
         case("fewer equations than parameters", g, config("robot.urdf", FILE, "").replace("[joints.theta]", "[joints]"), Some(&GOOD_CSV.lines().take(2).collect::<Vec<_>>().join("\n")), 2, &["equations", "parameters"]),
+        case("millimetres read as metres", g, config("robot.urdf", FILE, ""), Some(&mm_csv()), 2, &["m.csv", "length unit", "units.length"]),
         // Numerical
         case("all poses identical", g, config("robot.urdf", FILE, ""), Some(&format!("j1,j2,x,y,z\n{}", "0.1,0.2,0.3,0.1,0.4\n".repeat(8))), 1, &["c.yaml", "same joint values"]),
         case("rank 0", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "").replace("[joints.theta]", "[tool.rx]"), None, 1, &["rank 0", "tool.rx"]),

@@ -177,6 +177,18 @@ fn read_measurement_file(
     if data.observations.is_empty() {
         bail!("{}: no measurements", path.display());
     }
+    // A length unit mix-up scales the measured points by ~1000 against the
+    // robot's own motion; markers sit near the tip, so the two spreads agree
+    // within a small factor for sound data.
+    let model = KinematicModel::from_chain(chain);
+    let ratio = robocal_solver::frames_start::scale_ratio(&model, &data.observations);
+    if !(0.05..=20.0).contains(&ratio) {
+        bail!(
+            "{}: the measured points spread {ratio:.3e} times as far as the robot's tip moves; the file's length unit is probably not {}: set measurements.source.file.units.length",
+            path.display(),
+            if layout.length_unit_m == 1.0 { "m (mm?)" } else { "mm (m?)" }
+        );
+    }
     Ok(data)
 }
 

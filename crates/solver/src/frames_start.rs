@@ -137,6 +137,34 @@ pub fn initial_frames_from(
     frames
 }
 
+/// Spread (RMS distance from the centroid, m) of the measured marker points
+/// divided by that of the nominal model's tip points. Near 1 for sound data
+/// (markers sit near the tip); ~1000 or ~0.001 when the file's length unit
+/// is not the one configured.
+pub fn scale_ratio(model: &KinematicModel, observations: &[Observation]) -> f64 {
+    let mut ws = Workspace::new(model);
+    let mut measured = Vec::new();
+    let mut predicted = Vec::new();
+    for o in observations {
+        let tip = tip_pose(model, &o.q, &mut ws).translation.vector;
+        for r in &o.readings {
+            measured.push(r.position);
+            predicted.push(tip);
+        }
+    }
+    let spread = |p: &[Vector3<f64>]| {
+        let n = p.len().max(1) as f64;
+        let c = p.iter().sum::<Vector3<f64>>() / n;
+        (p.iter().map(|v| (v - c).norm_squared()).sum::<f64>() / n).sqrt()
+    };
+    let (m, p) = (spread(&measured), spread(&predicted));
+    if p > 0.0 {
+        m / p
+    } else {
+        1.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
