@@ -271,7 +271,7 @@ fn calibrated_urdf_reproduces_the_identified_model() {
         let chain =
             SerialChain::from_tree(&tree, Some(&run.chain.base_link), Some(&run.chain.tip_link))
                 .unwrap();
-        let model = &out.calibration.model;
+        let model = &out.calibration.estimate.model;
         let mut ws = Workspace::new(model);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         for _ in 0..200 {

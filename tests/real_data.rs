@@ -125,10 +125,7 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
         Translation3::new(0.005, 0.0, -0.003),
         UnitQuaternion::from_euler_angles(0.02, -0.01, 0.0),
     );
-    guessed.frame_guess = Some(Frames {
-        frame: off * truth.frame,
-        markers: vec![Isometry3::identity()],
-    });
+    guessed.frame_guess = Some(off * truth.frame);
     let g = guessed.fit(&sim.batches).unwrap();
     let dg = (g.calibration.estimate.frames.frame.translation.vector
         - truth.frame.translation.vector)

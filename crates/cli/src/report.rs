@@ -86,12 +86,12 @@ pub fn predicted_validation_rms(run: &Run, outcome: &Outcome) -> f64 {
 
 /// Overfitting: the calibrated validation error exceeds the frames-only
 /// (before) one, or 1.5 × the RMS the covariance predicts. Returns the reasons.
-pub fn overfitting(run: &Run, outcome: &Outcome) -> Vec<String> {
+pub fn overfitting(outcome: &Outcome) -> Vec<String> {
     let Some(v) = &outcome.validation else {
         return Vec::new();
     };
     let (before, after) = (stats(&v.before_m).0, stats(&v.after_m).0);
-    let predicted = predicted_validation_rms(run, outcome);
+    let predicted = outcome.predicted_validation_m;
     let mut out = Vec::new();
     if after > before {
         out.push(format!(
@@ -276,9 +276,9 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
         "uncertainty": {
             "noise_position_m": cal.sigma_hat * run.setup.noise.position_m,
             "correlations_above_0_95": strong_correlations(run, outcome).iter().map(|(a, b, r)| json!({"a": a, "b": b, "rho": r})).collect::<Vec<_>>(),
-            "predicted_validation_rms_m": predicted_validation_rms(run, outcome),
+            "predicted_validation_rms_m": outcome.predicted_validation_m,
         },
-        "overfitting": overfitting(run, outcome),
+        "overfitting": overfitting(outcome),
         "robust": {"loss": run.options.robust.map(|r| format!("{:?}", r.loss)), "down_weighted": down_weighted},
         "compensation_joints": outcome.compensation_joints.iter().map(|&i| names[i]).collect::<Vec<_>>(),
         "compensation": compensation,
@@ -473,9 +473,9 @@ pub fn summary(run: &Run, outcome: &Outcome, written: &[&Path]) -> String {
     }
     s += &format!(
         "validation RMS the covariance predicts: {} mm\n",
-        mm(predicted_validation_rms(run, outcome))
+        mm(outcome.predicted_validation_m)
     );
-    for reason in overfitting(run, outcome) {
+    for reason in overfitting(outcome) {
         s += &format!("warning: overfitting? {reason}\n");
     }
     s += &format!(

@@ -534,10 +534,7 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
                 Dimension::Angle,
                 &format!("{cfg}: measurements.frame_guess.rpy"),
             )?;
-            Some(Frames {
-                frame: robocal_model::XyzRpy { xyz, rpy }.to_isometry(),
-                markers: vec![Isometry3::identity(); n_markers],
-            })
+            Some(robocal_model::XyzRpy { xyz, rpy }.to_isometry())
         }
         None => None,
     };
@@ -816,6 +813,9 @@ pub struct Outcome {
     pub calibrated_urdf: String,
     /// Seconds spent identifying.
     pub identify_s: f64,
+    /// The validation RMS (m) the covariance predicts
+    /// ([`crate::report::predicted_validation_rms`]), computed once.
+    pub predicted_validation_m: f64,
 }
 
 fn identify_failure(cfg: &str, e: robocal_solver::IdentifyError) -> Failure {
@@ -904,12 +904,14 @@ pub fn execute(run: &Run, cfg: &str) -> Result<Outcome, Failure> {
         .first()
         .copied()
         .unwrap_or_else(Isometry3::identity);
-    let judge = truth.clone().unwrap_or_else(|| calibration.model.clone());
+    let judge = truth
+        .clone()
+        .unwrap_or_else(|| calibration.estimate.model.clone());
     let mut compensation = Vec::new();
     for target in &targets {
         let c = compensate(
             &run.nominal,
-            &calibration.model,
+            &calibration.estimate.model,
             &marker,
             target,
             &joints,
@@ -937,10 +939,10 @@ pub fn execute(run: &Run, cfg: &str) -> Result<Outcome, Failure> {
         &run.tree,
         &run.chain,
         &run.nominal,
-        &calibration.model,
+        &calibration.estimate.model,
     )
     .map_err(|e| Failure::calibration(anyhow!("{}: {e}", run.urdf_path.display())))?;
-    Ok(Outcome {
+    let mut outcome = Outcome {
         batches,
         truth,
         simulated_validation,
@@ -952,7 +954,10 @@ pub fn execute(run: &Run, cfg: &str) -> Result<Outcome, Failure> {
         compensation_joints: joints,
         calibrated_urdf,
         identify_s,
-    })
+        predicted_validation_m: 0.0,
+    };
+    outcome.predicted_validation_m = crate::report::predicted_validation_rms(run, &outcome);
+    Ok(outcome)
 }
 
 /// Runs `robocal run`.

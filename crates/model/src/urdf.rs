@@ -625,15 +625,6 @@ fn build_tree(skeleton: &Skeleton, robot: urdf_rs::Robot) -> Result<RobotTree, M
     let mut joints = Vec::with_capacity(robot.joints.len());
     for (joint, (name, info)) in robot.joints.into_iter().zip(&skeleton.joints) {
         debug_assert_eq!(&joint.name, name);
-        for (has, element) in [(info.has_parent, "parent"), (info.has_child, "child")] {
-            if !has {
-                return Err(ModelError::MissingElement {
-                    line: info.line,
-                    joint: joint.name.clone(),
-                    element: element.into(),
-                });
-            }
-        }
         let kind = match joint.joint_type {
             urdf_rs::JointType::Revolute => UrdfJointType::Revolute,
             urdf_rs::JointType::Continuous => UrdfJointType::Continuous,

@@ -66,7 +66,7 @@ fn paper(c: &mut Criterion) {
         b.iter(|| {
             compensate(
                 &nominal,
-                &cal.model,
+                &cal.estimate.model,
                 &Isometry3::identity(),
                 black_box(&target),
                 &[0, 1, 2],

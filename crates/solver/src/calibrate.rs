@@ -48,7 +48,7 @@ pub struct Plan {
     pub known_frames: Option<Frames>,
     /// Starting guess of the measurement frame (default: registration);
     /// marker offsets always start from the linear least squares given it.
-    pub frame_guess: Option<Frames>,
+    pub frame_guess: Option<nalgebra::Isometry3<f64>>,
     /// Number of markers.
     pub markers: usize,
     /// Nested candidate sets of robot unknowns, smallest first (may start empty).
@@ -93,7 +93,7 @@ impl Plan {
                 &self.nominal,
                 data,
                 self.markers,
-                Some(g.frame),
+                Some(*g),
             ),
             (None, None) => initial_frames(&self.nominal, data, self.markers),
         }
@@ -210,7 +210,7 @@ impl Plan {
                 break;
             }
             // Linearised gain of each remaining parameter at the current fit.
-            let current = &best_fit.calibration_unknowns();
+            let current = &best_fit.params;
             let mut columns = current.clone();
             columns.extend_from_slice(&remaining);
             let lin = crate::problem::linearize(

@@ -223,8 +223,6 @@ impl Problem {
 pub struct Calibration {
     /// The identified model and frames.
     pub estimate: Estimate,
-    /// The identified model (same as `estimate.model`).
-    pub model: KinematicModel,
     /// The unknowns.
     pub params: Vec<Unknown>,
     /// Their starting values (m, rad; rotations relative to the start: 0).
@@ -253,11 +251,6 @@ pub struct Calibration {
 }
 
 impl Calibration {
-    /// The unknowns (same as `params`).
-    pub fn calibration_unknowns(&self) -> Vec<Unknown> {
-        self.params.clone()
-    }
-
     /// The estimates (m, rad), in unknown order.
     pub fn estimate(&self) -> &[f64] {
         &self.estimate_values
@@ -484,7 +477,6 @@ pub fn identify(
     let unknowns = &problem.unknowns;
     let setup = &problem.setup;
     let start = &problem.start;
-    let model_of = |e: &Estimate| e.model.clone();
     if unknowns.is_empty() {
         return Err(IdentifyError::NoParameters);
     }
@@ -721,7 +713,6 @@ pub fn identify(
             .iter()
             .map(|&u| current.value(u, &start.frames))
             .collect(),
-        model: model_of(&current),
         estimate: current,
         params: unknowns.clone(),
         std,
