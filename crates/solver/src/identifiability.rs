@@ -16,7 +16,8 @@
 //! (default 1e-6: a parameter whose typical deviation changes the
 //! measurements by less than a millionth of what the strongest one does is
 //! indistinguishable from an exact redundancy, which shows up at 1e-12 and
-//! below). The first `rank` pivoted columns are identifiable; each other
+//! below), and |R_kk| ≥ [`MIN_SIGNAL`] (0.1 σ): the data must carry some
+//! information about the parameter beyond the noise. The first `rank` pivoted columns are identifiable; each other
 //! parameter is reported with the combination of identifiable parameters it
 //! trades with: the least-squares fit J_j ≈ Σ k_i J_i, meaning a change δ of
 //! parameter j looks like changes k_i·δ of the parameters i.
@@ -84,6 +85,15 @@ pub struct Identifiability {
 /// exactly zero (no effect), not merely small.
 const NO_EFFECT: f64 = 1e-12;
 
+/// Least new signal, in units of the instrument's σ, that a deviation of
+/// expected size must add for its parameter to count as identifiable: a
+/// pivot |R_kk| below it means the parameter's standard deviation (given
+/// the ones before it) exceeds 1/MIN_SIGNAL = 10 expected sizes, so its
+/// estimate would be noise. Such directions also make Gauss-Newton wander:
+/// the PUMA's θ6 with the point on axis 6 gains a lever only from the
+/// noise-level estimate of a6, and followed it by whole radians.
+pub const MIN_SIGNAL: f64 = 0.1;
+
 /// Rank analysis of a weighted Jacobian; `sizes` are the columns' expected
 /// deviation sizes (m or rad).
 pub fn analyze(jacobian: &DMatrix<f64>, sizes: &[f64], rank_tolerance: f64) -> Identifiability {
@@ -133,7 +143,7 @@ pub fn analyze_with(
         .collect();
     // The largest column norm is the first pivot of a pivoted QR: the rank
     // threshold is relative to it whichever group it is in.
-    let threshold = rank_tolerance * largest;
+    let threshold = (rank_tolerance * largest).max(MIN_SIGNAL);
     let first: Vec<usize> = effective
         .iter()
         .copied()
@@ -239,8 +249,8 @@ mod tests {
         // Column 1 is twice column 0 (in physical units), column 2 is zero,
         // column 3 is independent. Expected: rank 2; one of columns 0/1
         // unidentifiable trading with the other by the factor 2 or 1/2.
-        // Expected sizes of an angle, an angle, a length, a length: 1e-3 each.
-        let params = [1e-3; 4];
+        // Expected sizes of 1 (J is in units of σ per expected size).
+        let params = [1.0; 4];
         let j = DMatrix::from_row_slice(
             4,
             4,
