@@ -70,6 +70,12 @@ pub enum MeasurementFileError {
         /// The markers present.
         found: String,
     },
+    /// The marker list to use is empty or names a marker twice.
+    #[error("the markers to use, {list:?}, must name each marker once and at least one")]
+    BadMarkerList {
+        /// The list as given.
+        list: Vec<usize>,
+    },
     /// A marker lacks some of its columns.
     #[error("marker {marker}: column '{missing}' is missing")]
     IncompleteMarker {
@@ -176,6 +182,10 @@ pub fn read(
     let found: Vec<usize> = markers.keys().copied().collect();
     let chosen = match &layout.markers {
         Some(list) => {
+            let distinct: std::collections::BTreeSet<_> = list.iter().collect();
+            if list.is_empty() || distinct.len() != list.len() {
+                return Err(MeasurementFileError::BadMarkerList { list: list.clone() });
+            }
             for k in list {
                 if !markers.contains_key(k) {
                     return Err(MeasurementFileError::UnknownMarker {
