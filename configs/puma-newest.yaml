@@ -2,6 +2,8 @@
 # new poses only (30 equations for 12 parameters) instead of all poses so
 # far. Much noisier: the step never falls below the paper's 0.01, so the
 # number of batches caps the iterations. Otherwise as configs/puma.yaml.
+# `robocal run` therefore reports it as poor (termination max_iterations,
+# exit 3, no calibrated URDF) unless --allow-poor is given.
 robot:
   urdf: ../robots/puma560.urdf
 

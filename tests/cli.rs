@@ -455,7 +455,12 @@ fn run_writes_report_and_calibrated_urdf() {
     names.sort();
     assert_eq!(
         names,
-        ["puma560_calibrated.urdf", "report.json"],
+        [
+            ".robocal-manifest.json",
+            "puma560_calibrated.urdf",
+            "report.json",
+            "timing.json"
+        ],
         "no temporary files left"
     );
     let report: serde_json::Value =
@@ -469,7 +474,7 @@ fn run_writes_report_and_calibrated_urdf() {
         "validation",
         "compensation",
         "termination",
-        "timing",
+        "timing_file",
         "calibrated_urdf",
     ] {
         assert!(!report[key].is_null(), "report.{key}");
@@ -520,8 +525,12 @@ fn run_writes_report_and_calibrated_urdf() {
         );
     }
     assert_eq!(report["termination"], "converged");
-    assert!(report["timing"]["identify_s"].as_f64().unwrap() < 1.0);
-    assert!(report["timing"]["total_s"].is_number());
+    let timing: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("timing.json")).unwrap())
+            .unwrap();
+    assert_eq!(report["timing_file"], "timing.json");
+    assert!(timing["identify_s"].as_f64().unwrap() < 1.0);
+    assert!(timing["total_s"].as_f64().unwrap() >= timing["identify_s"].as_f64().unwrap());
     let urdf_path = report["calibrated_urdf"].as_str().unwrap();
     assert!(Path::new(urdf_path).ends_with("puma560_calibrated.urdf"));
 }

@@ -1,5 +1,5 @@
 //! The bad-input matrix: each bad input gives its documented exit code
-//! (2 bad input, 1 calibration failed), a message with the words that locate
+//! (2 bad input, 1 calibration failed, 3 poor calibration), a message with the words that locate
 //! the problem, no panic, and no output left behind.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
@@ -52,6 +52,36 @@ fn mm_csv() -> String {
             0.4 + 0.5 * q2.sin(),
         );
         out += &format!("{q1},{q2},{},{},{}\n", x * 1e3, y * 1e3, z * 1e3);
+    }
+    out
+}
+
+/// GOOD_URDF with a 50 MB comment: far above any real robot description.
+fn big_urdf() -> String {
+    let pad = 50 * 1024 * 1024 - GOOD_URDF.len() - "<!---->\n".len();
+    GOOD_URDF.replacen("<robot", &format!("<!--{}-->\n<robot", "x".repeat(pad)), 1)
+}
+
+/// Points that no 2-joint robot of GOOD_URDF's shape reaches from these
+/// joint values (a seeded pseudo-random spread of ±0.5 m).
+fn random_csv() -> String {
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut out = String::from("j1,j2,x,y,z\n");
+    for _ in 0..30 {
+        out += &format!(
+            "{},{},{},{},{}\n",
+            4.0 * next(),
+            4.0 * next(),
+            next(),
+            next(),
+            next()
+        );
     }
     out
 }
@@ -149,8 +179,19 @@ fn cases() -> Vec<Case> {
         case("fewer equations than parameters", g, config("robot.urdf", FILE, "").replace("[joints.theta]", "[joints]"), Some(&GOOD_CSV.lines().take(2).collect::<Vec<_>>().join("\n")), 2, &["equations", "parameters"]),
         case("millimetres read as metres", g, config("robot.urdf", FILE, ""), Some(&mm_csv()), 2, &["m.csv", "length unit", "units.length"]),
         // Numerical
+        case("50 MB URDF", &big_urdf(), config("robot.urdf", SIM, ""), None, 2, &["robot.urdf", "52428800 bytes", "more than the"]),
+        case("joint outside limits (joint_limits: error)", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, joint_limits: error"), ""), Some(&GOOD_CSV.replace("1.2,0.3,", "3.2,0.3,")), 2, &["m.csv", "line 5", "joint 'j1'", "3.2000 rad", "outside its URDF limits [-3.0000, 3.0000] rad"]),
+        case("unknown joint_limits policy", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, joint_limits: maybe"), ""), Some(GOOD_CSV), 2, &["c.yaml", "joint_limits", "unknown variant `maybe`"]),
+        case("empty marker list", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, markers: []"), ""), Some(GOOD_CSV), 2, &["m.csv", "markers to use"]),
+        case("marker listed twice", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, markers: [1, 1]"), ""), Some(GOOD_CSV), 2, &["m.csv", "[1, 1]"]),
+        case("holdout fraction of 1.5", g, config("robot.urdf", SIM, "validation: {holdout: 1.5}\n"), None, 2, &["validation.holdout", "1.5"]),
+        case("validation file with a simulation", g, config("robot.urdf", SIM, "validation: {file: m.csv}\n"), Some(GOOD_CSV), 2, &["validation.file", "file source"]),
         case("all poses identical", g, config("robot.urdf", FILE, ""), Some(&format!("j1,j2,x,y,z\n{}", "0.1,0.2,0.3,0.1,0.4\n".repeat(8))), 1, &["c.yaml", "same joint values"]),
         case("rank 0", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "").replace("[joints.theta]", "[tool.rx]"), None, 1, &["rank 0", "tool.rx"]),
+        case("a parameter with no effect", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "solver: {select: strict}\n").replace("[joints.theta]", "[joints.theta, tool.rx]"), None, 1, &["select: strict", "tool.rx"]),
+        case("diverging solve: data of another robot", g, config("robot.urdf", FILE, ""), Some(&random_csv()), 3, &["c.yaml", "poor calibration", "does not reach the declared noise", "--allow-poor"]),
+        case("not converged within the iteration cap", g, config("robot.urdf", &SIM.replace("seed: 1,", "seed: 1, deviations: {j1.theta: 20 mrad, j2.theta: -30 mrad},"), "solver: {max_iterations: 1}\n"), None, 3, &["poor calibration", "`max_iterations`, not `converged`"]),
+        case("unmodelled error above the noise", g, config("robot.urdf", &SIM.replace("seed: 1,", "seed: 1, deviations: {j2.a: 2 mm},"), ""), None, 3, &["poor calibration", "does not reach the declared noise", "measurements.noise"]),
         case("strict with redundancy", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "solver: {select: strict}\n").replace("[joints.theta]", "[joints.theta, base.rz]"), None, 1, &["select: strict", "base.rz"]),
     ]
 }
@@ -194,7 +235,18 @@ fn every_bad_input_fails_clearly_and_leaves_nothing() {
         for w in c.words {
             assert!(err.contains(w), "{}: expected '{w}' in: {err}", c.name);
         }
-        assert!(!out_dir.exists(), "{}: output left behind", c.name);
+        if c.code == 3 {
+            // A poor calibration writes its report (which says why), not the URDF.
+            let report: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(out_dir.join("report.json")).unwrap(),
+            )
+            .unwrap();
+            assert_eq!(report["quality"]["poor"], true, "{}", c.name);
+            assert!(report["calibrated_urdf"].is_null(), "{}", c.name);
+            assert!(!out_dir.join("r_calibrated.urdf").exists(), "{}", c.name);
+        } else {
+            assert!(!out_dir.exists(), "{}: output left behind", c.name);
+        }
         // Inputs untouched.
         assert_eq!(
             std::fs::read_to_string(d.join("robot.urdf")).unwrap(),

@@ -165,6 +165,23 @@ pub struct FileConfig {
     /// Skip columns that are neither joints nor markers (default: error).
     #[serde(default)]
     pub ignore_extra_columns: bool,
+    /// Rows whose joint values lie outside the URDF limits: `warn`
+    /// (default: a note naming them), `error`, or `ignore`.
+    #[serde(default)]
+    pub joint_limits: JointLimitsConfig,
+}
+
+/// What to do with joint values outside the URDF's limits.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum JointLimitsConfig {
+    /// Keep the rows, and say which they are.
+    #[default]
+    Warn,
+    /// Refuse the file, naming the first such row.
+    Error,
+    /// Keep the rows silently.
+    Ignore,
 }
 
 /// `units:`
@@ -401,11 +418,18 @@ pub struct OutputConfig {
     pub urdf: Option<String>,
 }
 
+/// Largest configuration file accepted (no real one comes near it).
+pub const MAX_CONFIG_BYTES: u64 = 4 * 1024 * 1024;
+
+/// Parses the text of a configuration file (no file is read).
+pub fn parse(text: &str) -> Result<Config, serde_yaml::Error> {
+    serde_yaml::from_str(text)
+}
+
 /// Reads a configuration file; paths inside become relative to its folder.
 pub fn load(path: &Path) -> anyhow::Result<(Config, PathBuf)> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-    let config: Config =
-        serde_yaml::from_str(&text).with_context(|| format!("{}", path.display()))?;
+    let text = crate::files::read_text(path, MAX_CONFIG_BYTES)?;
+    let config = parse(&text).with_context(|| format!("{}", path.display()))?;
     let dir = path
         .parent()
         .map(Path::to_path_buf)

@@ -5,12 +5,17 @@
 //! nothing, `select: strict` with unidentifiable parameters, an unreachable
 //! compensation target, a model the URDF cannot express); 2 bad input
 //! (unreadable or invalid file, unknown key, link, joint or parameter,
-//! contradictory or impossible settings, bad arguments).
+//! contradictory or impossible settings, bad arguments, an output file
+//! robocal did not write in the way without `--force`); 130 interrupted by
+//! Ctrl-C (no output left half-written); 3 a poor calibration (see
+//! [`quality`]): the report is written, the calibrated URDF only with
+//! `--allow-poor`.
 
 pub mod config;
 pub mod dh_cmd;
 pub mod files;
 pub mod fk_cmd;
+pub mod quality;
 pub mod report;
 pub mod run_cmd;
 pub mod sim_cmd;
@@ -99,6 +104,7 @@ impl<T, E: Into<anyhow::Error>> FailExt<T> for Result<T, E> {
 /// Runs the command line; returns the process exit code.
 pub fn main_entry() -> ExitCode {
     let cli = Cli::parse();
+    files::install_interrupt_handler();
     let result = match &cli.command {
         Command::Run(args) => run_cmd::run(args),
         Command::Simulate(args) => sim_cmd::run(args),

@@ -91,7 +91,6 @@ pub fn overfitting(outcome: &Outcome) -> Vec<String> {
         return Vec::new();
     };
     let (before, after) = (stats(&v.before_m).0, stats(&v.after_m).0);
-    let predicted = outcome.predicted_validation_m;
     let mut out = Vec::new();
     if after > before {
         out.push(format!(
@@ -100,14 +99,23 @@ pub fn overfitting(outcome: &Outcome) -> Vec<String> {
             before * 1e3
         ));
     }
-    if after > 1.5 * predicted {
-        out.push(format!(
+    out.extend(above_prediction(outcome));
+    out
+}
+
+/// The validation RMS above 1.5 × the covariance's prediction, if it is:
+/// the calibration generalises worse than its own uncertainty allows.
+pub fn above_prediction(outcome: &Outcome) -> Option<String> {
+    let v = outcome.validation.as_ref()?;
+    let after = stats(&v.after_m).0;
+    let predicted = outcome.predicted_validation_m;
+    (after > 1.5 * predicted).then(|| {
+        format!(
             "validation RMS {:.4} mm exceeds 1.5 × the {:.4} mm the covariance predicts",
             after * 1e3,
             predicted * 1e3
-        ));
-    }
-    out
+        )
+    })
 }
 
 /// Orientation RMS (rad) of the fitted readings before and after, for pose data.
@@ -124,7 +132,7 @@ pub fn orientation_rms(run: &Run, outcome: &Outcome) -> Option<(f64, f64)> {
 }
 
 /// report.json, SI units throughout.
-pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Value {
+pub fn report(run: &Run, outcome: &Outcome, urdf_out: Option<&Path>, problems: &[String]) -> Value {
     let cal = &outcome.calibration;
     let model = &run.nominal;
     let parameters: Vec<Value> = cal
@@ -283,9 +291,20 @@ pub fn report(run: &Run, outcome: &Outcome, urdf_out: &Path, total_s: f64) -> Va
         "compensation_joints": outcome.compensation_joints.iter().map(|&i| names[i]).collect::<Vec<_>>(),
         "compensation": compensation,
         "termination": cal.termination.as_str(),
-        "timing": {"identify_s": outcome.identify_s, "total_s": total_s},
-        "calibrated_urdf": urdf_out.display().to_string(),
+        "timing_file": TIMING_FILE,
+        "quality": {"poor": !problems.is_empty(), "problems": problems},
+        "calibrated_urdf": urdf_out.map(|p| p.display().to_string()),
     })
+}
+
+/// Name of the timing file written beside the report. Timings live outside
+/// report.json so that the same configuration and seed give a byte-identical
+/// report on every run and machine.
+pub const TIMING_FILE: &str = "timing.json";
+
+/// The timing file's contents: identification and whole-run wall time (s).
+pub fn timing(outcome: &Outcome, total_s: f64) -> Value {
+    json!({"identify_s": outcome.identify_s, "total_s": total_s})
 }
 
 fn mm(v: f64) -> String {

@@ -32,6 +32,13 @@ pub struct RunArgs {
     /// Output folder (default: the config's output.dir, else `out/<config name>`).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Overwrite output files that robocal did not write (or that were changed since).
+    #[arg(long)]
+    force: bool,
+    /// Accept a poor calibration (not converged, fit above the declared
+    /// noise, or validation much worse than predicted): write its URDF and exit 0.
+    #[arg(long)]
+    allow_poor: bool,
 }
 
 /// Everything a run decided and computed.
@@ -94,6 +101,20 @@ pub enum Validation {
     File(PathBuf, Vec<Observation>),
 }
 
+impl Run {
+    /// Every file the run reads: the configuration, the URDF, measurement files.
+    pub fn input_paths(&self, config_path: &Path) -> Vec<PathBuf> {
+        let mut paths = vec![config_path.to_path_buf(), self.urdf_path.clone()];
+        if let Some(f) = &self.config.measurements.source.file {
+            paths.push(self.config_dir.join(&f.path));
+        }
+        if let Some(Validation::File(p, _)) = &self.validation {
+            paths.push(p.clone());
+        }
+        paths
+    }
+}
+
 impl Validation {
     /// `loo`, `kfold`, `holdout` or `file`.
     pub fn kind(&self) -> &'static str {
@@ -123,6 +144,7 @@ fn read_measurement_file(
     chain: &SerialChain,
     kind: MeasurementKind,
     cfg: &str,
+    notes: &mut Vec<String>,
 ) -> anyhow::Result<MeasurementFile> {
     let unit = |name: &Option<String>,
                 default: &str,
@@ -156,12 +178,8 @@ fn read_measurement_file(
         ignore_extra_columns: f.ignore_extra_columns,
         orientation: kind == MeasurementKind::Pose,
     };
-    let text = std::fs::read_to_string(path).with_context(|| {
-        format!(
-            "{cfg}: measurements.source.file: cannot read {}",
-            path.display()
-        )
-    })?;
+    let text = crate::files::read_text(path, crate::files::MAX_MEASUREMENT_BYTES)
+        .with_context(|| format!("{cfg}: measurements.source.file"))?;
     let joints: Vec<(&str, bool)> = chain
         .joints
         .iter()
@@ -177,6 +195,7 @@ fn read_measurement_file(
     if data.observations.is_empty() {
         bail!("{}: no measurements", path.display());
     }
+    check_joint_limits(path, &data, chain, f.joint_limits, notes)?;
     // A length unit mix-up scales the measured points by ~1000 against the
     // robot's own motion; markers sit near the tip, so the two spreads agree
     // within a small factor for sound data.
@@ -192,6 +211,57 @@ fn read_measurement_file(
     Ok(data)
 }
 
+/// Applies `measurements.source.file.joint_limits` to the rows of `data`.
+fn check_joint_limits(
+    path: &Path,
+    data: &MeasurementFile,
+    chain: &SerialChain,
+    policy: config::JointLimitsConfig,
+    notes: &mut Vec<String>,
+) -> anyhow::Result<()> {
+    if policy == config::JointLimitsConfig::Ignore {
+        return Ok(());
+    }
+    // Slack for limits written in degrees and read back in radians.
+    const SLACK: f64 = 1e-9;
+    let mut outside = Vec::new();
+    for (row, obs) in data.observations.iter().enumerate() {
+        for (j, &q) in chain.joints.iter().zip(&obs.q) {
+            let below = j.lower.is_some_and(|l| q < l - SLACK);
+            let above = j.upper.is_some_and(|u| q > u + SLACK);
+            if below || above {
+                let unit = match j.kind {
+                    robocal_model::JointKind::Revolute => "rad",
+                    robocal_model::JointKind::Prismatic => "m",
+                };
+                let bound = |b: Option<f64>| b.map_or("-".to_string(), |v| format!("{v:.4}"));
+                outside.push(format!(
+                    "{} line {}: joint '{}' = {q:.4} {unit} is outside its URDF limits [{}, {}] {unit}",
+                    path.display(),
+                    obs.line.unwrap_or(row + 2),
+                    j.name,
+                    bound(j.lower),
+                    bound(j.upper)
+                ));
+            }
+        }
+    }
+    let Some(first) = outside.first() else {
+        return Ok(());
+    };
+    if policy == config::JointLimitsConfig::Error {
+        bail!("{first} (measurements.source.file.joint_limits: error; `warn` keeps such rows)");
+    }
+    let more = match outside.len() {
+        1 => String::new(),
+        n => format!(" (and {} more)", n - 1),
+    };
+    notes.push(format!(
+        "{first}{more}; the rows are used (measurements.source.file.joint_limits: warn)"
+    ));
+    Ok(())
+}
+
 fn validation_plan(
     v: &config::ValidationConfig,
     config_dir: &Path,
@@ -199,6 +269,7 @@ fn validation_plan(
     kind: MeasurementKind,
     file_cfg: Option<&config::FileConfig>,
     cfg: &str,
+    notes: &mut Vec<String>,
 ) -> anyhow::Result<Validation> {
     let given = [
         v.loo.is_some(),
@@ -239,7 +310,7 @@ fn validation_plan(
     let f = file_cfg.ok_or_else(|| {
         anyhow!("{cfg}: validation.file needs a file source (its layout options are reused)")
     })?;
-    let data = read_measurement_file(&path, f, chain, kind, cfg)?;
+    let data = read_measurement_file(&path, f, chain, kind, cfg, notes)?;
     Ok(Validation::File(path, data.observations))
 }
 
@@ -288,8 +359,10 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
     let (config, config_dir) = config::load(config_path)?;
     let cfg = config_path.display();
     let urdf_path = config_dir.join(&config.robot.urdf);
-    let bytes = std::fs::read(&urdf_path)
-        .with_context(|| format!("{cfg}: robot.urdf: cannot read {}", urdf_path.display()))?;
+    let bytes = urdf::read_bytes(&urdf_path).map_err(|e| match e {
+        robocal_model::ModelError::Io { .. } => anyhow!("{cfg}: robot.urdf: {e}"),
+        e => anyhow!("{}: {e}", urdf_path.display()),
+    })?;
     let tree = urdf::parse_bytes(&bytes).with_context(|| format!("{}", urdf_path.display()))?;
     let urdf_text = String::from_utf8_lossy(&bytes).into_owned();
     let chain = SerialChain::from_tree(
@@ -501,8 +574,14 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
         }
     } else {
         let f = file_cfg.ok_or_else(|| anyhow!("{cfg}: measurements.source: no source"))?;
-        let data =
-            read_measurement_file(&config_dir.join(&f.path), f, &chain, kind, &cfg.to_string())?;
+        let data = read_measurement_file(
+            &config_dir.join(&f.path),
+            f,
+            &chain,
+            kind,
+            &cfg.to_string(),
+            &mut notes,
+        )?;
         let spec = SimulationSpec {
             deviations: Vec::new(),
             random: None,
@@ -674,6 +753,7 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
             kind,
             file_cfg,
             &cfg.to_string(),
+            &mut notes,
         )?),
     };
     Ok(Run {
@@ -990,53 +1070,61 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| format!("{}_calibrated.urdf", run.chain.robot));
     let urdf_out = out_dir.join(urdf_name);
-    for (out, what) in [(&report_path, "report"), (&urdf_out, "calibrated URDF")] {
-        for input in [&args.config, &run.urdf_path] {
-            if files_collide(out, input) {
-                return Err(Failure::input(anyhow!(
-                    "the {what} would be written to {}, which is an input file; choose another --out",
-                    out.display()
-                )));
-            }
-        }
-    }
-    let total_s = t0.elapsed().as_secs_f64();
-    let report = crate::report::report(&run, &outcome, &urdf_out, total_s);
-    let mut json =
-        serde_json::to_string_pretty(&report).map_err(|e| Failure::calibration(e.into()))?;
-    json.push('\n');
-    crate::files::write_all_atomic(&[
-        (
-            urdf_out.clone(),
-            outcome.calibrated_urdf.clone().into_bytes(),
-        ),
-        (report_path.clone(), json.into_bytes()),
-    ])
+    let timing_path = report_path.with_file_name(crate::report::TIMING_FILE);
+    let inputs = run.input_paths(&args.config);
+    crate::files::check_not_inputs(
+        &[&report_path, &urdf_out, &timing_path],
+        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+    )
     .input()?;
-    print!(
-        "{}",
-        crate::report::summary(&run, &outcome, &[&report_path, &urdf_out])
+    let problems = crate::quality::problems(&run, &outcome);
+    let accepted = problems.is_empty() || args.allow_poor;
+    let report = crate::report::report(
+        &run,
+        &outcome,
+        accepted.then_some(urdf_out.as_path()),
+        &problems,
     );
-    Ok(())
-}
-
-fn files_collide(out: &Path, input: &Path) -> bool {
-    crate::files::same_file(out, input)
-        || (out.file_name() == input.file_name()
-            && out.parent().zip(input.parent()).is_some_and(|(a, b)| {
-                crate::files::same_file(
-                    if a.as_os_str().is_empty() {
-                        Path::new(".")
-                    } else {
-                        a
-                    },
-                    if b.as_os_str().is_empty() {
-                        Path::new(".")
-                    } else {
-                        b
-                    },
-                )
-            }))
+    let timing = crate::report::timing(&outcome, t0.elapsed().as_secs_f64());
+    let pretty = |v: &serde_json::Value| -> Result<Vec<u8>, Failure> {
+        let mut text =
+            serde_json::to_string_pretty(v).map_err(|e| Failure::calibration(e.into()))?;
+        text.push('\n');
+        Ok(text.into_bytes())
+    };
+    let mut outputs = vec![
+        (report_path.clone(), pretty(&report)?),
+        (timing_path.clone(), pretty(&timing)?),
+    ];
+    if accepted {
+        outputs.insert(
+            0,
+            (
+                urdf_out.clone(),
+                outcome.calibrated_urdf.clone().into_bytes(),
+            ),
+        );
+    }
+    crate::files::write_outputs(&outputs, args.force).input()?;
+    let written: Vec<&Path> = outputs.iter().map(|(p, _)| p.as_path()).collect();
+    print!("{}", crate::report::summary(&run, &outcome, &written));
+    if problems.is_empty() {
+        return Ok(());
+    }
+    let list: String = problems.iter().map(|p| format!("\n  - {p}")).collect();
+    if args.allow_poor {
+        eprintln!("warning: poor calibration, accepted by --allow-poor:{list}");
+        return Ok(());
+    }
+    Err(Failure {
+        code: crate::quality::POOR_EXIT_CODE,
+        error: anyhow!(
+            "{cfg}: poor calibration, so {} was not written:{list}\n\
+             {} says more; --allow-poor accepts the calibration and writes the URDF",
+            urdf_out.display(),
+            report_path.display()
+        ),
+    })
 }
 
 /// Ids of parameters with `status`.

@@ -18,6 +18,9 @@ pub struct SimulateArgs {
     /// Measurement file to write (CSV); the truth goes to FILE.truth.json beside it.
     #[arg(long, value_name = "FILE.csv")]
     out: PathBuf,
+    /// Overwrite output files that robocal did not write (or that were changed since).
+    #[arg(long)]
+    force: bool,
 }
 
 /// Runs `robocal simulate`: joint columns (rad, m), then for each marker k
@@ -32,16 +35,12 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
         )));
     }
     let truth_path = args.out.with_extension("truth.json");
-    for out in [&args.out, &truth_path] {
-        for input in [&args.config, &run.urdf_path] {
-            if crate::files::same_file(out, input) {
-                return Err(Failure::input(anyhow!(
-                    "{} is an input file; choose another --out",
-                    out.display()
-                )));
-            }
-        }
-    }
+    let inputs = run.input_paths(&args.config);
+    crate::files::check_not_inputs(
+        &[&args.out, &truth_path],
+        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+    )
+    .input()?;
     let sim = simulate(&run.nominal, &run.frames, &run.setup, &run.spec);
     let pose = run.setup.kind == MeasurementKind::Pose;
     let names = run.nominal.joint_names();
@@ -87,10 +86,13 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
     let mut truth_text =
         serde_json::to_string_pretty(&truth).map_err(|e| Failure::calibration(e.into()))?;
     truth_text.push('\n');
-    crate::files::write_all_atomic(&[
-        (args.out.clone(), csv.into_bytes()),
-        (truth_path.clone(), truth_text.into_bytes()),
-    ])
+    crate::files::write_outputs(
+        &[
+            (args.out.clone(), csv.into_bytes()),
+            (truth_path.clone(), truth_text.into_bytes()),
+        ],
+        args.force,
+    )
     .input()?;
     println!(
         "wrote {} ({} poses, {} marker(s), lengths in m, angles in rad) and {}",

@@ -184,11 +184,30 @@ impl RobotTree {
 
 /// Reads and checks a URDF file.
 pub fn read_file(path: &Path) -> Result<RobotTree, ModelError> {
-    let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
+    parse_bytes(&read_bytes(path)?)
+}
+
+/// Reads a URDF file's bytes, refusing (without reading it all) a file
+/// larger than [`MAX_URDF_BYTES`].
+pub fn read_bytes(path: &Path) -> Result<Vec<u8>, ModelError> {
+    use std::io::Read;
+    let io = |source| ModelError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
-    parse_bytes(&bytes)
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_URDF_BYTES as u64 + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() > MAX_URDF_BYTES {
+        let size = std::fs::metadata(path).map_or(bytes.len() as u64, |m| m.len());
+        return Err(ModelError::TooLarge {
+            bytes: usize::try_from(size).unwrap_or(usize::MAX),
+            limit: MAX_URDF_BYTES,
+        });
+    }
+    Ok(bytes)
 }
 
 /// Reads and checks a URDF held in memory (any bytes: non-text is an error).
