@@ -1,0 +1,29 @@
+# A real Universal Robots UR10 measured with motion capture (FIGAROH
+# examples, Apache-2.0; tests/data/README.md): 23 poses of one marker frame
+# (position and roll-pitch-yaw) on wrist_3_link, in the capture system's
+# frame. The capture frame's pose and the marker's offset are unknown and
+# estimated with the robot's parameters; which robot parameters to keep is
+# chosen by BIC forward selection, and every choice is re-made inside each
+# leave-one-out fold.
+robot:
+  urdf: robot.urdf
+  base: world
+  tip: wrist_3_link
+
+parameters:
+  identify: [joints]          # the last row's a/alpha are left out: no URDF origin to carry them
+  select_model: bic-forward
+
+measurements:
+  type: pose
+  noise:
+    position: 2 mm            # per coordinate, as the residuals show (σ̂ ≈ 1)
+    orientation: 10 mrad
+  source:
+    file:
+      path: data.csv
+      units: {length: m, angle: rad}
+  frames: estimate
+
+validation:
+  loo: true
