@@ -86,6 +86,30 @@ fn random_csv() -> String {
     out
 }
 
+/// mm_csv() with its positions in metres, as they should be.
+fn mm_csv_as_m() -> String {
+    let mut out = String::from("j1,j2,x,y,z\n");
+    for line in mm_csv().lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|c| c.parse().unwrap()).collect();
+        out += &format!(
+            "{},{},{},{},{}\n",
+            v[0],
+            v[1],
+            v[2] * 1e-3,
+            v[3] * 1e-3,
+            v[4] * 1e-3
+        );
+    }
+    out
+}
+
+/// GOOD_URDF with its lengths written in millimetres by mistake.
+fn mm_urdf() -> String {
+    GOOD_URDF
+        .replace("xyz=\"0 0 0.4\"", "xyz=\"0 0 400\"")
+        .replace("xyz=\"0.5 0 0\"", "xyz=\"500 0 0\"")
+}
+
 struct Case {
     name: &'static str,
     urdf: String,
@@ -186,6 +210,8 @@ fn cases() -> Vec<Case> {
         case("marker listed twice", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, markers: [1, 1]"), ""), Some(GOOD_CSV), 2, &["m.csv", "[1, 1]"]),
         case("holdout fraction of 1.5", g, config("robot.urdf", SIM, "validation: {holdout: 1.5}\n"), None, 2, &["validation.holdout", "1.5"]),
         case("validation file with a simulation", g, config("robot.urdf", SIM, "validation: {file: m.csv}\n"), Some(GOOD_CSV), 2, &["validation.file", "file source"]),
+        case("metres read as millimetres", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, units: {length: mm}"), ""), Some(&mm_csv_as_m()), 2, &["m.csv", "length unit is probably not mm (m?)", "units.length"]),
+        case("URDF written in millimetres", &mm_urdf(), config("robot.urdf", FILE, ""), Some(&mm_csv_as_m()), 2, &["m.csv", "URDF is probably written in millimetres", "900.0 m"]),
         case("all poses identical", g, config("robot.urdf", FILE, ""), Some(&format!("j1,j2,x,y,z\n{}", "0.1,0.2,0.3,0.1,0.4\n".repeat(8))), 1, &["c.yaml", "same joint values"]),
         case("rank 0", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "").replace("[joints.theta]", "[tool.rx]"), None, 1, &["rank 0", "tool.rx"]),
         case("a parameter with no effect", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "solver: {select: strict}\n").replace("[joints.theta]", "[joints.theta, tool.rx]"), None, 1, &["select: strict", "tool.rx"]),

@@ -202,6 +202,13 @@ fn read_measurement_file(
     let model = KinematicModel::from_chain(chain);
     let ratio = robocal_solver::frames_start::scale_ratio(&model, &data.observations);
     if !(0.05..=20.0).contains(&ratio) {
+        let reach = chain.reach();
+        if reach > SerialChain::PLAUSIBLE_REACH_M {
+            bail!(
+                "{}: the measured points spread {ratio:.3e} times as far as the robot's tip moves, and the URDF's links add up to {reach:.1} m: the URDF is probably written in millimetres (URDF lengths are metres)",
+                path.display()
+            );
+        }
         bail!(
             "{}: the measured points spread {ratio:.3e} times as far as the robot's tip moves; the file's length unit is probably not {}: set measurements.source.file.units.length",
             path.display(),
@@ -375,6 +382,13 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
 
     // Parameters: the union of `identify`, minus `exclude`, canonical order.
     let mut notes = Vec::new();
+    let reach = chain.reach();
+    if reach > SerialChain::PLAUSIBLE_REACH_M {
+        notes.push(format!(
+            "{}: the chain's links add up to {reach:.1} m, implausible for an arm: URDF lengths are metres; is this file written in millimetres?",
+            urdf_path.display()
+        ));
+    }
     let blocked: BTreeSet<Param> = non_exportable(&chain, &nominal).into_iter().collect();
     let mut chosen = BTreeSet::new();
     for word in &config.parameters.identify {

@@ -192,6 +192,21 @@ impl SerialChain {
         self.joints.iter().map(|j| j.name.as_str()).collect()
     }
 
+    /// Sum of the chain's link lengths (m): the origin offsets of its moving
+    /// joints and the tip transform. About 1–3 m for an arm; thousands of
+    /// metres mean a URDF written in millimetres.
+    pub fn reach(&self) -> f64 {
+        self.joints
+            .iter()
+            .map(|j| j.origin.translation.vector.norm())
+            .sum::<f64>()
+            + self.tip.translation.vector.norm()
+    }
+
+    /// Largest reach (m) a URDF of a robot arm plausibly has: a gantry or a
+    /// mobile base's offset can reach tens of metres, never hundreds.
+    pub const PLAUSIBLE_REACH_M: f64 = 100.0;
+
     /// The frame of every moving joint in the base link frame at `q`
     /// (before its own motion), base to tip.
     pub fn joint_frames(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
