@@ -711,6 +711,19 @@ fn outputs_never_overwrite_inputs() {
     assert_has(&stderr(&out), &["input file"]);
     assert_eq!(std::fs::read(&urdf).unwrap(), before);
     assert!(!robot_dir.join("report.json").exists());
+    // --out naming the input file itself.
+    let out = robocal(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        urdf.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert_has(
+        &stderr(&out),
+        &["arm.urdf", "is an input file, not a folder"],
+    );
+    assert_eq!(std::fs::read(&urdf).unwrap(), before);
 }
 
 /// A tip link that is the child of the last moving joint cannot carry a tool

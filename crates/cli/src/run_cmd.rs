@@ -1086,6 +1086,17 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let urdf_out = out_dir.join(urdf_name);
     let timing_path = report_path.with_file_name(crate::report::TIMING_FILE);
     let inputs = run.input_paths(&args.config);
+    if out_dir.exists() && !out_dir.is_dir() {
+        let what = if inputs.iter().any(|i| crate::files::same_file(i, &out_dir)) {
+            "an input file"
+        } else {
+            "a file"
+        };
+        return Err(Failure::input(anyhow!(
+            "the output folder {} is {what}, not a folder; choose another --out",
+            out_dir.display()
+        )));
+    }
     crate::files::check_not_inputs(
         &[&report_path, &urdf_out, &timing_path],
         &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
