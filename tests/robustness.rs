@@ -337,3 +337,36 @@ fn joint_values_outside_the_limits_warn_or_fail_per_config() {
     assert!(o.status.success());
     assert!(!String::from_utf8_lossy(&o.stdout).contains("outside its URDF limits"));
 }
+
+#[test]
+fn cross_validation_works_with_known_frames() {
+    // A simulation measures in the base frame (frames known): the
+    // uncalibrated reference of each fold is then the nominal model itself,
+    // which used to fail as "no parameter to identify".
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/puma.yaml"))
+        .unwrap()
+        .replace(
+            "../robots/puma560.urdf",
+            repo().join("robots/puma560.urdf").to_str().unwrap(),
+        )
+        .replace("batches: 4 ", "batches: 1 ")
+        .replace("poses: 10 ", "poses: 40 ");
+    let cfg = dir.path().join("cv.yaml");
+    std::fs::write(&cfg, text + "validation: {kfold: 5, seed: 2}\n").unwrap();
+    let out = dir.path().join("o");
+    let o = run_into(cfg.to_str().unwrap(), &out, &[], &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let v = &report["validation"];
+    assert_eq!(v["poses"], 40);
+    // Table 3's deviations move the flange by millimetres; the calibration
+    // predicts held-out poses to the tracker's noise level (0.01 mm per axis).
+    let (before, after) = (
+        v["rms_before_m"].as_f64().unwrap(),
+        v["rms_after_m"].as_f64().unwrap(),
+    );
+    assert!(before > 2e-3, "{before}");
+    assert!(after < 3.0 * 1e-5 * 3f64.sqrt(), "{after}");
+}

@@ -361,6 +361,12 @@ fn is_shorthand(word: &str) -> bool {
     )
 }
 
+/// Most poses a simulation may ask for (per campaign and for validation).
+pub const MAX_SIMULATED_POSES: usize = 1_000_000;
+
+/// Most iterations `solver.max_iterations` may ask for.
+pub const MAX_ITERATIONS: usize = 10_000;
+
 /// Reads the configuration and everything it names; no computation yet.
 pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
     let (config, config_dir) = config::load(config_path)?;
@@ -522,6 +528,13 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
         if sim.poses == 0 || sim.batches == 0 {
             bail!("{cfg}: measurements.source.simulate: poses and batches must be at least 1 (got {} poses, {} batches)", sim.poses, sim.batches);
         }
+        let total = sim.poses.saturating_mul(sim.batches);
+        if total > MAX_SIMULATED_POSES || sim.validation_poses > MAX_SIMULATED_POSES {
+            bail!(
+                "{cfg}: measurements.source.simulate: {} poses × {} batches and {} validation poses: at most {MAX_SIMULATED_POSES} of each",
+                sim.poses, sim.batches, sim.validation_poses
+            );
+        }
         let mut deviations = Vec::new();
         for (id, q) in &sim.deviations {
             let p = nominal
@@ -676,8 +689,8 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
         });
     }
     if let Some(v) = s.max_iterations {
-        if v == 0 {
-            bail!("{cfg}: solver.max_iterations must be at least 1");
+        if v == 0 || v > MAX_ITERATIONS {
+            bail!("{cfg}: solver.max_iterations must be between 1 and {MAX_ITERATIONS}, got {v}");
         }
         options.max_iterations = v;
     }
@@ -938,19 +951,10 @@ pub fn execute(run: &Run, cfg: &str) -> Result<Outcome, Failure> {
     let identify_s = t0.elapsed().as_secs_f64();
     let calibration = fit.calibration.clone();
     let all: Vec<Observation> = batches.iter().flatten().cloned().collect();
-    let baseline = if run.plan.known_frames.is_some() {
-        Estimate {
-            model: run.nominal.clone(),
-            frames: run.frames.clone(),
-        }
-    } else {
-        run.plan
-            .frames_only()
-            .fit(std::slice::from_ref(&all))
-            .map_err(|e| identify_failure(cfg, e))?
-            .calibration
-            .estimate
-    };
+    let baseline = run
+        .plan
+        .baseline(&all)
+        .map_err(|e| identify_failure(cfg, e))?;
     let validation = match &run.validation {
         None if truth.is_some() => {
             let after = &calibration.estimate;
@@ -974,6 +978,14 @@ pub fn execute(run: &Run, cfg: &str) -> Result<Outcome, Failure> {
             })
         }
         Some(v) => {
+            if let Validation::Kfold { k, .. } = v {
+                if *k > all.len() {
+                    return Err(Failure::input(anyhow!(
+                        "{cfg}: validation.kfold: {k} folds for {} poses; use at most one fold a pose (or loo: true)",
+                        all.len()
+                    )));
+                }
+            }
             let folds = v.folds(all.len());
             let CrossValidation {
                 before_m,

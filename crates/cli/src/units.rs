@@ -60,9 +60,19 @@ impl Quantity {
         if !self.si.is_finite() {
             anyhow::bail!("{what}: {} is not a finite number", self.written);
         }
+        if self.si.abs() > MAX_QUANTITY {
+            anyhow::bail!(
+                "{what}: {:e} is implausibly large (more than {MAX_QUANTITY:e} m or rad)",
+                self.written
+            );
+        }
         Ok(self.si)
     }
 }
+
+/// Largest magnitude (SI: m, rad) a configuration quantity may have, as for
+/// URDF numbers: anything larger is a unit mistake or garbage.
+pub const MAX_QUANTITY: f64 = 1.0e6;
 
 fn parse_scalar(text: &str) -> Result<Quantity, String> {
     let mut words = text.split_whitespace();

@@ -282,6 +282,29 @@ impl Plan {
         p
     }
 
+    /// The uncalibrated reference on `data`: the nominal model seen through
+    /// the known frames, or through frames fitted on nominal geometry.
+    pub fn baseline(&self, data: &[Observation]) -> Result<Estimate, IdentifyError> {
+        self.baseline_with(&self.frames_only(), data)
+    }
+
+    fn baseline_with(
+        &self,
+        frames_only: &Plan,
+        data: &[Observation],
+    ) -> Result<Estimate, IdentifyError> {
+        match &self.known_frames {
+            Some(frames) => Ok(Estimate {
+                model: self.nominal.clone(),
+                frames: frames.clone(),
+            }),
+            None => Ok(frames_only
+                .fit(std::slice::from_ref(&data.to_vec()))?
+                .calibration
+                .estimate),
+        }
+    }
+
     /// Cross-validation over `folds` (held-out indices into `data`): marker
     /// position errors of the held-out poses, with the frames-only fit
     /// ("before") and with the full plan ("after").
@@ -300,9 +323,8 @@ impl Plan {
                 .map(|(_, o)| o.clone())
                 .collect();
             let held: Vec<Observation> = test.iter().map(|&i| data[i].clone()).collect();
-            let before = frames_only.fit(std::slice::from_ref(&train))?;
+            let e = self.baseline_with(&frames_only, &train)?;
             let after = self.fit(std::slice::from_ref(&train))?;
-            let e = &before.calibration.estimate;
             out.before_m
                 .extend(position_errors(&e.model, &e.frames, &held));
             let e = &after.calibration.estimate;

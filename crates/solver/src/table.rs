@@ -81,6 +81,14 @@ pub enum TableError {
         /// The cell.
         value: String,
     },
+    /// The header is one column holding another separator.
+    #[error("line {line}: the columns are separated by {separator}; robocal reads comma-separated files")]
+    NotCommaSeparated {
+        /// Header line.
+        line: usize,
+        /// The separator found, described.
+        separator: &'static str,
+    },
     /// A header but no records.
     #[error("the file has a header but no data rows")]
     NoRows,
@@ -103,6 +111,16 @@ pub fn parse_csv(text: &str) -> Result<NumericTable, TableError> {
         .into_iter()
         .map(|c| c.trim_matches('"').trim().to_string())
         .collect();
+    if let [only] = header.as_slice() {
+        for (c, separator) in [(';', "';'"), ('\t', "tabs"), ('|', "'|'")] {
+            if only.contains(c) {
+                return Err(TableError::NotCommaSeparated {
+                    line: header_line,
+                    separator,
+                });
+            }
+        }
+    }
     for (i, name) in header.iter().enumerate() {
         if name.is_empty() {
             return Err(TableError::EmptyColumnName {
