@@ -167,6 +167,7 @@ fn cases() -> Vec<Case> {
         urdf_case("two numbers in xyz", &sub("0 0 0.4", "0 0.4"), &["line 6", "expected 3 number"]),
         urdf_case("word in rpy", &sub("rpy=\"1.5707963267948966 0 0\"", "rpy=\"pi/2 0 0\""), &["line 6", "rpy", "not a number"]),
         urdf_case("zero axis", &sub("<origin xyz=\"0 0 0.4\" rpy=\"1.5707963267948966 0 0\"/><axis xyz=\"0 0 1\"/>", "<origin xyz=\"0 0 0.4\"/><axis xyz=\"0 0 0\"/>"), &["joint 'j2'", "zero-length axis"]),
+        urdf_case("inverted joint limits", &sub("<limit lower=\"-3\" upper=\"3\" effort=\"1\" velocity=\"1\"/></joint>\n  <joint name=\"t\"", "<limit lower=\"3\" upper=\"-3\" effort=\"1\" velocity=\"1\"/></joint>\n  <joint name=\"t\""), &["line 5", "joint 'j2'", "lower limit 3 above its upper limit -3"]),
         urdf_case("xacro substitution", &sub("0 0 0.4", "0 0 ${l}"), &["xacro", "line 6"]),
         urdf_case("xacro element", &sub("</robot>", "<xacro:include filename=\"x\"/></robot>"), &["xacro"]),
         urdf_case("mimic in chain", &sub("<axis xyz=\"0 0 1\"/><limit lower=\"-3\" upper=\"3\" effort=\"1\" velocity=\"1\"/></joint>\n  <joint name=\"t\"", "<axis xyz=\"0 0 1\"/><mimic joint=\"j1\"/><limit lower=\"-3\" upper=\"3\" effort=\"1\" velocity=\"1\"/></joint>\n  <joint name=\"t\""), &["joint 'j2'", "mimics 'j1'"]),

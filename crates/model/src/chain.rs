@@ -156,6 +156,16 @@ impl SerialChain {
                     joint: joint.name.clone(),
                 });
             }
+            if let (Some(lower), Some(upper)) = (joint.lower, joint.upper) {
+                if lower > upper {
+                    return Err(ModelError::InvertedLimits {
+                        line: joint.line,
+                        joint: joint.name.clone(),
+                        lower,
+                        upper,
+                    });
+                }
+            }
             let continuous = joint.kind == UrdfJointType::Continuous;
             joints.push(ChainJoint {
                 name: joint.name.clone(),

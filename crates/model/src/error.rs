@@ -195,6 +195,20 @@ pub enum ModelError {
         /// The joint.
         joint: String,
     },
+    /// A moving joint whose lower limit exceeds its upper limit.
+    #[error(
+        "line {line}: joint '{joint}' has its lower limit {lower} above its upper limit {upper}"
+    )]
+    InvertedLimits {
+        /// Line of the joint.
+        line: usize,
+        /// The joint.
+        joint: String,
+        /// The lower limit (rad or m).
+        lower: f64,
+        /// The upper limit (rad or m).
+        upper: f64,
+    },
     /// The chain between base and tip has no revolute or prismatic joint.
     #[error("the chain from '{base}' to '{tip}' has no moving joint")]
     NoMovingJoint {

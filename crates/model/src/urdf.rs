@@ -759,7 +759,9 @@ fn check_tree(tree: &RobotTree) -> Result<(), ModelError> {
     if roots.len() != 1 {
         return Err(ModelError::Roots {
             count: roots.len(),
-            roots: if roots.is_empty() {
+            roots: if tree.links.is_empty() {
+                "the file has no <link> element directly inside <robot>".into()
+            } else if roots.is_empty() {
                 "(none)".into()
             } else {
                 roots.join(", ")
