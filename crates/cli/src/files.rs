@@ -83,6 +83,28 @@ pub fn read_text(path: &Path, limit: u64) -> anyhow::Result<String> {
     })
 }
 
+/// Installs a panic hook for the command line: a panic is a bug in robocal,
+/// never the user's fault, so it removes the temporary files of a write in
+/// progress and says so in one line (a backtrace only with RUST_BACKTRACE).
+pub fn install_panic_hook() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        // try_lock: the panic may come from a thread holding the lock.
+        let guard = match IN_FLIGHT.try_lock() {
+            Ok(g) => Some(g),
+            Err(std::sync::TryLockError::Poisoned(p)) => Some(p.into_inner()),
+            Err(std::sync::TryLockError::WouldBlock) => None,
+        };
+        for tmp in guard.iter().flat_map(|g| g.iter()) {
+            let _ = std::fs::remove_file(tmp);
+        }
+        eprintln!("error: internal error in robocal (a bug, please report it with the input): {info}");
+        if std::env::var_os("RUST_BACKTRACE").is_some_and(|v| v != "0") {
+            default(info);
+        }
+    }));
+}
+
 /// Whether `a` and `b` name the same existing file.
 pub fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {

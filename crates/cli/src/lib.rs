@@ -105,6 +105,7 @@ impl<T, E: Into<anyhow::Error>> FailExt<T> for Result<T, E> {
 pub fn main_entry() -> ExitCode {
     let cli = Cli::parse();
     files::install_interrupt_handler();
+    files::install_panic_hook();
     let result = match &cli.command {
         Command::Run(args) => run_cmd::run(args),
         Command::Simulate(args) => sim_cmd::run(args),
