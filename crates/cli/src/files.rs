@@ -98,7 +98,9 @@ pub fn install_panic_hook() {
         for tmp in guard.iter().flat_map(|g| g.iter()) {
             let _ = std::fs::remove_file(tmp);
         }
-        eprintln!("error: internal error in robocal (a bug, please report it with the input): {info}");
+        eprintln!(
+            "error: internal error in robocal (a bug, please report it with the input): {info}"
+        );
         if std::env::var_os("RUST_BACKTRACE").is_some_and(|v| v != "0") {
             default(info);
         }
