@@ -283,6 +283,21 @@ fn poor_calibrations_need_allow_poor() {
     assert!(stderr(&o).contains("accepted by --allow-poor"));
     assert!(out.join("puma560_calibrated.urdf").exists());
 
+    // Without --allow-poor again: robocal's own earlier URDF is withdrawn,
+    // so no calibrated URDF sits beside a report that calls its run poor...
+    let o = run_into("configs/puma-newest.yaml", &out, &[], &[]);
+    assert_eq!(o.status.code(), Some(3));
+    assert!(!out.join("puma560_calibrated.urdf").exists());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("removed"));
+    // ...but a URDF robocal did not write stays where it is.
+    std::fs::write(out.join("puma560_calibrated.urdf"), "mine\n").unwrap();
+    let o = run_into("configs/puma-newest.yaml", &out, &[], &[]);
+    assert_eq!(o.status.code(), Some(3));
+    assert_eq!(
+        std::fs::read_to_string(out.join("puma560_calibrated.urdf")).unwrap(),
+        "mine\n"
+    );
+
     // The paper's own scheme is not poor.
     let good = dir.path().join("good");
     assert!(run_into("configs/puma.yaml", &good, &[], &[])

@@ -196,9 +196,35 @@ fn manifest_text(entries: &BTreeMap<String, String>) -> Vec<u8> {
 
 /// Writes output files all-or-nothing (see the module docs): refuses to
 /// replace a file robocal did not write unless `force`, and records what it
-/// wrote in each folder's manifest.
-pub fn write_outputs(files: &[(PathBuf, Vec<u8>)], force: bool) -> anyhow::Result<()> {
+/// wrote in each folder's manifest. Each path in `withdraw` that holds an
+/// earlier output of robocal's, unchanged, is removed in the same step (a
+/// poor run withdraws the previous run's calibrated URDF, which would
+/// otherwise sit beside a report that no longer describes it); the paths
+/// removed are returned. Other files there are left alone.
+pub fn write_outputs(
+    files: &[(PathBuf, Vec<u8>)],
+    withdraw: &[PathBuf],
+    force: bool,
+) -> anyhow::Result<Vec<PathBuf>> {
     let mut manifests: BTreeMap<PathBuf, BTreeMap<String, String>> = BTreeMap::new();
+    let mut removed = Vec::new();
+    for path in withdraw {
+        let (Some(name), true) = (path.file_name(), path.is_file()) else {
+            continue;
+        };
+        let name = name.to_string_lossy().into_owned();
+        let folder = folder_of(path);
+        let manifest = manifests
+            .entry(folder.clone())
+            .or_insert_with(|| read_manifest(&folder));
+        let ours = std::fs::read(path)
+            .ok()
+            .is_some_and(|b| manifest.get(&name) == Some(&content_hash(&b)));
+        if ours {
+            manifest.remove(&name);
+            removed.push(path.clone());
+        }
+    }
     for (path, contents) in files {
         let name = path
             .file_name()
@@ -234,12 +260,18 @@ pub fn write_outputs(files: &[(PathBuf, Vec<u8>)], force: bool) -> anyhow::Resul
     for (folder, entries) in &manifests {
         all.push((folder.join(MANIFEST), manifest_text(entries)));
     }
-    write_all_atomic(&all)
+    write_and_remove(&all, &removed)?;
+    Ok(removed)
 }
 
 /// Writes every (path, contents) pair atomically, all or nothing: the
 /// destination files appear only after all temporary files are complete.
 pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> anyhow::Result<()> {
+    write_and_remove(files, &[])
+}
+
+/// [`write_all_atomic`], then removes `remove` within the same locked step.
+fn write_and_remove(files: &[(PathBuf, Vec<u8>)], remove: &[PathBuf]) -> anyhow::Result<()> {
     let delay = std::env::var("ROBOCAL_TEST_WRITE_DELAY_MS")
         .ok()
         .and_then(|v| v.parse::<u64>().ok())
@@ -273,6 +305,10 @@ pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> anyhow::Result<()> {
             std::fs::rename(temp_name(path), path)
                 .with_context(|| format!("cannot write {}", path.display()))?;
         }
+        for path in remove {
+            std::fs::remove_file(path)
+                .with_context(|| format!("cannot remove {}", path.display()))?;
+        }
         guard.retain(|t| !written.contains(t));
         Ok(())
     })();
@@ -302,21 +338,22 @@ mod tests {
     fn replaces_own_outputs_only() {
         let dir = tempfile::tempdir().unwrap();
         let a = dir.path().join("a.txt");
-        write_outputs(&[(a.clone(), b"one".to_vec())], false).unwrap();
-        write_outputs(&[(a.clone(), b"two".to_vec())], false).unwrap();
+        write_outputs(&[(a.clone(), b"one".to_vec())], &[], false).unwrap();
+        write_outputs(&[(a.clone(), b"two".to_vec())], &[], false).unwrap();
         assert_eq!(std::fs::read(&a).unwrap(), b"two");
         // Edited by hand: refused, untouched, until --force.
         std::fs::write(&a, b"mine").unwrap();
-        let e = write_outputs(&[(a.clone(), b"three".to_vec())], false).unwrap_err();
+        let e = write_outputs(&[(a.clone(), b"three".to_vec())], &[], false).unwrap_err();
         assert!(e.to_string().contains("--force"), "{e}");
         assert_eq!(std::fs::read(&a).unwrap(), b"mine");
-        write_outputs(&[(a.clone(), b"three".to_vec())], true).unwrap();
+        write_outputs(&[(a.clone(), b"three".to_vec())], &[], true).unwrap();
         assert_eq!(std::fs::read(&a).unwrap(), b"three");
         // A stranger's file next to ours.
         let b = dir.path().join("b.txt");
         std::fs::write(&b, b"theirs").unwrap();
         let e = write_outputs(
             &[(a.clone(), b"x".to_vec()), (b.clone(), b"y".to_vec())],
+            &[],
             false,
         )
         .unwrap_err();
@@ -327,5 +364,12 @@ mod tests {
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .collect();
         assert!(names.iter().all(|n| !n.contains(".tmp-")), "{names:?}");
+        // Withdrawing: our unchanged file goes, a stranger's stays.
+        let c = dir.path().join("c.txt");
+        write_outputs(&[(c.clone(), b"ours".to_vec())], &[], false).unwrap();
+        let removed = write_outputs(&[], &[c.clone(), b.clone()], false).unwrap();
+        assert_eq!(removed, std::slice::from_ref(&c));
+        assert!(!c.exists());
+        assert_eq!(std::fs::read(&b).unwrap(), b"theirs");
     }
 }

@@ -1142,9 +1142,20 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             ),
         );
     }
-    crate::files::write_outputs(&outputs, args.force).input()?;
+    let withdraw = if accepted {
+        Vec::new()
+    } else {
+        vec![urdf_out.clone()]
+    };
+    let removed = crate::files::write_outputs(&outputs, &withdraw, args.force).input()?;
     let written: Vec<&Path> = outputs.iter().map(|(p, _)| p.as_path()).collect();
     print!("{}", crate::report::summary(&run, &outcome, &written));
+    for r in &removed {
+        println!(
+            "removed {} (the previous run's, superseded by this poor one)",
+            r.display()
+        );
+    }
     if problems.is_empty() {
         return Ok(());
     }

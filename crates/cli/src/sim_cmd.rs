@@ -91,6 +91,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
             (args.out.clone(), csv.into_bytes()),
             (truth_path.clone(), truth_text.into_bytes()),
         ],
+        &[],
         args.force,
     )
     .input()?;
