@@ -190,6 +190,8 @@ fn cases() -> Vec<Case> {
         case("noise in the wrong unit", g, config("robot.urdf", &SIM.replace("0.01 mm", "0.01 deg"), ""), None, 2, &["expected a length"]),
         case("zero poses", g, config("robot.urdf", &SIM.replace("poses: 10", "poses: 0"), ""), None, 2, &["at least 1"]),
         case("pose data without orientation noise", g, config("robot.urdf", &SIM.replace("type: position", "type: pose"), ""), None, 2, &["orientation is required"]),
+        case("report and URDF with one name", g, config("robot.urdf", SIM, "output: {report: out.txt, urdf: out.txt}\n"), None, 2, &["two outputs", "out.txt", "output.report"]),
+        case("report named like the manifest", g, config("robot.urdf", SIM, "output: {report: .robocal-manifest.json}\n"), None, 2, &["robocal's own manifest"]),
         case("zero iterations", g, config("robot.urdf", SIM, "solver: {max_iterations: 0}\n"), None, 2, &["max_iterations"]),
         case("negative tolerance", g, config("robot.urdf", SIM, "solver: {tolerance: -1}\n"), None, 2, &["tolerance must be a positive"]),
         // Measurements

@@ -289,10 +289,12 @@ fn poor_calibrations_need_allow_poor() {
     assert_eq!(o.status.code(), Some(3));
     assert!(!out.join("puma560_calibrated.urdf").exists());
     assert!(String::from_utf8_lossy(&o.stdout).contains("removed"));
-    // ...but a URDF robocal did not write stays where it is.
+    // ...but a URDF robocal did not write stays where it is: it blocks the
+    // run before any computation, as it would block a good run.
     std::fs::write(out.join("puma560_calibrated.urdf"), "mine\n").unwrap();
     let o = run_into("configs/puma-newest.yaml", &out, &[], &[]);
-    assert_eq!(o.status.code(), Some(3));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("did not write it"), "{}", stderr(&o));
     assert_eq!(
         std::fs::read_to_string(out.join("puma560_calibrated.urdf")).unwrap(),
         "mine\n"

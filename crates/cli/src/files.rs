@@ -206,6 +206,8 @@ pub fn write_outputs(
     withdraw: &[PathBuf],
     force: bool,
 ) -> anyhow::Result<Vec<PathBuf>> {
+    let paths: Vec<&Path> = files.iter().map(|(p, _)| p.as_path()).collect();
+    check_writable(&paths, force)?;
     let mut manifests: BTreeMap<PathBuf, BTreeMap<String, String>> = BTreeMap::new();
     let mut removed = Vec::new();
     for path in withdraw {
@@ -229,6 +231,35 @@ pub fn write_outputs(
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let folder = folder_of(path);
+        manifests
+            .entry(folder.clone())
+            .or_insert_with(|| read_manifest(&folder))
+            .insert(name, content_hash(contents));
+    }
+    let mut all: Vec<(PathBuf, Vec<u8>)> = files.to_vec();
+    for (folder, entries) in &manifests {
+        all.push((folder.join(MANIFEST), manifest_text(entries)));
+    }
+    write_and_remove(&all, &removed)?;
+    Ok(removed)
+}
+
+/// Checks, before any work, that [`write_outputs`] could write `paths`:
+/// distinct names, none a folder or the manifest, and none a file robocal
+/// did not write (unless `force`).
+pub fn check_writable(paths: &[&Path], force: bool) -> anyhow::Result<()> {
+    for (i, path) in paths.iter().enumerate() {
+        if paths[..i].contains(path) {
+            bail!(
+                "two outputs would both be written to {}: give them different names (output.report, output.urdf)",
+                path.display()
+            );
+        }
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
             .ok_or_else(|| anyhow!("{} is not a file name", path.display()))?;
         if name == MANIFEST {
             bail!(
@@ -236,16 +267,13 @@ pub fn write_outputs(
                 path.display()
             );
         }
-        let folder = folder_of(path);
-        let manifest = manifests
-            .entry(folder.clone())
-            .or_insert_with(|| read_manifest(&folder));
         if path.is_dir() {
             bail!("cannot write {}: it is a folder", path.display());
         }
         if path.exists() && !force {
             let current = std::fs::read(path)
                 .with_context(|| format!("cannot read {} to check it", path.display()))?;
+            let manifest = read_manifest(&folder_of(path));
             if manifest.get(&name) != Some(&content_hash(&current)) {
                 bail!(
                     "{} exists and robocal did not write it (or it was changed since): \
@@ -254,14 +282,8 @@ pub fn write_outputs(
                 );
             }
         }
-        manifest.insert(name, content_hash(contents));
     }
-    let mut all: Vec<(PathBuf, Vec<u8>)> = files.to_vec();
-    for (folder, entries) in &manifests {
-        all.push((folder.join(MANIFEST), manifest_text(entries)));
-    }
-    write_and_remove(&all, &removed)?;
-    Ok(removed)
+    Ok(())
 }
 
 /// Writes every (path, contents) pair atomically, all or nothing: the

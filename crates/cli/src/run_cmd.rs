@@ -1071,7 +1071,6 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let t0 = Instant::now();
     let cfg = args.config.display().to_string();
     let run = prepare(&args.config).input()?;
-    let outcome = execute(&run, &cfg)?;
     let out_dir = match (&args.out, &run.config.output.dir) {
         (Some(d), _) => d.clone(),
         (None, Some(d)) => run.config_dir.join(d),
@@ -1114,6 +1113,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
     )
     .input()?;
+    // Fail before the computation, not after it: the files in the way.
+    crate::files::check_writable(&[&urdf_out, &report_path, &timing_path], args.force).input()?;
+    let outcome = execute(&run, &cfg)?;
     let problems = crate::quality::problems(&run, &outcome);
     let accepted = problems.is_empty() || args.allow_poor;
     let report = crate::report::report(
