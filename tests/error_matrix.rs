@@ -192,6 +192,7 @@ fn cases() -> Vec<Case> {
         case("pose data without orientation noise", g, config("robot.urdf", &SIM.replace("type: position", "type: pose"), ""), None, 2, &["orientation is required"]),
         case("report and URDF with one name", g, config("robot.urdf", SIM, "output: {report: out.txt, urdf: out.txt}\n"), None, 2, &["two outputs", "out.txt", "output.report"]),
         case("report named like the manifest", g, config("robot.urdf", SIM, "output: {report: .robocal-manifest.json}\n"), None, 2, &["robocal's own manifest"]),
+        case("rank tolerance of 2", g, config("robot.urdf", SIM, "solver: {rank_tolerance: 2}\n"), None, 2, &["solver.rank_tolerance", "below 1"]),
         case("zero iterations", g, config("robot.urdf", SIM, "solver: {max_iterations: 0}\n"), None, 2, &["max_iterations"]),
         case("negative tolerance", g, config("robot.urdf", SIM, "solver: {tolerance: -1}\n"), None, 2, &["tolerance must be a positive"]),
         // Measurements

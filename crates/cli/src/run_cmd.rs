@@ -630,6 +630,11 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
         Some(config::FramesMode::Known) => false,
         None => file_data.is_some(),
     };
+    if estimate_frames && file_data.is_some() && m.point.is_some() {
+        notes.push(
+            "measurements.point is not used: with frames: estimate the marker offsets on the tip link are estimated from the data".into(),
+        );
+    }
     let frame_guess = match &m.frame_guess {
         Some(g) => {
             let xyz = g.xyz.get(
@@ -706,6 +711,9 @@ pub fn prepare(config_path: &Path) -> anyhow::Result<Run> {
         if let Some(v) = value {
             if !(v.is_finite() && v > 0.0) {
                 bail!("{cfg}: solver.{name} must be a positive number, got {v}");
+            }
+            if name == "rank_tolerance" && v >= 1.0 {
+                bail!("{cfg}: solver.rank_tolerance is relative to the largest pivot and must be below 1 (default 1e-6), got {v}");
             }
             *slot = v;
         }
