@@ -201,7 +201,10 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>, ModelError> {
         .read_to_end(&mut bytes)
         .map_err(io)?;
     if bytes.len() > MAX_URDF_BYTES {
-        let size = std::fs::metadata(path).map_or(bytes.len() as u64, |m| m.len());
+        // A device or pipe reports no size: at least what was read, then.
+        let size = std::fs::metadata(path)
+            .map_or(0, |m| m.len())
+            .max(bytes.len() as u64);
         return Err(ModelError::TooLarge {
             bytes: usize::try_from(size).unwrap_or(usize::MAX),
             limit: MAX_URDF_BYTES,
