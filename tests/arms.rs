@@ -127,3 +127,54 @@ fn a_thirty_joint_chain_calibrates() {
         "after {after}, predicted {predicted}"
     );
 }
+
+/// Every vendor chain of tests/data/vendor (UR, Franka, KUKA, Kinova,
+/// UFactory, Unitree, SO-100, Baxter, TIAGo) calibrates completely with an
+/// unknown tracker frame and marker: Everett's count 4R + 2P + 3,
+/// convergence, and a calibration that is not poor.
+#[test]
+fn vendor_chains_calibrate_completely() {
+    let dir = repo().join("tests/data/vendor");
+    let manifest = std::fs::read_to_string(dir.join("manifest.csv")).unwrap();
+    let mut checked = 0;
+    for line in manifest.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (name, file, base, tip) = (f[0], f[1], f[2], f[3]);
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("c.yaml");
+        std::fs::write(
+            &path,
+            format!(
+                "robot: {{urdf: {}, base: {base}, tip: {tip}}}\nparameters: {{identify: [all]}}\nmeasurements:\n  type: position\n  noise: {{position: 0.02 mm}}\n  frames: estimate\n  source:\n    simulate: {{seed: 3, poses: 80, validation_poses: 100, random: {{length: 0.5 mm, angle: 0.5 mrad, parameters: [joints]}}, frame: {{xyz: 2.1 -0.5 0.3, rpy: 0 0 2.6}}, markers: [0.03 -0.02 0.08]}}\n",
+                dir.join(file).display()
+            ),
+        )
+        .unwrap();
+        let run = prepare(&path).unwrap();
+        let prismatic = run
+            .chain
+            .joints
+            .iter()
+            .filter(|j| j.kind == robocal_model::JointKind::Prismatic)
+            .count();
+        let revolute = run.chain.dof() - prismatic;
+        let out = execute(&run, name).map_err(|f| f.error).unwrap();
+        assert_eq!(
+            out.calibration.identifiability.rank,
+            4 * revolute + 2 * prismatic + 3,
+            "{name}"
+        );
+        assert_eq!(
+            out.calibration.termination,
+            robocal_solver::Termination::Converged,
+            "{name}"
+        );
+        let problems = robocal_cli::quality::problems(&run, &out);
+        assert!(problems.is_empty(), "{name}: {problems:?}");
+        let v = out.validation.as_ref().unwrap();
+        let (before, after) = (stats(&v.before_m).0, stats(&v.after_m).0);
+        assert!(after < before / 20.0, "{name}: {before} → {after}");
+        checked += 1;
+    }
+    assert!(checked >= 10);
+}
