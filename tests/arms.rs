@@ -3,14 +3,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
-use std::path::{Path, PathBuf};
+mod support;
+use support::repo;
 
 use robocal_cli::report::predicted_validation_rms;
 use robocal_cli::run_cmd::{execute, prepare, stats};
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 /// Over several noise draws, the validation RMS after calibration is within
 /// 1.2× of the RMS the covariance predicts (one draw of a ~30-dimensional

@@ -4,17 +4,15 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
+mod support;
 use std::path::{Path, PathBuf};
+use support::repo;
 
 use rand::{Rng, SeedableRng};
 use robocal_cli::run_cmd::{execute, prepare, stats, Outcome, Run};
 use robocal_model::{chain_fk, tip_pose, urdf, SerialChain, Workspace};
 use robocal_solver::simulate::simulate;
 use robocal_solver::{identify, Scheme, Status, Termination};
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 fn run_config(name: &str) -> (Run, Outcome) {
     let path = repo().join("configs").join(name);

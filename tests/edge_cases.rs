@@ -5,30 +5,16 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
+mod support;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
+use support::{repo, robocal, stderr};
 
 use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robocal_model::{load_chain, tip_pose, KinematicModel, Workspace};
 use robocal_solver::simulate::gaussian;
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn robocal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_robocal"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("run robocal")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// The paper's θ and a deviations of joints 1-3 and θ of joints 4-6 (rad, m).
 const DEVIATIONS: [(&str, f64); 9] = [

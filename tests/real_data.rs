@@ -3,7 +3,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
-use std::path::{Path, PathBuf};
+mod support;
+
+use support::repo;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use robocal_cli::run_cmd::{execute, prepare, stats};
@@ -11,10 +13,6 @@ use robocal_model::{reference, FrameCoord};
 use robocal_solver::calibrate::{frame_unknowns, ModelSelection, Plan};
 use robocal_solver::simulate::{simulate, SimulationSpec};
 use robocal_solver::{Frames, IdentifyOptions, MeasurementKind, MeasurementSetup, Noise};
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 /// (LOO RMS before, after), m.
 fn loo_of(config: &str) -> (f64, f64, f64) {

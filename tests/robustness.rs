@@ -5,31 +5,16 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
+mod support;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn robocal(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_robocal"));
-    cmd.args(args).current_dir(repo());
-    for (k, v) in env {
-        cmd.env(k, v);
-    }
-    cmd.output().expect("run robocal")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use support::{repo, robocal_env, stderr};
 
 fn run_into(config: &str, out: &Path, extra: &[&str], env: &[(&str, &str)]) -> Output {
     let mut args = vec!["run", config, "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
-    robocal(&args, env)
+    robocal_env(&args, env)
 }
 
 /// Names of the files in `dir` (empty if it does not exist).
@@ -142,7 +127,7 @@ fn reruns_replace_own_outputs_but_never_a_strangers_file() {
     // `robocal simulate` follows the same rule.
     let csv = dir.path().join("campaign.csv");
     std::fs::write(&csv, "precious,data\n").unwrap();
-    let o = robocal(
+    let o = robocal_env(
         &[
             "simulate",
             "configs/puma.yaml",

@@ -118,12 +118,8 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 /// Whether writing `out` would replace `input`: the same existing file, or
 /// the same name in the same existing folder.
 pub fn would_replace(out: &Path, input: &Path) -> bool {
-    let folder = |p: &Path| match p.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
     same_file(out, input)
-        || (out.file_name() == input.file_name() && same_file(&folder(out), &folder(input)))
+        || (out.file_name() == input.file_name() && same_file(&folder_of(out), &folder_of(input)))
 }
 
 /// Error if any output would replace any input file.
