@@ -4,10 +4,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
 mod support;
-use support::repo;
+use support::{plan_of, repo, run_file, within_4_sigma};
 
-use robocal_cli::report::predicted_validation_rms;
-use robocal_cli::run_cmd::{execute, prepare, stats};
+use robocal_pipeline::{run_plan, Silent};
+use robocal_solver::calibrate::rms;
 
 /// Over several noise draws, the validation RMS after calibration is within
 /// 1.2× of the RMS the covariance predicts (one draw of a ~30-dimensional
@@ -19,21 +19,25 @@ fn simulated_arms_reach_the_noise_limited_prediction() {
         ("panda-sim.yaml", 31),
         ("iiwa14-sim.yaml", 31),
     ] {
-        let mut run = prepare(&repo().join("configs").join(config)).unwrap();
+        let mut plan = plan_of(&repo().join("configs").join(config));
         let (mut measured, mut predicted) = (0.0, 0.0);
         let draws = 6;
         for k in 0..draws {
-            run.spec.noise_seed = Some(100 + k);
-            let out = execute(&run, config).map_err(|f| f.error).unwrap();
-            assert_eq!(out.calibration.identifiability.rank, rank, "{config}");
+            plan.simulation_mut().unwrap().spec.noise_seed = Some(100 + k);
+            let run = run_plan(plan.clone(), &Silent).unwrap();
+            let out = &run.outcome;
+            assert_eq!(out.fit.calibration.identifiability.rank, rank, "{config}");
+            // Redundant groups are named, and their estimates are right for
+            // the group: within 4σ of the equivalent truth.
+            within_4_sigma(&run);
             let v = out.validation.as_ref().unwrap();
-            let (before, after) = (stats(&v.before_m).0, stats(&v.after_m).0);
+            let (before, after) = (rms(&v.before_errors()), rms(&v.after_errors()));
             assert!(
                 before > 0.5e-3 && after < before / 20.0,
                 "{config}: {before} → {after}"
             );
             measured += after * after / draws as f64;
-            predicted += predicted_validation_rms(&run, &out).powi(2) / draws as f64;
+            predicted += out.predicted_validation_rms_m.powi(2) / draws as f64;
         }
         let ratio = (measured / predicted).sqrt();
         eprintln!("{config}: validation RMS / predicted = {ratio:.3}");
@@ -45,13 +49,7 @@ fn rank_of(text: &str) -> usize {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("c.yaml");
     std::fs::write(&path, text).unwrap();
-    let run = prepare(&path).unwrap();
-    execute(&run, "c.yaml")
-        .map_err(|f| f.error)
-        .unwrap()
-        .calibration
-        .identifiability
-        .rank
+    run_file(&path).outcome.fit.calibration.identifiability.rank
 }
 
 /// Complete model with an unknown measurement frame and marker: 4R + 2P + 3
@@ -108,16 +106,16 @@ fn a_thirty_joint_chain_calibrates() {
         "robot: {urdf: snake.urdf}\nparameters: {identify: [joints.theta]}\nmeasurements:\n  type: position\n  noise: {position: 0.01 mm}\n  source: {simulate: {seed: 5, poses: 60, validation_poses: 50, random: {length: 0.2 mm, angle: 0.5 mrad}}}\n",
     )
     .unwrap();
-    let run = prepare(&config).unwrap();
-    assert_eq!(run.nominal.dof(), n);
-    let out = execute(&run, "snake.yaml").map_err(|f| f.error).unwrap();
+    let run = run_file(&config);
+    assert_eq!(run.plan.nominal().dof(), n);
+    let out = &run.outcome;
     assert_eq!(
-        out.calibration.termination,
+        out.fit.calibration.termination,
         robocal_solver::Termination::Converged
     );
     let v = out.validation.as_ref().unwrap();
-    let (before, after) = (stats(&v.before_m).0, stats(&v.after_m).0);
-    let predicted = predicted_validation_rms(&run, &out);
+    let (before, after) = (rms(&v.before_errors()), rms(&v.after_errors()));
+    let predicted = out.predicted_validation_rms_m;
     assert!(after < before / 10.0, "{before} → {after}");
     assert!(
         after < 2.0 * predicted,
@@ -147,29 +145,29 @@ fn vendor_chains_calibrate_completely() {
             ),
         )
         .unwrap();
-        let run = prepare(&path).unwrap();
-        let prismatic = run
-            .chain
+        let run = run_file(&path);
+        let chain = &run.plan.robot.chain;
+        let prismatic = chain
             .joints
             .iter()
             .filter(|j| j.kind == robocal_model::JointKind::Prismatic)
             .count();
-        let revolute = run.chain.dof() - prismatic;
-        let out = execute(&run, name).map_err(|f| f.error).unwrap();
+        let revolute = chain.dof() - prismatic;
+        let cal = &run.outcome.fit.calibration;
         assert_eq!(
-            out.calibration.identifiability.rank,
+            cal.identifiability.rank,
             4 * revolute + 2 * prismatic + 3,
             "{name}"
         );
         assert_eq!(
-            out.calibration.termination,
+            cal.termination,
             robocal_solver::Termination::Converged,
             "{name}"
         );
-        let problems = robocal_cli::quality::problems(&run, &out);
-        assert!(problems.is_empty(), "{name}: {problems:?}");
-        let v = out.validation.as_ref().unwrap();
-        let (before, after) = (stats(&v.before_m).0, stats(&v.after_m).0);
+        assert!(run.problems.is_empty(), "{name}: {:?}", run.problems);
+        within_4_sigma(&run);
+        let v = run.outcome.validation.as_ref().unwrap();
+        let (before, after) = (rms(&v.before_errors()), rms(&v.after_errors()));
         assert!(after < before / 20.0, "{name}: {before} → {after}");
         checked += 1;
     }

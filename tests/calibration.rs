@@ -6,100 +6,102 @@
 
 mod support;
 use std::path::{Path, PathBuf};
-use support::repo;
+use support::{plan_of, repo, run_config, run_file, within_4_sigma};
 
 use rand::{Rng, SeedableRng};
-use robocal_cli::run_cmd::{execute, prepare, stats, Outcome, Run};
 use robocal_model::{chain_fk, tip_pose, urdf, SerialChain, Workspace};
+use robocal_pipeline::validation::ValidationKind;
+use robocal_solver::calibrate::rms;
 use robocal_solver::simulate::simulate;
 use robocal_solver::{identify, Scheme, Status, Termination};
 
-fn run_config(name: &str) -> (Run, Outcome) {
-    let path = repo().join("configs").join(name);
-    let run = prepare(&path).unwrap();
-    let outcome = execute(&run, name).map_err(|f| f.error).unwrap();
-    (run, outcome)
-}
-
-fn id(run: &Run, j: usize) -> String {
-    run.params[j].id(&run.nominal)
-}
-
-/// Every parameter the data identify lies within 4σ of its injected truth.
-fn assert_within_4_sigma(run: &Run, out: &Outcome) {
-    let cal = &out.calibration;
-    for (j, &p) in cal.params.iter().enumerate() {
-        if cal.status[j] == Status::Identifiable {
-            let truth = robocal_cli::report::truth_of(run, out, p).unwrap();
-            let std = cal.std[j].unwrap();
-            assert!(
-                (cal.estimate()[j] - truth).abs() < 4.0 * std,
-                "{}: estimate {} truth {} std {}",
-                id(run, j),
-                cal.estimate()[j],
-                truth,
-                std
-            );
-        }
-    }
-}
-
 #[test]
 fn puma_yaml_reproduces_the_paper_honestly() {
-    let (run, out) = run_config("puma.yaml");
-    let cal = &out.calibration;
-    assert_eq!(cal.params.len(), 12);
+    let run = run_config("puma.yaml");
+    let (cal, report) = (&run.outcome.fit.calibration, &run.report);
+    assert_eq!(cal.parameters.len(), 12);
     // The injected truth is the paper's table 3 (mrad, mm).
     let table3 = [
-        3.1480, 1.4684, -0.1414, 2.5186, -3.109, 1.7107, 0.7147, -0.1888, 1.7409, 3.4735, 1.8491,
-        1.5489,
+        ("joint_1.theta", 3.1480),
+        ("joint_1.a", 1.4684),
+        ("joint_2.theta", -0.1414),
+        ("joint_2.a", 2.5186),
+        ("joint_3.theta", -3.109),
+        ("joint_3.a", 1.7107),
+        ("joint_4.theta", 0.7147),
+        ("joint_4.a", -0.1888),
+        ("joint_5.theta", 1.7409),
+        ("joint_5.a", 3.4735),
+        ("joint_6.theta", 1.8491),
+        ("joint_6.a", 1.5489),
     ];
-    for (j, &p) in cal.params.iter().enumerate() {
-        let dev = robocal_cli::report::truth_of(&run, &out, p).unwrap() - cal.nominal[j];
-        assert!((dev - table3[j] * 1e-3).abs() < 1e-15, "{}", id(&run, j));
+    for (id, dev) in table3 {
+        let p = report.parameter(id).unwrap();
+        assert!(
+            (p.truth.unwrap() - p.nominal - dev * 1e-3).abs() < 1e-15,
+            "{id}"
+        );
     }
     // The flange origin lies on the wrist axes: θ4..θ6 act only through the
     // small a4..a6 deviations and cannot come out as confident estimates.
-    for j in [6, 8, 10] {
+    for id in ["joint_4.theta", "joint_5.theta", "joint_6.theta"] {
+        let p = cal.parameter(id).unwrap();
         assert_ne!(
-            cal.status[j],
+            p.status,
             Status::Identifiable,
-            "{} should be weak or unidentifiable",
-            id(&run, j)
+            "{id} should be weak or unidentifiable"
         );
-        if let Some(std) = cal.std[j] {
-            assert!(std > 0.2e-3, "{}: std {std} rad", id(&run, j));
+        if let Some(std) = p.std {
+            assert!(std > 0.2e-3, "{id}: std {std} rad");
         }
     }
-    // The strongly seen ones are identifiable: θ1, θ2 and every a except a3.
-    for j in [0, 1, 2, 3, 7, 9, 11] {
-        assert_eq!(cal.status[j], Status::Identifiable, "{}", id(&run, j));
+    // The strongly seen ones are identifiable: θ1, θ2 and every a.
+    for id in [
+        "joint_1.theta",
+        "joint_2.theta",
+        "joint_1.a",
+        "joint_2.a",
+        "joint_4.a",
+        "joint_5.a",
+        "joint_6.a",
+    ] {
+        assert_eq!(
+            cal.parameter(id).unwrap().status,
+            Status::Identifiable,
+            "{id}"
+        );
     }
-    assert_within_4_sigma(&run, &out);
+    within_4_sigma(&run);
     assert_eq!(cal.termination, Termination::Converged);
     // σ̂ near 1: the residuals are at the declared noise level.
-    assert!(
-        (0.8..1.25).contains(&cal.sigma_hat),
-        "σ̂ = {}",
-        cal.sigma_hat
-    );
-    let v = out.validation.as_ref().unwrap();
-    assert_eq!(v.kind, "simulated");
-    let (before, _) = stats(&v.before_m);
-    let (after, _) = stats(&v.after_m);
+    let sigma = cal.sigma_hat.unwrap();
+    assert!((0.8..1.25).contains(&sigma), "σ̂ = {sigma}");
+    let v = run.outcome.validation.as_ref().unwrap();
+    assert_eq!(v.kind, ValidationKind::Simulated);
+    let before = rms(&v.before_errors());
+    let after = rms(&v.after_errors());
     assert!(
         (2e-3..10e-3).contains(&before),
         "validation before {before} m"
     );
     assert!(after <= 0.02e-3, "validation after {after} m");
     // Compensation of P through joints 1-3, measured on the true robot.
-    assert_eq!(out.compensation_joints, [0, 1, 2]);
-    let c = &out.compensation[0];
+    assert_eq!(run.plan.compensation.as_ref().unwrap().joints, [0, 1, 2]);
+    let c = &run.outcome.compensation[0];
     assert!((c.target.position() - nalgebra::Vector3::new(0.8, 0.3, -0.3)).norm() < 1e-15);
-    assert!(c.before.0 > 1e-3, "before {}", c.before.0);
-    assert!(c.after.0 < 0.05e-3, "after {}", c.after.0);
+    let (before, after) = (c.true_before.unwrap().0, c.true_after.unwrap().0);
+    assert!(before > 1e-3, "before {before}");
+    assert!(after < 0.05e-3, "after {after}");
+    // The identified model reaches the target; its uncertainty there is
+    // what the true robot's remaining error should be of the size of.
+    assert!(c.predicted_error.0 < 1e-9);
     assert!(
-        c.correction[3..].iter().all(|&v| v == 0.0),
+        after < 4.0 * c.uncertainty_m,
+        "{after} vs ±{}",
+        c.uncertainty_m
+    );
+    assert!(
+        c.correction()[3..].iter().all(|&v| v == 0.0),
         "only joints 1-3 move"
     );
     // History: every iteration records all 40 poses' errors (figs. 5-6).
@@ -115,27 +117,25 @@ fn puma_yaml_reproduces_the_paper_honestly() {
 
 #[test]
 fn puma_tool_yaml_identifies_all_twelve() {
-    let (run, out) = run_config("puma-tool.yaml");
-    let cal = &out.calibration;
+    let run = run_config("puma-tool.yaml");
+    let cal = &run.outcome.fit.calibration;
     assert!(
-        cal.status.iter().all(|&s| s == Status::Identifiable),
+        cal.parameters
+            .iter()
+            .all(|p| p.status == Status::Identifiable),
         "{:?}",
-        cal.status
+        cal.parameters.iter().map(|p| p.status).collect::<Vec<_>>()
     );
-    assert_within_4_sigma(&run, &out);
-    let z2: f64 = cal
-        .params
+    within_4_sigma(&run);
+    let z2: f64 = run
+        .report
+        .parameters
         .iter()
-        .enumerate()
-        .map(|(j, &p)| {
-            ((cal.estimate()[j] - robocal_cli::report::truth_of(&run, &out, p).unwrap())
-                / cal.std[j].unwrap())
-            .powi(2)
-        })
+        .map(|p| ((p.estimate - p.truth.unwrap()) / p.std.unwrap()).powi(2))
         .sum::<f64>()
         / 12.0;
     assert!((0.5..1.5).contains(&z2.sqrt()), "RMS z = {}", z2.sqrt());
-    assert!(out.compensation[0].after.0 < 0.05e-3);
+    assert!(run.outcome.compensation[0].true_after.unwrap().0 < 0.05e-3);
 }
 
 /// Over 200 noise draws on the same configurations, each estimate's
@@ -143,39 +143,42 @@ fn puma_tool_yaml_identifies_all_twelve() {
 /// estimator reaches the Cramér–Rao bound the covariance describes.
 #[test]
 fn monte_carlo_spread_matches_reported_sigma() {
-    let path = repo().join("configs/puma-tool.yaml");
-    let mut run = prepare(&path).unwrap();
+    let mut plan = plan_of(&repo().join("configs/puma-tool.yaml"));
     let draws = 200;
-    let p = run.params.len();
+    let frames = plan.identification.known_frames.clone().unwrap();
+    let problem = plan.identification.problem(plan.parameters(), &frames);
+    let p = problem.unknowns.len();
     let mut estimates = vec![Vec::with_capacity(draws); p];
     let mut reported = vec![0.0; p];
     for k in 0..draws {
-        run.spec.noise_seed = Some(1000 + k as u64);
-        let sim = simulate(&run.nominal, &run.frames, &run.setup, &run.spec);
-        let cal = identify(&run.problem(), &sim.batches, &run.options).unwrap();
-        for j in 0..p {
-            estimates[j].push(cal.estimate()[j]);
-            reported[j] += cal.std[j].unwrap() / draws as f64;
+        let sim = plan.simulation_mut().unwrap();
+        sim.spec.noise_seed = Some(1000 + k as u64);
+        let sim = plan.simulation().unwrap();
+        let data = simulate(plan.nominal(), &sim.frames, plan.setup(), &sim.spec);
+        let cal = identify(&problem, &data.batches, &plan.identification.options).unwrap();
+        for (j, q) in cal.parameters.iter().enumerate() {
+            estimates[j].push(q.estimate);
+            reported[j] += q.std.unwrap() / draws as f64;
         }
     }
     for j in 0..p {
+        let id = problem.unknowns[j].id(plan.nominal());
         let mean = estimates[j].iter().sum::<f64>() / draws as f64;
         let var = estimates[j].iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (draws - 1) as f64;
         let ratio = var.sqrt() / reported[j];
-        eprintln!("{}: empirical σ / reported σ = {ratio:.3}", id(&run, j));
+        eprintln!("{id}: empirical σ / reported σ = {ratio:.3}");
         assert!(
             (0.85..1.15).contains(&ratio),
-            "{}: empirical/reported σ = {ratio:.3}",
-            id(&run, j)
+            "{id}: empirical/reported σ = {ratio:.3}"
         );
     }
 }
 
 #[test]
 fn newest_batch_variant_is_noisier_and_needs_the_cap() {
-    let (run, out) = run_config("puma-newest.yaml");
-    assert_eq!(run.options.scheme, Scheme::Newest);
-    let cal = &out.calibration;
+    let run = run_config("puma-newest.yaml");
+    assert_eq!(run.plan.identification.options.scheme, Scheme::Newest);
+    let cal = &run.outcome.fit.calibration;
     assert_eq!(cal.iterations.len(), 8, "the batches cap the iterations");
     assert_eq!(cal.termination, Termination::MaxIterations);
     // A fresh 10-pose fit each time: the step of the parameters never settles.
@@ -187,28 +190,33 @@ fn newest_batch_variant_is_noisier_and_needs_the_cap() {
             .map(|i| i.step_norm)
             .collect::<Vec<_>>()
     );
-    let (_, cumulative) = run_config("puma.yaml");
-    let mean_std =
-        |c: &robocal_solver::Calibration| c.std.iter().take(4).map(|s| s.unwrap()).sum::<f64>();
-    assert!(mean_std(cal) > 1.5 * mean_std(&cumulative.calibration));
+    let cumulative = run_config("puma.yaml");
+    let mean_std = |c: &robocal_solver::Calibration| {
+        c.parameters
+            .iter()
+            .take(4)
+            .map(|p| p.std.unwrap())
+            .sum::<f64>()
+    };
+    assert!(mean_std(cal) > 1.5 * mean_std(&cumulative.outcome.fit.calibration));
 }
 
 #[test]
 fn levenberg_marquardt_finds_the_gauss_newton_estimate() {
-    let path = repo().join("configs/puma-tool.yaml");
-    let run = prepare(&path).unwrap();
-    let sim = simulate(&run.nominal, &run.frames, &run.setup, &run.spec);
-    let gn = identify(&run.problem(), &sim.batches, &run.options).unwrap();
-    let mut opts = run.options.clone();
+    let plan = plan_of(&repo().join("configs/puma-tool.yaml"));
+    let sim = plan.simulation().unwrap();
+    let data = simulate(plan.nominal(), &sim.frames, plan.setup(), &sim.spec);
+    let problem = plan.identification.problem(plan.parameters(), &sim.frames);
+    let gn = identify(&problem, &data.batches, &plan.identification.options).unwrap();
+    let mut opts = plan.identification.options.clone();
     opts.method = robocal_solver::Method::LevenbergMarquardt;
-    let lm = identify(&run.problem(), &sim.batches, &opts).unwrap();
+    let lm = identify(&problem, &data.batches, &opts).unwrap();
     assert_eq!(lm.termination, Termination::Converged);
-    for j in 0..run.params.len() {
-        let std = gn.std[j].unwrap();
+    for (g, l) in gn.parameters.iter().zip(&lm.parameters) {
         assert!(
-            (gn.estimate()[j] - lm.estimate()[j]).abs() < 1e-3 * std,
+            (g.estimate - l.estimate).abs() < 1e-3 * g.std.unwrap(),
             "{}",
-            id(&run, j)
+            g.id
         );
     }
 }
@@ -231,31 +239,34 @@ fn complete_puma_model_has_the_theoretical_rank() {
             urdf.display()
         );
         let path = write_config(dir.path(), &format!("{kind}.yaml"), &text);
-        let run = prepare(&path).unwrap();
-        assert_eq!(run.params.len(), 36);
-        let out = execute(&run, kind).map_err(|f| f.error).unwrap();
-        let cal = &out.calibration;
+        let run = run_file(&path);
+        assert_eq!(run.plan.parameters().len(), 36);
+        let cal = &run.outcome.fit.calibration;
         assert_eq!(cal.identifiability.rank, expected, "{kind}");
-        assert!(
-            (0.8..1.25).contains(&cal.sigma_hat),
-            "{kind}: σ̂ {}",
-            cal.sigma_hat
-        );
-        let va = &out.validation.as_ref().unwrap().after_m;
-        assert!(stats(va).0 < 0.02e-3, "{kind}: validation {}", stats(va).0);
-        // The frames' redundancies are named: joint 1's offset trades with the base yaw.
+        let sigma = cal.sigma_hat.unwrap();
+        assert!((0.8..1.25).contains(&sigma), "{kind}: σ̂ {sigma}");
+        let va = run.outcome.validation.as_ref().unwrap().after_errors();
+        assert!(rms(&va) < 0.02e-3, "{kind}: validation {}", rms(&va));
+        // The frames' redundancies are named: joint 1's offset trades with
+        // the base yaw, and whichever is estimated carries both.
         let pair = |a: &str, b: &str| {
-            cal.identifiability.unidentified.iter().any(|u| {
-                let me = cal.params[u.index].id(&run.nominal);
-                let other = u
-                    .trades_with
-                    .first()
-                    .map(|&(i, _)| cal.params[i].id(&run.nominal));
-                (me == a && other.as_deref() == Some(b)) || (me == b && other.as_deref() == Some(a))
+            cal.parameters.iter().any(|p| {
+                let other = p.trades_with.first().map(|d| d.id.as_str());
+                p.status == Status::Unidentifiable
+                    && ((p.id == a && other == Some(b)) || (p.id == b && other == Some(a)))
             })
         };
         assert!(pair("joint_1.theta", "base.rz"), "{kind}");
         assert!(pair("joint_1.d", "base.z"), "{kind}");
+        for id in ["joint_1.theta", "base.rz", "joint_1.d", "base.z"] {
+            let p = cal.parameter(id).unwrap();
+            assert!(
+                matches!(p.status, Status::Unidentifiable | Status::Combined),
+                "{kind}: {id} is {:?}",
+                p.status
+            );
+        }
+        within_4_sigma(&run);
     }
 }
 
@@ -264,12 +275,13 @@ fn complete_puma_model_has_the_theoretical_rank() {
 #[test]
 fn calibrated_urdf_reproduces_the_identified_model() {
     for config in ["puma.yaml", "puma-tool.yaml"] {
-        let (run, out) = run_config(config);
-        let tree = urdf::parse_str(&out.calibrated_urdf).unwrap();
+        let run = run_config(config);
+        let calibrated = &run.outcome.calibrated_urdf;
+        let tree = urdf::parse_str(calibrated).unwrap();
+        let chain = &run.plan.robot.chain;
         let chain =
-            SerialChain::from_tree(&tree, Some(&run.chain.base_link), Some(&run.chain.tip_link))
-                .unwrap();
-        let model = &out.calibration.estimate.model;
+            SerialChain::from_tree(&tree, Some(&chain.base_link), Some(&chain.tip_link)).unwrap();
+        let model = &run.outcome.fit.calibration.estimate.model;
         let mut ws = Workspace::new(model);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         for _ in 0..200 {
@@ -298,12 +310,9 @@ fn calibrated_urdf_reproduces_the_identified_model() {
             rest.push_str(&text[at..]);
             rest
         };
-        assert_eq!(
-            strip(&run.urdf_text),
-            strip(&out.calibrated_urdf),
-            "{config}"
-        );
-        assert_ne!(run.urdf_text, out.calibrated_urdf);
+        let original = &run.plan.robot.urdf.text;
+        assert_eq!(strip(original), strip(calibrated), "{config}");
+        assert_ne!(original, calibrated);
     }
 }
 
@@ -325,17 +334,16 @@ fn pose_data_and_pose_target_compensate_orientation() {
         t.x, t.y, t.z, rpy[0], rpy[1], rpy[2]
     );
     let path = write_config(dir.path(), "pose.yaml", &text);
-    let (run, out) = {
-        let run = prepare(&path).unwrap();
-        let out = execute(&run, "pose.yaml").map_err(|f| f.error).unwrap();
-        (run, out)
-    };
-    assert_eq!(out.calibration.termination, Termination::Converged);
-    assert!((0.8..1.25).contains(&out.calibration.sigma_hat));
-    assert_within_4_sigma(&run, &out);
-    let c = &out.compensation[0];
-    assert!(c.before.0 > 1e-3 && c.before.1 > 1e-4, "{:?}", c.before);
-    assert!(c.after.0 < 0.05e-3 && c.after.1 < 0.05e-3, "{:?}", c.after);
+    let run = run_file(&path);
+    let cal = &run.outcome.fit.calibration;
+    assert_eq!(cal.termination, Termination::Converged);
+    assert!((0.8..1.25).contains(&cal.sigma_hat.unwrap()));
+    within_4_sigma(&run);
+    let c = &run.outcome.compensation[0];
+    let (before, after) = (c.true_before.unwrap(), c.true_after.unwrap());
+    assert!(before.0 > 1e-3 && before.1 > 1e-4, "{before:?}");
+    assert!(after.0 < 0.05e-3 && after.1 < 0.05e-3, "{after:?}");
+    assert!(c.predicted_error.0 < 1e-9 && c.predicted_error.1 < 1e-9);
 }
 
 /// 5 % gross outliers (5 mm): with a Huber loss the validation RMS stays
@@ -350,17 +358,13 @@ fn huber_loss_resists_gross_outliers() {
             repo().join("robots/puma560.urdf").display()
         )
     };
-    let run_text = |name: &str, t: String| {
-        let path = write_config(dir.path(), name, &t);
-        let run = prepare(&path).unwrap();
-        let out = execute(&run, name).map_err(|f| f.error).unwrap();
-        (run, out)
-    };
-    let val = |out: &Outcome| stats(&out.validation.as_ref().unwrap().after_m).0;
-    let (_, clean) = run_text("clean.yaml", text("", ""));
+    let run_text = |name: &str, t: String| run_file(&write_config(dir.path(), name, &t));
+    let val =
+        |run: &robocal_pipeline::Run| rms(&run.outcome.validation.as_ref().unwrap().after_errors());
+    let clean = run_text("clean.yaml", text("", ""));
     let outliers = ", outliers: {fraction: 0.05, size: 5 mm}";
-    let (_, plain) = run_text("plain.yaml", text(outliers, ""));
-    let (_, robust) = run_text(
+    let plain = run_text("plain.yaml", text(outliers, ""));
+    let robust = run_text(
         "robust.yaml",
         text(outliers, "solver: {robust: {loss: huber, scale: 3}}"),
     );
@@ -372,10 +376,13 @@ fn huber_loss_resists_gross_outliers() {
     );
     assert!(r < 1.2 * c, "robust {r} vs clean {c}");
     let down = robust
+        .outcome
+        .fit
         .calibration
         .weights
         .iter()
         .filter(|&&w| w < 0.5)
         .count();
     assert!((2..=8).contains(&down), "{down} poses down-weighted");
+    assert!(robust.report.robust.down_weighted.len() >= down);
 }

@@ -5,7 +5,10 @@
 
 mod support;
 use std::path::Path;
-use support::{repo, robocal, stderr, stdout};
+#[path = "support/binary.rs"]
+mod binary;
+use binary::{robocal, stderr, stdout};
+use support::repo;
 
 fn read_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut lines = text.lines();
@@ -440,6 +443,7 @@ fn run_writes_report_and_calibrated_urdf() {
             ".robocal-manifest.json",
             "puma560_calibrated.urdf",
             "report.json",
+            "residuals.csv",
             "timing.json"
         ],
         "no temporary files left"
@@ -455,8 +459,11 @@ fn run_writes_report_and_calibrated_urdf() {
         "validation",
         "compensation",
         "termination",
-        "timing_file",
-        "calibrated_urdf",
+        "outputs",
+        "robocal_version",
+        "inputs",
+        "covariance",
+        "residual_dof",
     ] {
         assert!(!report[key].is_null(), "report.{key}");
     }
@@ -496,24 +503,29 @@ fn run_writes_report_and_calibrated_urdf() {
     }
     for key in [
         "target_m",
-        "joint_correction_rad",
-        "error_before_m",
-        "error_after_m",
+        "joint_correction",
+        "predicted_error_m",
+        "uncertainty_m",
+        "true_error_before_m",
+        "true_error_after_m",
     ] {
         assert!(
-            !report["compensation"][0][key].is_null(),
-            "compensation[0].{key}"
+            !report["compensation"]["targets"][0][key].is_null(),
+            "compensation.targets[0].{key}"
         );
     }
+    assert_eq!(report["compensation"]["frame"], "base");
     assert_eq!(report["termination"], "converged");
+    let outputs = &report["outputs"];
     let timing: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("timing.json")).unwrap())
             .unwrap();
-    assert_eq!(report["timing_file"], "timing.json");
+    assert!(Path::new(outputs["timing"].as_str().unwrap()).ends_with("timing.json"));
     assert!(timing["identify_s"].as_f64().unwrap() < 1.0);
     assert!(timing["total_s"].as_f64().unwrap() >= timing["identify_s"].as_f64().unwrap());
-    let urdf_path = report["calibrated_urdf"].as_str().unwrap();
+    let urdf_path = outputs["calibrated_urdf"].as_str().unwrap();
     assert!(Path::new(urdf_path).ends_with("puma560_calibrated.urdf"));
+    assert!(Path::new(outputs["residuals"].as_str().unwrap()).ends_with("residuals.csv"));
 }
 
 fn run_fails(dir: &Path, config: &str, code: i32, needles: &[&str]) {
@@ -533,22 +545,24 @@ fn run_fails(dir: &Path, config: &str, code: i32, needles: &[&str]) {
     assert!(!out_dir.exists(), "a failed run must leave no output");
 }
 
+/// A PUMA configuration with `measurements` and `extra` sections.
+fn puma_config(measurements: &str, extra: &str) -> String {
+    format!(
+        "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a]}}\nmeasurements:\n{measurements}\n{extra}",
+        repo().join("robots/puma560.urdf").display()
+    )
+}
+
+/// A simulated source with `body` in its braces.
+fn sim(body: &str) -> String {
+    format!("  type: position\n  noise: {{position: 0.01 mm}}\n  source:\n    simulate: {{{body}}}")
+}
+
 #[test]
 fn bad_configs_fail_clearly_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let urdf = repo().join("robots/puma560.urdf");
-    let good = |measurements: &str, extra: &str| {
-        format!(
-            "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a]}}\nmeasurements:\n{measurements}\n{extra}",
-            urdf.display()
-        )
-    };
-    let sim = |body: &str| {
-        format!(
-            "  type: position\n  noise: {{position: 0.01 mm}}\n  source:\n    simulate: {{{body}}}"
-        )
-    };
+    let good = puma_config;
     // The baseline is fine: it must succeed.
     let ok = good(&sim("seed: 1, poses: 20"), "");
     std::fs::write(d.join("ok.yaml"), &ok).unwrap();
@@ -597,13 +611,13 @@ fn bad_configs_fail_clearly_and_write_nothing() {
         d,
         &ok.replace("position: 0.01 mm", "position: -0.01 mm"),
         2,
-        &["noise.position must be positive"],
+        &["noise.position: must be positive"],
     );
     run_fails(
         d,
         &ok.replace("position: 0.01 mm", "position: 0 mm"),
         2,
-        &["noise.position must be positive"],
+        &["noise.position: must be positive"],
     );
     run_fails(
         d,
@@ -611,6 +625,15 @@ fn bad_configs_fail_clearly_and_write_nothing() {
         2,
         &["noise.position", "expected a length"],
     );
+}
+
+#[test]
+fn bad_config_values_fail_clearly_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let good = puma_config;
+    let ok = good(&sim("seed: 1, poses: 20"), "");
+    let urdf = repo().join("robots/puma560.urdf");
     run_fails(
         d,
         &good(&sim("seed: 1, poses: 0"), ""),

@@ -8,7 +8,10 @@
 mod support;
 use std::path::{Path, PathBuf};
 use std::process::Output;
-use support::{repo, robocal, stderr};
+#[path = "support/binary.rs"]
+mod binary;
+use binary::{robocal, stderr};
+use support::repo;
 
 use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
@@ -142,9 +145,12 @@ fn all_poses_at_the_wrist_singularity_leave_sums_of_aligned_parameters() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(report["termination"], "converged");
     assert_eq!(report["identifiability"]["rank"], 10);
-    let details = report["identifiability"]["unidentifiable_details"]
+    let details: Vec<&serde_json::Value> = report["parameters"]
         .as_array()
-        .unwrap();
+        .unwrap()
+        .iter()
+        .filter(|p| p["status"] == "unidentifiable")
+        .collect();
     let get = |id: &str| truth.get(truth.param_by_id(id).unwrap());
     for pair in [
         ["joint_4.theta", "joint_6.theta"],
@@ -153,6 +159,7 @@ fn all_poses_at_the_wrist_singularity_leave_sums_of_aligned_parameters() {
         let lost: Vec<&serde_json::Value> = details
             .iter()
             .filter(|d| pair.contains(&d["id"].as_str().unwrap()))
+            .copied()
             .collect();
         assert_eq!(lost.len(), 1, "{pair:?}: {details:?}");
         let lost_id = lost[0]["id"].as_str().unwrap();
@@ -167,6 +174,13 @@ fn all_poses_at_the_wrist_singularity_leave_sums_of_aligned_parameters() {
             .unwrap();
         assert!((k.abs() - 1.0).abs() < 1e-3, "{pair:?}: factor {k}");
         let p = param(&report, kept);
+        // The kept one stands for the sum: `combined`, absorbing the other.
+        assert_eq!(p["status"], "combined", "{kept}");
+        assert!(p["absorbs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|a| a["id"] == lost_id));
         let (e, s) = (p["estimate"].as_f64().unwrap(), p["std"].as_f64().unwrap());
         let expected =
             get(kept) + k * (get(lost_id) - param(&report, lost_id)["nominal"].as_f64().unwrap());

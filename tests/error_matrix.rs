@@ -184,17 +184,17 @@ fn cases() -> Vec<Case> {
         case("unknown parameter field", g, config("robot.urdf", SIM, "").replace("[joints.theta]", "[j1.length]"), None, 2, &["'length'"]),
         case("two sources", g, config("robot.urdf", &SIM.replace("source: {simulate: {seed: 1, poses: 10}}", "source: {simulate: {seed: 1, poses: 10}, file: {path: m.csv}}"), ""), None, 2, &["exactly one of"]),
         case("two validations", g, config("robot.urdf", SIM, "validation: {loo: true, kfold: 3}\n"), None, 2, &["validation", "exactly one"]),
-        case("kfold of one", g, config("robot.urdf", SIM, "validation: {kfold: 1}\n"), None, 2, &["kfold must be at least 2"]),
+        case("kfold of one", g, config("robot.urdf", SIM, "validation: {kfold: 1}\n"), None, 2, &["validation.kfold: must be at least 2"]),
         case("zero noise", g, config("robot.urdf", &SIM.replace("0.01 mm", "0 mm"), ""), None, 2, &["must be positive"]),
         case("negative noise", g, config("robot.urdf", &SIM.replace("0.01 mm", "-1 mm"), ""), None, 2, &["must be positive"]),
         case("noise in the wrong unit", g, config("robot.urdf", &SIM.replace("0.01 mm", "0.01 deg"), ""), None, 2, &["expected a length"]),
         case("zero poses", g, config("robot.urdf", &SIM.replace("poses: 10", "poses: 0"), ""), None, 2, &["at least 1"]),
-        case("pose data without orientation noise", g, config("robot.urdf", &SIM.replace("type: position", "type: pose"), ""), None, 2, &["orientation is required"]),
+        case("pose data without orientation noise", g, config("robot.urdf", &SIM.replace("type: position", "type: pose"), ""), None, 2, &["noise.orientation: is required"]),
         case("report and URDF with one name", g, config("robot.urdf", SIM, "output: {report: out.txt, urdf: out.txt}\n"), None, 2, &["two outputs", "out.txt", "output.report"]),
         case("report named like the manifest", g, config("robot.urdf", SIM, "output: {report: .robocal-manifest.json}\n"), None, 2, &["robocal's own manifest"]),
         case("rank tolerance of 2", g, config("robot.urdf", SIM, "solver: {rank_tolerance: 2}\n"), None, 2, &["solver.rank_tolerance", "below 1"]),
         case("zero iterations", g, config("robot.urdf", SIM, "solver: {max_iterations: 0}\n"), None, 2, &["max_iterations"]),
-        case("negative tolerance", g, config("robot.urdf", SIM, "solver: {tolerance: -1}\n"), None, 2, &["tolerance must be a positive"]),
+        case("negative tolerance", g, config("robot.urdf", SIM, "solver: {tolerance: -1}\n"), None, 2, &["solver.tolerance: must be a positive"]),
         // Measurements
         case("missing joint column", g, config("robot.urdf", FILE, ""), Some(&GOOD_CSV.replace("j2,", "jx,")), 2, &["m.csv", "no column for joint 'j2'"]),
         case("NaN measurement", g, config("robot.urdf", FILE, ""), Some(&GOOD_CSV.replace("0.3,0.1,0.4", "0.3,NaN,0.4")), 2, &["m.csv", "line 2", "'y'"]),
@@ -235,6 +235,7 @@ fn cases() -> Vec<Case> {
 fn every_bad_input_fails_clearly_and_leaves_nothing() {
     let all = cases();
     assert!(all.len() >= 40, "{} cases", all.len());
+    let mut missing = Vec::new();
     for c in all {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
@@ -268,7 +269,9 @@ fn every_bad_input_fails_clearly_and_leaves_nothing() {
             c.name
         );
         for w in c.words {
-            assert!(err.contains(w), "{}: expected '{w}' in: {err}", c.name);
+            if !err.contains(w) {
+                missing.push(format!("{}: expected '{w}' in: {err}", c.name));
+            }
         }
         if c.code == 3 {
             // A poor calibration writes its report (which says why), not the URDF.
@@ -277,7 +280,8 @@ fn every_bad_input_fails_clearly_and_leaves_nothing() {
             )
             .unwrap();
             assert_eq!(report["quality"]["poor"], true, "{}", c.name);
-            assert!(report["calibrated_urdf"].is_null(), "{}", c.name);
+            assert!(report["outputs"]["report"].is_string(), "{}", c.name);
+            assert!(report["outputs"]["calibrated_urdf"].is_null(), "{}", c.name);
             assert!(!out_dir.join("r_calibrated.urdf").exists(), "{}", c.name);
         } else {
             assert!(!out_dir.exists(), "{}: output left behind", c.name);
@@ -290,4 +294,5 @@ fn every_bad_input_fails_clearly_and_leaves_nothing() {
             c.name
         );
     }
+    assert!(missing.is_empty(), "{}", missing.join("\n"));
 }

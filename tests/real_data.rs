@@ -5,33 +5,29 @@
 
 mod support;
 
-use support::repo;
+use support::{plan_of, repo, run_config, run_file};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use robocal_cli::run_cmd::{execute, prepare, stats};
 use robocal_model::{reference, FrameCoord};
-use robocal_solver::calibrate::{frame_unknowns, ModelSelection, Plan};
+use robocal_pipeline::validation::ValidationKind;
+use robocal_solver::calibrate::{frame_unknowns, rms, ModelSelection, Plan};
 use robocal_solver::simulate::{simulate, SimulationSpec};
 use robocal_solver::{Frames, IdentifyOptions, MeasurementKind, MeasurementSetup, Noise};
 
 /// (LOO RMS before, after), m.
-fn loo_of(config: &str) -> (f64, f64, f64) {
-    let run = prepare(&repo().join("configs").join(config)).unwrap();
-    let out = execute(&run, config).map_err(|f| f.error).unwrap();
+fn loo_of(config: &str) -> (f64, f64) {
+    let run = run_config(config);
+    let out = &run.outcome;
     let v = out.validation.as_ref().unwrap();
-    assert_eq!(v.kind, "loo");
+    assert_eq!(v.kind, ValidationKind::Loo);
     assert_eq!(
-        v.before_m.len(),
-        out.batches[0]
+        v.readings.len(),
+        out.measured.batches[0]
             .iter()
             .map(|o| o.readings.len())
             .sum::<usize>()
     );
-    (
-        stats(&v.before_m).0,
-        stats(&v.after_m).0,
-        out.calibration.sigma_hat,
-    )
+    (rms(&v.before_errors()), rms(&v.after_errors()))
 }
 
 /// Reference (a Python peer tool on the same files, leave-one-out marker
@@ -39,7 +35,7 @@ fn loo_of(config: &str) -> (f64, f64, f64) {
 /// TIAGo marker 1: 4.56 mm frames only / 4.19 mm full.
 #[test]
 fn ur10_leave_one_out_beats_the_peer_and_frames_only() {
-    let (before, after, _) = loo_of("ur10-mocap.yaml");
+    let (before, after) = loo_of("ur10-mocap.yaml");
     // Our frames-only figure agrees with the peer's (same data, same model).
     assert!((before - 4.02e-3).abs() < 0.05e-3, "frames only {before}");
     assert!(
@@ -50,13 +46,13 @@ fn ur10_leave_one_out_beats_the_peer_and_frames_only() {
 
 #[test]
 fn tiago_leave_one_out_beats_the_peer_and_frames_only() {
-    let (before, after, _) = loo_of("tiago-mocap.yaml");
+    let (before, after) = loo_of("tiago-mocap.yaml");
     assert!((before - 4.56e-3).abs() < 0.05e-3, "frames only {before}");
     assert!(
         after < 4.19e-3 && after < before,
         "after {after}, before {before}"
     );
-    let (before3, after3, _) = loo_of("tiago-mocap-3markers.yaml");
+    let (before3, after3) = loo_of("tiago-mocap-3markers.yaml");
     assert!(after3 < before3, "3 markers: {after3} vs {before3}");
 }
 
@@ -116,7 +112,7 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
         dp < 0.05e-3 && dr < 0.05e-3 && dm < 0.05e-3,
         "{dp:e} m, {dr:e} rad, marker {dm:e} m"
     );
-    assert!((0.8..1.25).contains(&fit.calibration.sigma_hat));
+    assert!((0.8..1.25).contains(&fit.calibration.sigma_hat.unwrap()));
     // A user's guess of the frame, 5 mm and 20 mrad off, converges as well.
     let mut guessed = plan.clone();
     let off = Isometry3::from_parts(
@@ -134,31 +130,18 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
     assert!(dm0 < 2e-3, "start marker {dm0}");
 }
 
-/// `robocal simulate` writes a campaign that replays as a file-based run:
-/// the calibrated predictions match the true robot seen through the true
-/// frames (read back from FILE.truth.json) to the noise-limited level.
+/// A simulated campaign written as a measurement file (what `robocal
+/// simulate` writes) replays as a file-based run: the calibrated
+/// predictions match the true robot seen through the true frames (read
+/// back from the truth JSON) to the noise-limited level.
 #[test]
 fn simulated_campaign_replays_from_its_file() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("campaign.csv");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_robocal"))
-        .args([
-            "simulate",
-            repo().join("configs/panda-sim.yaml").to_str().unwrap(),
-            "--out",
-            csv.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let truth: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("campaign.truth.json")).unwrap(),
-    )
-    .unwrap();
+    let plan = plan_of(&repo().join("configs/panda-sim.yaml"));
+    let c = robocal_pipeline::campaign::campaign(&plan, plan.simulation().unwrap());
+    std::fs::write(&csv, &c.csv).unwrap();
+    let truth = serde_json::to_value(&c.truth).unwrap();
     let config = dir.path().join("replay.yaml");
     std::fs::write(
         &config,
@@ -169,19 +152,15 @@ fn simulated_campaign_replays_from_its_file() {
         ),
     )
     .unwrap();
-    let run = prepare(&config).unwrap();
+    let run = run_file(&config);
     assert!(
-        run.plan.known_frames.is_none(),
+        run.plan.frames_estimated(),
         "files estimate the frames by default"
     );
-    let result = execute(&run, "replay.yaml").map_err(|f| f.error).unwrap();
-    assert!(
-        (0.8..1.25).contains(&result.calibration.sigma_hat),
-        "σ̂ {}",
-        result.calibration.sigma_hat
-    );
+    let sigma = run.outcome.fit.calibration.sigma_hat.unwrap();
+    assert!((0.8..1.25).contains(&sigma), "σ̂ {sigma}");
     // The true robot and frames from the truth file.
-    let mut model = run.nominal.clone();
+    let mut model = run.plan.nominal().clone();
     for (id, v) in truth["parameters"].as_object().unwrap() {
         model.set(model.param_by_id(id).unwrap(), v.as_f64().unwrap());
     }
@@ -202,12 +181,11 @@ fn simulated_campaign_replays_from_its_file() {
         .to_isometry(),
         markers: vec![Isometry3::translation(m[0], m[1], m[2])],
     };
-    let est = &result.calibration.estimate;
+    let est = &run.outcome.fit.calibration.estimate;
     let mut ws = robocal_model::Workspace::new(&model);
     let mut worst: f64 = 0.0;
     for k in 0..50 {
-        let q: Vec<f64> = run
-            .nominal
+        let q: Vec<f64> = model
             .rows
             .iter()
             .enumerate()
@@ -259,14 +237,12 @@ fn every_validation_kind_runs_on_files() {
             ),
         )
         .unwrap();
-        let run = prepare(&cfg).unwrap();
-        let out = execute(&run, kind).map_err(|f| f.error).unwrap();
-        let v = out.validation.as_ref().unwrap();
-        assert_eq!(v.kind, kind);
-        assert_eq!(v.before_m.len(), poses, "{kind}");
-        assert_eq!(v.after_m.len(), poses, "{kind}");
+        let run = run_file(&cfg);
+        let v = run.outcome.validation.as_ref().unwrap();
+        assert_eq!(serde_json::to_value(v.kind).unwrap(), kind);
+        assert_eq!(v.readings.len(), poses, "{kind}");
         // Millimetre motion capture: held-out errors of a few millimetres.
-        let (b, a) = (stats(&v.before_m).0, stats(&v.after_m).0);
+        let (b, a) = (rms(&v.before_errors()), rms(&v.after_errors()));
         assert!(
             (1e-3..10e-3).contains(&b) && (1e-3..10e-3).contains(&a),
             "{kind}: {b} {a}"

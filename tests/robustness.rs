@@ -9,7 +9,10 @@ mod support;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use support::{repo, robocal_env, stderr};
+#[path = "support/binary.rs"]
+mod binary;
+use binary::{robocal_env, stderr};
+use support::repo;
 
 fn run_into(config: &str, out: &Path, extra: &[&str], env: &[(&str, &str)]) -> Output {
     let mut args = vec!["run", config, "--out", out.to_str().unwrap()];
@@ -214,10 +217,15 @@ fn ctrl_c_at_any_moment_leaves_all_outputs_or_none() {
     let complete = [
         ".robocal-manifest.json",
         "report.json",
+        "residuals.csv",
         "timing.json",
-        "ur10_robot_calibrated.urdf",
+        "ur10e_calibrated.urdf",
     ];
-    for (k, delay_ms) in [0u64, 2, 10, 30, 60, 120, 250].into_iter().enumerate() {
+    let mut completed = 0;
+    for (k, delay_ms) in [0u64, 2, 10, 30, 60, 120, 250, 5000]
+        .into_iter()
+        .enumerate()
+    {
         let out = dir.path().join(format!("o{k}"));
         let child = spawn_run("configs/ur10-mocap.yaml", &out, &[]);
         std::thread::sleep(Duration::from_millis(delay_ms));
@@ -238,8 +246,12 @@ fn ctrl_c_at_any_moment_leaves_all_outputs_or_none() {
             let report: serde_json::Value =
                 serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
             assert!(report["parameters"].is_array());
+            completed += 1;
         }
     }
+    // The last one (5 s) finished before the signal: the complete set is
+    // what a run leaves, so the check above compared against the real thing.
+    assert!(completed >= 1, "no run completed");
 }
 
 #[test]

@@ -1,5 +1,6 @@
-//! Configuration parsing and checking (`prepare`: YAML, units, parameter
-//! ids, options, and the files the configuration names) on arbitrary text.
+//! Configuration parsing and checking (`RunPlan::new`: YAML, units,
+//! parameter ids, options, and the files the configuration names) on
+//! arbitrary text.
 //! Oracle: no panic; every failure is an error value.
 #![no_main]
 
@@ -12,8 +13,8 @@ fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    let _ = robocal_cli::config::parse(text);
+    let _ = robocal_pipeline::config::parse(text);
     let (config, csv) = common::split(text);
     let (_dir, path) = common::scratch(config, csv);
-    let _ = robocal_cli::run_cmd::prepare(&path);
+    let _ = robocal_pipeline::ConfigFile::read(&path).and_then(robocal_pipeline::RunPlan::new);
 });

@@ -1,12 +1,12 @@
-//! The whole `robocal run` computation (prepare, identify, validate,
-//! compensate, export) on small fuzzed configurations and measurement files
+//! The whole `robocal run` computation (plan, identify, validate,
+//! compensate, export, judge, report) on small fuzzed configurations and measurement files
 //! for the PUMA 560. Inputs asking for much work (many poses, iterations or
-//! folds) are skipped so each run stays short. Oracle: no panic, and a
-//! successful run's calibrated URDF loads again.
+//! folds) are skipped so each run stays short. Oracle: no panic, a
+//! successful run's calibrated URDF loads again, and its report reads back.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use robocal_cli::config;
+use robocal_pipeline::{config, ConfigFile, RunPlan, Silent};
 
 #[path = "common.rs"]
 mod common;
@@ -23,11 +23,16 @@ fuzz_target!(|data: &[u8]| {
         return;
     }
     let (_dir, path) = common::scratch(config_text, csv);
-    let Ok(run) = robocal_cli::run_cmd::prepare(&path) else {
+    let Ok(plan) = ConfigFile::read(&path).and_then(RunPlan::new) else {
         return;
     };
-    if let Ok(outcome) = robocal_cli::run_cmd::execute(&run, "run.yaml") {
-        robocal_model::urdf::parse_str(&outcome.calibrated_urdf).expect("calibrated URDF loads");
+    if let Ok(run) = robocal_pipeline::run_plan(plan, &Silent) {
+        robocal_model::urdf::parse_str(&run.outcome.calibrated_urdf)
+            .expect("calibrated URDF loads");
+        // The report reads back as it was written.
+        let text = run.report.to_json();
+        let back: robocal_pipeline::Report = serde_json::from_str(&text).expect("report reads back");
+        assert_eq!(back.to_json(), text);
     }
 });
 

@@ -1,36 +1,56 @@
-//! Helpers shared by the end-to-end tests in tests/ (each test file is its
-//! own crate and uses what it needs).
+//! Helpers shared by the tests in tests/ (each test file is its own crate
+//! and uses what it needs). The ones that run the `robocal` executable are
+//! in binary.rs, for the tests of the command-line crate only.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+
+use robocal_pipeline::{ConfigFile, Run, RunPlan, Silent};
 
 /// The repository root.
 pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// Runs the `robocal` binary in the repository root.
-pub fn robocal(args: &[&str]) -> Output {
-    robocal_env(args, &[])
+/// The plan of a configuration file.
+pub fn plan_of(path: &Path) -> RunPlan {
+    RunPlan::new(ConfigFile::read(path).unwrap()).unwrap()
 }
 
-/// Runs the `robocal` binary in the repository root with extra environment.
-pub fn robocal_env(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_robocal"));
-    cmd.args(args).current_dir(repo());
-    for (k, v) in env {
-        cmd.env(k, v);
+/// The whole run of a configuration file.
+pub fn run_file(path: &Path) -> Run {
+    robocal_pipeline::calibrate(path, &Silent).unwrap()
+}
+
+/// The whole run of configs/NAME.
+pub fn run_config(name: &str) -> Run {
+    run_file(&repo().join("configs").join(name))
+}
+
+/// Every estimated parameter of a simulated run lies within 4σ of its
+/// equivalent truth (the same set fitted to noise-free readings of the
+/// true robot), and an `identifiable` one also within 4σ of its own truth:
+/// nothing that stands for a group passes as the parameter itself.
+pub fn within_4_sigma(run: &Run) {
+    for p in &run.report.parameters {
+        let Some(std) = p.std else { continue };
+        let equivalent = p.equivalent_truth.unwrap();
+        assert!(
+            (p.estimate - equivalent).abs() < 4.0 * std,
+            "{}: estimate {} equivalent truth {} std {std}",
+            p.id,
+            p.estimate,
+            equivalent
+        );
+        if p.status == robocal_solver::Status::Identifiable {
+            let truth = p.truth.unwrap();
+            assert!(
+                (p.estimate - truth).abs() < 4.0 * std,
+                "{} is identifiable, but its estimate {} is off its truth {truth} by more than 4σ = {}",
+                p.id,
+                p.estimate,
+                4.0 * std
+            );
+        }
     }
-    cmd.output().expect("run robocal")
-}
-
-/// Standard output as text.
-pub fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// Standard error as text.
-pub fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }

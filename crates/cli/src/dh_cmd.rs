@@ -5,7 +5,7 @@ use std::io::Write;
 use robocal_model::{Convention, KinematicModel, XyzRpy};
 use serde::Serialize;
 
-use crate::ChainArgs;
+use crate::args::ChainArgs;
 
 /// Arguments of `robocal dh`.
 #[derive(clap::Args, Debug)]

@@ -56,33 +56,6 @@ pub fn install_interrupt_handler() {
     }
 }
 
-/// Largest measurement file accepted (about ten million rows).
-pub const MAX_MEASUREMENT_BYTES: u64 = 2 * 1024 * 1024 * 1024;
-
-/// Reads a UTF-8 text file of at most `limit` bytes; the errors name the file.
-pub fn read_text(path: &Path, limit: u64) -> anyhow::Result<String> {
-    use std::io::Read;
-    let file =
-        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut bytes = Vec::new();
-    file.take(limit + 1)
-        .read_to_end(&mut bytes)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    if bytes.len() as u64 > limit {
-        bail!(
-            "{}: larger than the {limit} bytes accepted for this kind of file",
-            path.display()
-        );
-    }
-    String::from_utf8(bytes).map_err(|e| {
-        let line = 1 + e.as_bytes()[..e.utf8_error().valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
-        anyhow!("{} line {line}: not UTF-8 text", path.display())
-    })
-}
-
 /// Installs a panic hook for the command line: a panic is a bug in robocal,
 /// never the user's fault, so it removes the temporary files of a write in
 /// progress and says so in one line (a backtrace only with RUST_BACKTRACE).
@@ -282,13 +255,9 @@ pub fn check_writable(paths: &[&Path], force: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Writes every (path, contents) pair atomically, all or nothing: the
-/// destination files appear only after all temporary files are complete.
-pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> anyhow::Result<()> {
-    write_and_remove(files, &[])
-}
-
-/// [`write_all_atomic`], then removes `remove` within the same locked step.
+/// Writes every (path, contents) pair atomically, all or nothing (the
+/// destination files appear only after all temporary files are complete),
+/// then removes `remove` within the same locked step.
 fn write_and_remove(files: &[(PathBuf, Vec<u8>)], remove: &[PathBuf]) -> anyhow::Result<()> {
     let delay = std::env::var("ROBOCAL_TEST_WRITE_DELAY_MS")
         .ok()

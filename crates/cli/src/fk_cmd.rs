@@ -8,7 +8,7 @@ use clap::ValueEnum;
 use nalgebra::Isometry3;
 use robocal_model::{chain_fk, tip_pose, KinematicModel, Workspace};
 
-use crate::ChainArgs;
+use crate::args::ChainArgs;
 
 /// Which model evaluates the poses.
 #[derive(Clone, Copy, Debug, ValueEnum)]

@@ -1,6 +1,66 @@
-//! `robocal`: kinematic calibration of serial robot arms (see the library
-//! `robocal_cli` for the commands and exit codes).
+//! `robocal`: the command line of the robocal libraries. It parses
+//! arguments, calls the libraries (the calibration itself is
+//! robocal-pipeline's), writes the output files and prints summaries.
+//!
+//! Exit codes: 0 success; 1 the calibration failed (data that identify
+//! nothing, `select: strict` with unidentifiable parameters, an unreachable
+//! compensation target, a model the URDF cannot express); 2 bad input
+//! (unreadable or invalid file, unknown key, link, joint or parameter,
+//! contradictory or impossible settings, bad arguments, an output file
+//! robocal did not write in the way without `--force`); 3 a poor
+//! calibration (the report is written, the calibrated URDF only with
+//! `--allow-poor`); 130 interrupted by Ctrl-C (no output left half-written).
 
-fn main() -> std::process::ExitCode {
-    robocal_cli::main_entry()
+mod args;
+mod dh_cmd;
+mod failure;
+mod files;
+mod fk_cmd;
+mod progress;
+mod run_cmd;
+mod sim_cmd;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use failure::FailExt;
+
+/// Kinematic calibration of serial robot arms.
+#[derive(Parser)]
+#[command(name = "robocal", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Calibrate as a configuration file says; write report.json, residuals.csv and a calibrated URDF.
+    Run(run_cmd::RunArgs),
+    /// Write a simulated campaign as a measurement file (and its truth as JSON).
+    Simulate(sim_cmd::SimulateArgs),
+    /// Print the DH/Hayati table of a URDF chain (mm and deg; --json: SI units).
+    Dh(dh_cmd::DhArgs),
+    /// Forward kinematics of joint configurations read from a CSV file.
+    Fk(fk_cmd::FkArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    files::install_interrupt_handler();
+    files::install_panic_hook();
+    let result = match &cli.command {
+        Command::Run(args) => run_cmd::run(args),
+        Command::Simulate(args) => sim_cmd::run(args),
+        Command::Dh(args) => dh_cmd::run(args).input(),
+        Command::Fk(args) => fk_cmd::run(args).input(),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {:#}", f.error);
+            ExitCode::from(f.code)
+        }
+    }
 }

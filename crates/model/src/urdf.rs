@@ -328,19 +328,8 @@ impl Skeleton {
                     check_xacro(e, &name, line)?;
                     let depth = stack.len();
                     if depth == 0 {
-                        if name != "robot" {
-                            return Err(ModelError::NoRobot {
-                                found: format!("<{name}> at line {line}"),
-                            });
-                        }
+                        out.open_robot(e, &name, line)?;
                         saw_robot = true;
-                        out.xml.push_str("<robot");
-                        for key in ["name", "version"] {
-                            if let Some(v) = attribute(e, key, &name, line)? {
-                                push_attr(&mut out.xml, key, &v);
-                            }
-                        }
-                        out.xml.push('>');
                     } else if depth == 1 && name == "link" {
                         let link = required(e, "name", &name, line)?;
                         out.xml.push_str("<link");
@@ -348,31 +337,12 @@ impl Skeleton {
                         out.xml.push_str("/>");
                         out.links.push(UrdfLink { name: link, line });
                     } else if depth == 1 && name == "joint" {
-                        let joint = required(e, "name", &name, line)?;
-                        let kind = required(e, "type", &name, line)?;
-                        if UrdfJointType::parse(&kind).is_none() {
-                            return Err(ModelError::BadAttribute {
-                                line,
-                                element: name,
-                                attribute: "type".into(),
-                                problem: format!("unknown joint type \"{kind}\""),
-                            });
-                        }
-                        out.xml.push_str("<joint");
-                        push_attr(&mut out.xml, "name", &joint);
-                        push_attr(&mut out.xml, "type", &kind);
-                        out.xml.push('>');
-                        let info = JointInfo {
-                            line,
-                            span: start..end,
-                            start_tag: start..end,
-                            ..JointInfo::default()
-                        };
+                        let joint = out.open_joint(e, &name, line, start..end)?;
                         if is_empty {
                             out.xml.push_str("</joint>");
-                            out.joints.push((joint, info));
+                            out.joints.push(joint);
                         } else {
-                            current_joint = Some((joint, info));
+                            current_joint = Some(joint);
                         }
                     } else if depth == 2 && stack[1] == "joint" {
                         if let Some((_, info)) = current_joint.as_mut() {
@@ -439,6 +409,55 @@ impl Skeleton {
             });
         }
         Ok(out)
+    }
+
+    /// The root element: it must be `<robot>`; its name and version are kept.
+    fn open_robot(&mut self, e: &BytesStart, name: &str, line: usize) -> Result<(), ModelError> {
+        if name != "robot" {
+            return Err(ModelError::NoRobot {
+                found: format!("<{name}> at line {line}"),
+            });
+        }
+        self.xml.push_str("<robot");
+        for key in ["name", "version"] {
+            if let Some(v) = attribute(e, key, name, line)? {
+                push_attr(&mut self.xml, key, &v);
+            }
+        }
+        self.xml.push('>');
+        Ok(())
+    }
+
+    /// A `<joint>` start tag at `tag` (byte span): its name and type kept,
+    /// the type checked.
+    fn open_joint(
+        &mut self,
+        e: &BytesStart,
+        name: &str,
+        line: usize,
+        tag: Range<usize>,
+    ) -> Result<(String, JointInfo), ModelError> {
+        let joint = required(e, "name", name, line)?;
+        let kind = required(e, "type", name, line)?;
+        if UrdfJointType::parse(&kind).is_none() {
+            return Err(ModelError::BadAttribute {
+                line,
+                element: name.to_string(),
+                attribute: "type".into(),
+                problem: format!("unknown joint type \"{kind}\""),
+            });
+        }
+        self.xml.push_str("<joint");
+        push_attr(&mut self.xml, "name", &joint);
+        push_attr(&mut self.xml, "type", &kind);
+        self.xml.push('>');
+        let info = JointInfo {
+            line,
+            span: tag.clone(),
+            start_tag: tag,
+            ..JointInfo::default()
+        };
+        Ok((joint, info))
     }
 
     /// Copies a kinematic child of a joint into the skeleton, checking numbers.

@@ -6,7 +6,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Isometry3, Vector3};
 use robocal_model::{reference, Param, RowParam};
-use robocal_solver::compensate::{compensate, IkOptions, Target};
+use robocal_solver::compensate::{compensate, IkOptions, Placement, Target};
 use robocal_solver::simulate::{simulate, SimulationSpec};
 use robocal_solver::{
     identify, Estimate, Frames, IdentifyOptions, MeasurementKind, MeasurementSetup, Noise, Problem,
@@ -64,10 +64,14 @@ fn paper(c: &mut Criterion) {
     let target = Target::Position(Vector3::new(0.8, 0.3, -0.3));
     c.bench_function("puma_paper/compensate", |b| {
         b.iter(|| {
+            let place = |model| Placement {
+                model,
+                base: Isometry3::identity(),
+                marker: Isometry3::identity(),
+            };
             compensate(
-                &nominal,
-                &cal.estimate.model,
-                &Isometry3::identity(),
+                &place(&nominal),
+                &place(&cal.estimate.model),
                 black_box(&target),
                 &[0, 1, 2],
                 &IkOptions::default(),

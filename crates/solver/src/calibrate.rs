@@ -15,14 +15,18 @@
 //! candidate that most lowers the residual (linearised: the squared
 //! projection of the residual on that column's part orthogonal to the
 //! current columns), refit, and keep it while the BIC falls.
+//!
+//! Every choice is recorded as a [`SelectionStep`]: the unknowns it added,
+//! its score, and whether the chosen model contains it.
 
 use nalgebra::{Point3, Vector3};
 use robocal_model::{FrameCoord, KinematicModel};
 
 use crate::frames_start::initial_frames;
-use crate::identify::{identify, Calibration, IdentifyError, IdentifyOptions, Problem};
-use crate::measurement::{position_errors, Frames, MeasurementKind, MeasurementSetup, Observation};
-use crate::problem::{residuals, Estimate, Unknown};
+use crate::identify::{identify, Calibration, IdentifyError, IdentifyOptions};
+use crate::measurement::{Frames, MeasurementKind, MeasurementSetup, Observation};
+use crate::problem::{residuals, Estimate, Problem, Unknown};
+use crate::progress::{Progress, Silent};
 
 /// How to choose among candidate parameter sets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,15 +63,27 @@ pub struct Plan {
     pub options: IdentifyOptions,
 }
 
+/// One step of model selection.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SelectionStep {
+    /// The robot unknowns this step adds to the previous one (none for the
+    /// first, frames-only or smallest, candidate's own set).
+    pub added: Vec<Unknown>,
+    /// Its score (BIC, or cross-validated RMS in m); `None` when its fit failed.
+    pub score: Option<f64>,
+    /// Whether the chosen model contains this step.
+    pub in_model: bool,
+}
+
 /// The outcome of [`Plan::fit`].
 #[derive(Clone, Debug)]
 pub struct Fit {
     /// The chosen calibration.
     pub calibration: Calibration,
-    /// Index of the chosen candidate.
-    pub chosen: usize,
-    /// Each candidate's score (BIC, or CV RMS in m); empty without selection.
-    pub scores: Vec<Option<f64>>,
+    /// The model-selection steps (empty without selection).
+    pub steps: Vec<SelectionStep>,
+    /// Number of robot unknowns (not frames or markers) in the chosen model.
+    pub model_size: usize,
     /// The starting frames used.
     pub start: Frames,
 }
@@ -99,77 +115,35 @@ impl Plan {
         }
     }
 
-    /// The unknowns of candidate `i` (frames first when estimated).
-    pub fn unknowns(&self, i: usize) -> Vec<Unknown> {
-        let mut out = if self.known_frames.is_none() {
+    /// The frame and marker unknowns (none when the frames are known).
+    pub fn frame_unknowns(&self) -> Vec<Unknown> {
+        if self.known_frames.is_none() {
             frame_unknowns(self.markers, self.setup.kind)
         } else {
             Vec::new()
-        };
+        }
+    }
+
+    /// The unknowns of candidate `i` (frames first when estimated).
+    pub fn unknowns(&self, i: usize) -> Vec<Unknown> {
+        let mut out = self.frame_unknowns();
         out.extend(self.candidates.get(i).cloned().unwrap_or_default());
         out
     }
 
-    fn fit_candidate(
-        &self,
-        i: usize,
-        start: &Frames,
-        batches: &[Vec<Observation>],
-    ) -> Result<Calibration, IdentifyError> {
-        let problem = Problem {
+    /// The identification problem of robot unknowns `set` (with the frame
+    /// unknowns) from the start frames `start`.
+    pub fn problem(&self, set: &[Unknown], start: &Frames) -> Problem {
+        let mut unknowns = self.frame_unknowns();
+        unknowns.extend_from_slice(set);
+        Problem {
             start: Estimate {
                 model: self.nominal.clone(),
                 frames: start.clone(),
             },
-            unknowns: self.unknowns(i),
+            unknowns,
             setup: self.setup.clone(),
-        };
-        identify(&problem, batches, &self.options)
-    }
-
-    /// Calibrates from `batches`, making every choice from them alone.
-    pub fn fit(&self, batches: &[Vec<Observation>]) -> Result<Fit, IdentifyError> {
-        let all: Vec<Observation> = batches.iter().flatten().cloned().collect();
-        let start = self.start_frames(&all);
-        let last = self.candidates.len().saturating_sub(1);
-        if self.selection == ModelSelection::Forward {
-            return self.forward(&start, batches, &all);
         }
-        let (chosen, scores) = match self.selection {
-            ModelSelection::None | ModelSelection::Forward => (last, Vec::new()),
-            ModelSelection::Bic => {
-                let scores: Vec<Option<f64>> = (0..self.candidates.len())
-                    .map(|i| {
-                        self.fit_candidate(i, &start, batches)
-                            .ok()
-                            .map(|c| bic(&c, &self.setup, &all))
-                    })
-                    .collect();
-                (best(&scores).unwrap_or(last), scores)
-            }
-            ModelSelection::Cv(k) => {
-                let folds = kfold(all.len(), k.max(2), 0x5eed);
-                let scores: Vec<Option<f64>> = (0..self.candidates.len())
-                    .map(|i| {
-                        let mut single = self.clone();
-                        single.candidates = vec![self.candidates[i].clone()];
-                        single.selection = ModelSelection::None;
-                        single
-                            .cross_validate(&all, &folds)
-                            .ok()
-                            .map(|cv| rms(&cv.after_m))
-                    })
-                    .collect();
-                (best(&scores).unwrap_or(last), scores)
-            }
-        };
-        let calibration = self.fit_candidate(chosen, &start, batches)?;
-        Ok(Fit {
-            calibration,
-            chosen,
-            scores,
-            start,
-        })
     }
 
     fn fit_set(
@@ -178,17 +152,149 @@ impl Plan {
         start: &Frames,
         batches: &[Vec<Observation>],
     ) -> Result<Calibration, IdentifyError> {
-        let mut unknowns = self.unknowns(usize::MAX);
-        unknowns.extend_from_slice(set);
-        let problem = Problem {
-            start: Estimate {
-                model: self.nominal.clone(),
-                frames: start.clone(),
-            },
-            unknowns,
-            setup: self.setup.clone(),
+        identify(&self.problem(set, start), batches, &self.options)
+    }
+
+    /// Calibrates from `batches`, making every choice from them alone.
+    pub fn fit(&self, batches: &[Vec<Observation>]) -> Result<Fit, IdentifyError> {
+        self.fit_with(batches, &Silent)
+    }
+
+    /// [`Plan::fit`], reporting the model-selection steps to `progress`.
+    pub fn fit_with(
+        &self,
+        batches: &[Vec<Observation>],
+        progress: &dyn Progress,
+    ) -> Result<Fit, IdentifyError> {
+        let all: Vec<Observation> = batches.iter().flatten().cloned().collect();
+        let start = self.start_frames(&all);
+        let last = self.candidates.len().saturating_sub(1);
+        let scores: Vec<Option<f64>> = match self.selection {
+            ModelSelection::Forward => return self.forward(&start, batches, &all, progress),
+            ModelSelection::None => {
+                let set = self.candidates.get(last).cloned().unwrap_or_default();
+                return Ok(Fit {
+                    calibration: self.fit_set(&set, &start, batches)?,
+                    steps: Vec::new(),
+                    model_size: set.len(),
+                    start,
+                });
+            }
+            ModelSelection::Bic => {
+                progress.begin("model selection (BIC)", Some(self.candidates.len()));
+                let scores = self
+                    .candidates
+                    .iter()
+                    .map(|set| {
+                        let score = self
+                            .fit_set(set, &start, batches)
+                            .ok()
+                            .map(|c| bic(&c, &self.setup, &all));
+                        progress.advance();
+                        score
+                    })
+                    .collect();
+                progress.end();
+                scores
+            }
+            ModelSelection::Cv(k) => {
+                progress.begin(
+                    "model selection (cross-validation)",
+                    Some(self.candidates.len()),
+                );
+                let folds = kfold(all.len(), k.max(2), 0x5eed);
+                let scores = (0..self.candidates.len())
+                    .map(|i| {
+                        let mut single = self.clone();
+                        single.candidates = vec![self.candidates[i].clone()];
+                        single.selection = ModelSelection::None;
+                        let score = single
+                            .cross_validate(&all, &folds, &Silent)
+                            .ok()
+                            .map(|cv| rms(&cv.after_errors()));
+                        progress.advance();
+                        score
+                    })
+                    .collect();
+                progress.end();
+                scores
+            }
         };
-        identify(&problem, batches, &self.options)
+        let chosen = best(&scores).unwrap_or(last);
+        let set = self.candidates.get(chosen).cloned().unwrap_or_default();
+        let steps = scores
+            .iter()
+            .enumerate()
+            .map(|(i, &score)| SelectionStep {
+                added: match i {
+                    0 => self.candidates[0].clone(),
+                    _ => self.candidates[i]
+                        .iter()
+                        .copied()
+                        .filter(|u| !self.candidates[i - 1].contains(u))
+                        .collect(),
+                },
+                score,
+                in_model: i <= chosen,
+            })
+            .collect();
+        Ok(Fit {
+            calibration: self.fit_set(&set, &start, batches)?,
+            steps,
+            model_size: set.len(),
+            start,
+        })
+    }
+
+    /// The remaining unknown of `remaining` that most lowers the
+    /// linearised residual at `fit`, if any adds a direction of its own.
+    fn best_addition(
+        &self,
+        fit: &Calibration,
+        remaining: &[Unknown],
+        all: &[Observation],
+    ) -> Option<usize> {
+        let current = fit.unknowns();
+        let mut columns = current.clone();
+        columns.extend_from_slice(remaining);
+        let lin = crate::problem::linearize(
+            &fit.estimate,
+            &self.setup,
+            all,
+            &columns,
+            Some(&fit.weights),
+        );
+        let sizes: Vec<f64> = columns
+            .iter()
+            .map(|&u| self.options.expected.of(u))
+            .collect();
+        let scaled = crate::identifiability::scale_columns(&lin.jacobian, &sizes);
+        let ident = &fit.identifiability.identifiable;
+        let basis =
+            nalgebra::DMatrix::from_fn(scaled.nrows(), ident.len(), |i, k| scaled[(i, ident[k])]);
+        let project = |v: &nalgebra::DVector<f64>| {
+            if ident.is_empty() {
+                v.clone()
+            } else {
+                let (c, _) = crate::linalg::least_squares(&basis, v);
+                v - &basis * c
+            }
+        };
+        let r = project(&lin.residuals);
+        let mut pick: Option<(usize, f64)> = None;
+        for k in 0..remaining.len() {
+            let col = scaled.column(current.len() + k).into_owned();
+            let c = project(&col);
+            let norm2 = c.norm_squared();
+            if norm2 <= 1e-12 * col.norm_squared().max(f64::MIN_POSITIVE) {
+                continue;
+            }
+            let gain = c.dot(&r).powi(2) / norm2;
+            if pick.is_none_or(|(_, g)| gain > g) {
+                pick = Some((k, gain));
+            }
+        }
+        pick.map(|(k, _)| k)
     }
 
     /// Forward selection by BIC (see the module documentation).
@@ -197,79 +303,47 @@ impl Plan {
         start: &Frames,
         batches: &[Vec<Observation>],
         all: &[Observation],
+        progress: &dyn Progress,
     ) -> Result<Fit, IdentifyError> {
         let pool: Vec<Unknown> = self.candidates.last().cloned().unwrap_or_default();
+        progress.begin("model selection (BIC forward)", Some(pool.len()));
         let mut set: Vec<Unknown> = Vec::new();
         let mut best_fit = self.fit_set(&set, start, batches)?;
         let mut best_bic = bic(&best_fit, &self.setup, all);
-        let mut scores = vec![Some(best_bic)];
+        let mut steps = vec![SelectionStep {
+            added: Vec::new(),
+            score: Some(best_bic),
+            in_model: true,
+        }];
         loop {
             let remaining: Vec<Unknown> =
                 pool.iter().copied().filter(|u| !set.contains(u)).collect();
-            if remaining.is_empty() {
+            let Some(k) = self.best_addition(&best_fit, &remaining, all) else {
                 break;
-            }
-            // Linearised gain of each remaining parameter at the current fit.
-            let current = &best_fit.params;
-            let mut columns = current.clone();
-            columns.extend_from_slice(&remaining);
-            let lin = crate::problem::linearize(
-                &best_fit.estimate,
-                &self.setup,
-                all,
-                &columns,
-                Some(&best_fit.weights),
-            );
-            let sizes: Vec<f64> = columns
-                .iter()
-                .map(|&u| self.options.expected.of(u))
-                .collect();
-            let scaled = crate::identifiability::scale_columns(&lin.jacobian, &sizes);
-            let ident: Vec<usize> = best_fit.identifiability.identifiable.clone();
-            let basis = nalgebra::DMatrix::from_fn(scaled.nrows(), ident.len(), |i, k| {
-                scaled[(i, ident[k])]
-            });
-            let project = |v: &nalgebra::DVector<f64>| {
-                if ident.is_empty() {
-                    v.clone()
-                } else {
-                    let (c, _) = crate::linalg::least_squares(&basis, v);
-                    v - &basis * c
-                }
             };
-            let r = project(&lin.residuals);
-            let mut pick: Option<(usize, f64)> = None;
-            for (k, _) in remaining.iter().enumerate() {
-                let col = scaled.column(current.len() + k).into_owned();
-                let c = project(&col);
-                let norm2 = c.norm_squared();
-                if norm2 <= 1e-12 * col.norm_squared().max(f64::MIN_POSITIVE) {
-                    continue;
-                }
-                let gain = c.dot(&r).powi(2) / norm2;
-                if pick.is_none_or(|(_, g)| gain > g) {
-                    pick = Some((k, gain));
-                }
-            }
-            let Some((k, _)) = pick else { break };
+            progress.advance();
             let mut trial_set = set.clone();
             trial_set.push(remaining[k]);
-            let Ok(trial) = self.fit_set(&trial_set, start, batches) else {
+            let trial = self.fit_set(&trial_set, start, batches).ok();
+            let trial_bic = trial.as_ref().map(|t| bic(t, &self.setup, all));
+            let better = trial_bic.is_some_and(|b| b < best_bic);
+            steps.push(SelectionStep {
+                added: vec![remaining[k]],
+                score: trial_bic,
+                in_model: better,
+            });
+            let (Some(trial), Some(trial_bic), true) = (trial, trial_bic, better) else {
                 break;
             };
-            let trial_bic = bic(&trial, &self.setup, all);
-            if trial_bic >= best_bic {
-                break;
-            }
             set = trial_set;
             best_fit = trial;
             best_bic = trial_bic;
-            scores.push(Some(best_bic));
         }
+        progress.end();
         Ok(Fit {
-            chosen: set.len(),
+            model_size: set.len(),
             calibration: best_fit,
-            scores,
+            steps,
             start: start.clone(),
         })
     }
@@ -305,17 +379,19 @@ impl Plan {
         }
     }
 
-    /// Cross-validation over `folds` (held-out indices into `data`): marker
-    /// position errors of the held-out poses, with the frames-only fit
-    /// ("before") and with the full plan ("after").
+    /// Cross-validation over `folds` (held-out indices into `data`): the
+    /// held-out readings predicted by the frames-only fit ("before") and by
+    /// the full plan ("after"), each fitted without them; one step of
+    /// `progress` a fold.
     pub fn cross_validate(
         &self,
         data: &[Observation],
         folds: &[Vec<usize>],
+        progress: &dyn Progress,
     ) -> Result<CrossValidation, IdentifyError> {
         let frames_only = self.frames_only();
         let mut out = CrossValidation::default();
-        for test in folds {
+        for (fold, test) in folds.iter().enumerate() {
             let train: Vec<Observation> = data
                 .iter()
                 .enumerate()
@@ -323,28 +399,72 @@ impl Plan {
                 .map(|(_, o)| o.clone())
                 .collect();
             let held: Vec<Observation> = test.iter().map(|&i| data[i].clone()).collect();
-            let e = self.baseline_with(&frames_only, &train)?;
+            let before = self.baseline_with(&frames_only, &train)?;
             let after = self.fit(std::slice::from_ref(&train))?;
-            out.before_m
-                .extend(position_errors(&e.model, &e.frames, &held));
-            let e = &after.calibration.estimate;
-            out.after_m
-                .extend(position_errors(&e.model, &e.frames, &held));
-            out.chosen.push(after.chosen);
+            let b = predicted_positions(&before, &held);
+            let a = predicted_positions(&after.calibration.estimate, &held);
+            let readings = test
+                .iter()
+                .flat_map(|&pose| data[pose].readings.iter().map(move |r| (pose, r)));
+            for (((pose, r), before), after) in readings.zip(b).zip(a) {
+                out.readings.push(HeldOut {
+                    fold,
+                    pose,
+                    marker: r.marker,
+                    measured: r.position,
+                    before,
+                    after,
+                });
+            }
+            out.model_sizes.push(after.model_size);
+            progress.advance();
         }
         Ok(out)
     }
 }
 
-/// Held-out errors of a cross-validation.
+/// One held-out reading of a cross-validation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeldOut {
+    /// The fold (0-based) that held it out.
+    pub fold: usize,
+    /// Index of its pose in the data.
+    pub pose: usize,
+    /// Index of its marker.
+    pub marker: usize,
+    /// Measured position (m).
+    pub measured: Vector3<f64>,
+    /// Predicted by the frames-only fit of the other poses (m).
+    pub before: Vector3<f64>,
+    /// Predicted by the calibration of the other poses (m).
+    pub after: Vector3<f64>,
+}
+
+/// Held-out predictions of a cross-validation.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct CrossValidation {
-    /// Marker position errors (m) with the frames fitted on nominal geometry.
-    pub before_m: Vec<f64>,
-    /// Marker position errors (m) after calibration.
-    pub after_m: Vec<f64>,
-    /// The candidate chosen in each fold.
-    pub chosen: Vec<usize>,
+    /// Every held-out reading, fold by fold.
+    pub readings: Vec<HeldOut>,
+    /// The number of robot unknowns each fold's model selection kept.
+    pub model_sizes: Vec<usize>,
+}
+
+impl CrossValidation {
+    /// Position errors (m) of the frames-only fits.
+    pub fn before_errors(&self) -> Vec<f64> {
+        self.readings
+            .iter()
+            .map(|r| (r.measured - r.before).norm())
+            .collect()
+    }
+
+    /// Position errors (m) of the calibrations.
+    pub fn after_errors(&self) -> Vec<f64> {
+        self.readings
+            .iter()
+            .map(|r| (r.measured - r.after).norm())
+            .collect()
+    }
 }
 
 /// RMS of errors.
@@ -404,7 +524,8 @@ fn permutation(n: usize, seed: u64) -> Vec<usize> {
     order
 }
 
-/// Position of every reading predicted by an estimate (for reports).
+/// Position (m) of every reading predicted by an estimate, observation by
+/// observation, reading by reading.
 pub fn predicted_positions(e: &Estimate, data: &[Observation]) -> Vec<Vector3<f64>> {
     let mut ws = robocal_model::Workspace::new(&e.model);
     data.iter()

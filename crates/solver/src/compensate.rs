@@ -13,6 +13,13 @@
 //! model, starting from the nominal model's IK solution, moving only the
 //! chosen joints: the paper's single step Δq = J⁻¹Δx (eq. 11), repeated until
 //! the identified model reaches the target.
+//!
+//! Targets are given in some frame (the base link frame, or the
+//! measurement frame when the base link's placement is only known through
+//! an instrument); each model is seen from that frame through its own
+//! [`Placement`]: the pose of its base link there and the controlled frame
+//! on its tip link. The nominal IK uses the nominal placement, the
+//! correction the identified one.
 
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
@@ -37,6 +44,32 @@ impl Target {
             Target::Position(p) => *p,
             Target::Pose(t) => t.translation.vector,
         }
+    }
+
+    /// The same target expressed in frame B, given `b_from_a` (this target in A).
+    pub fn seen_from(&self, b_from_a: &Isometry3<f64>) -> Target {
+        match self {
+            Target::Position(p) => Target::Position((b_from_a * Point3::from(*p)).coords),
+            Target::Pose(t) => Target::Pose(b_from_a * t),
+        }
+    }
+}
+
+/// A robot seen from the frame its targets are given in.
+#[derive(Clone, Copy, Debug)]
+pub struct Placement<'a> {
+    /// Its kinematic model.
+    pub model: &'a KinematicModel,
+    /// Pose of its base link in the target frame.
+    pub base: Isometry3<f64>,
+    /// The controlled frame on its tip link.
+    pub marker: Isometry3<f64>,
+}
+
+impl Placement<'_> {
+    /// The controlled frame's pose in the target frame at `q`.
+    pub fn pose(&self, q: &[f64], ws: &mut Workspace) -> Isometry3<f64> {
+        self.base * tip_pose(self.model, q, ws) * self.marker
     }
 }
 
@@ -219,17 +252,17 @@ impl Compensation {
     }
 }
 
-/// Nominal IK for `target`, then correction of `joints` on the identified
-/// model until it reaches the target.
+/// Nominal IK for `target` (in the target frame), then correction of
+/// `joints` on the identified model until it reaches the target.
 pub fn compensate(
-    nominal: &KinematicModel,
-    identified: &KinematicModel,
-    marker: &Isometry3<f64>,
+    nominal: &Placement<'_>,
+    identified: &Placement<'_>,
     target: &Target,
     joints: &[usize],
     opts: &IkOptions,
 ) -> Result<Compensation, IkError> {
     let start: Vec<f64> = nominal
+        .model
         .rows
         .iter()
         .map(|r| match (r.lower, r.upper) {
@@ -238,8 +271,17 @@ pub fn compensate(
             _ => 0.0,
         })
         .collect();
-    let q_nominal = inverse_kinematics(nominal, marker, target, &start, opts)?;
-    let (q_corrected, e) = solve_from(identified, marker, target, &q_nominal, joints, opts);
+    let in_nominal = target.seen_from(&nominal.base.inverse());
+    let q_nominal = inverse_kinematics(nominal.model, &nominal.marker, &in_nominal, &start, opts)?;
+    let in_identified = target.seen_from(&identified.base.inverse());
+    let (q_corrected, e) = solve_from(
+        identified.model,
+        &identified.marker,
+        &in_identified,
+        &q_nominal,
+        joints,
+        opts,
+    );
     Ok(Compensation {
         target: *target,
         q_nominal,
@@ -248,15 +290,11 @@ pub fn compensate(
     })
 }
 
-/// Position (m) and orientation (rad) error of `model` at `q` w.r.t. `target`.
-pub fn target_error(
-    model: &KinematicModel,
-    marker: &Isometry3<f64>,
-    target: &Target,
-    q: &[f64],
-) -> (f64, f64) {
-    let mut ws = Workspace::new(model);
-    let frame = tip_pose(model, q, &mut ws) * marker;
+/// Position (m) and orientation (rad) error at `q` of the robot `placement`
+/// with respect to `target`, in the target frame.
+pub fn target_error(placement: &Placement<'_>, target: &Target, q: &[f64]) -> (f64, f64) {
+    let mut ws = Workspace::new(placement.model);
+    let frame = placement.pose(q, &mut ws);
     let dp = (target.position() - (frame * Point3::origin()).coords).norm();
     let dr = match target {
         Target::Position(_) => 0.0,

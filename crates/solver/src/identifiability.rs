@@ -55,6 +55,11 @@ impl ExpectedSize {
             self.length_m
         }
     }
+
+    /// The expected size of each of `unknowns` (m, rad).
+    pub fn sizes(&self, unknowns: &[Unknown]) -> Vec<f64> {
+        unknowns.iter().map(|&u| self.of(u)).collect()
+    }
 }
 
 /// A parameter the data cannot identify, and why.
@@ -64,8 +69,13 @@ pub struct Unidentified {
     pub index: usize,
     /// True when the parameter has no effect at all on the measurements.
     pub no_effect: bool,
-    /// Identifiable parameters it trades with: (index, k) with J_j ≈ Σ k·J_i.
+    /// The main identifiable parameters it trades with: (index, k) with
+    /// J_j ≈ Σ k·J_i, the terms of at least 5 % of the largest, largest
+    /// first, at most six (for messages).
     pub trades_with: Vec<(usize, f64)>,
+    /// Every term of that fit with a non-zero coefficient, in index order:
+    /// what the identifiable parameters absorb of this one.
+    pub dependence: Vec<(usize, f64)>,
 }
 
 /// The outcome of the rank analysis at one parameter point.
@@ -185,32 +195,36 @@ pub fn analyze_with(
             index,
             no_effect: true,
             trades_with: Vec::new(),
+            dependence: Vec::new(),
         })
         .collect();
     for j in dependent {
-        let trades_with = if rank > 0 {
-            let (c, _) = least_squares(&basis, &scaled.column(j).into_owned());
-            let biggest = c.iter().map(|v| v.abs()).fold(0.0, f64::max);
-            let mut terms: Vec<(usize, f64)> = c
-                .iter()
-                .enumerate()
-                .filter(|(_, v)| v.abs() >= 0.05 * biggest && v.abs() > 1e-9)
-                .map(|(k, v)| {
-                    let i = identifiable[k];
-                    // Back from scaled units: k_i = c_i · e_i / e_j.
-                    (i, v * sizes[i] / sizes[j])
-                })
-                .collect();
-            terms.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
-            terms.truncate(6);
-            terms
+        let c = if rank > 0 {
+            least_squares(&basis, &scaled.column(j).into_owned()).0
         } else {
-            Vec::new()
+            nalgebra::DVector::zeros(0)
         };
+        // Back from scaled units: k_i = c_i · e_i / e_j.
+        let all: Vec<(usize, f64)> = c
+            .iter()
+            .enumerate()
+            .map(|(k, v)| (identifiable[k], v * sizes[identifiable[k]] / sizes[j]))
+            .collect();
+        let biggest = c.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let mut trades_with: Vec<(usize, f64)> = c
+            .iter()
+            .zip(&all)
+            .filter(|(v, _)| v.abs() >= 0.05 * biggest && v.abs() > 1e-9)
+            .map(|(_, &d)| d)
+            .collect();
+        let dependence: Vec<(usize, f64)> = all.into_iter().filter(|d| d.1 != 0.0).collect();
+        trades_with.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+        trades_with.truncate(6);
         unidentified.push(Unidentified {
             index: j,
             no_effect: false,
             trades_with,
+            dependence,
         });
     }
     unidentified.sort_by_key(|u| u.index);

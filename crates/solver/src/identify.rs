@@ -25,14 +25,30 @@
 //! exceeds `weak_ratio` (default 0.1) times its expected deviation size: the
 //! data cannot resolve a deviation of the size it is meant to find to better
 //! than 10 %.
+//!
+//! A parameter is `combined` when it is estimated but its estimate also
+//! carries what unidentifiable parameters, kept at their start, would have
+//! contributed: with J_j ≈ Σ k_ij·J_i for an unidentifiable j, a true
+//! deviation δ_j shows up as k_ij·δ_j in the estimate of i. The estimate is
+//! then right for the group, not for the parameter itself. i is combined
+//! when some j of expected size e_j would shift it by at least
+//! [`ABSORBS_SIGMA`] of its standard deviation: |k_ij|·e_j ≥ 0.5·σ_i
+//! (the smaller shifts are within the estimate's own noise). The status
+//! `combined` wins over `weak`.
+//!
+//! The solve is a small state machine (a private `Solver`): `step` takes one
+//! iteration, `refreeze` repeats the rank analysis at the estimate and
+//! freezes parameters that turned out unidentifiable after having moved (a
+//! redundant pair whose pivot order flipped), and `finish` computes the
+//! statistics.
 
 use nalgebra::{DMatrix, DVector};
-use robocal_model::KinematicModel;
 
-use crate::identifiability::{analyze_with, scale_columns, ExpectedSize, Identifiability};
+use crate::identifiability::ExpectedSize;
+use crate::identifiability::{analyze_with, scale_columns, Identifiability};
 use crate::linalg::{inverse_gram, inverse_gram_diagonal, least_squares};
 use crate::measurement::{position_errors, rms_max, MeasurementSetup, Observation};
-use crate::problem::{linearize, residuals, Estimate, Unknown};
+use crate::problem::{linearize, residuals, Estimate, Problem, Unknown};
 
 /// The step rule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -70,6 +86,16 @@ pub enum Loss {
     Huber,
     /// w = 1 / (1 + (u/c)²).
     Cauchy,
+}
+
+impl Loss {
+    /// `huber` or `cauchy`, as configurations write it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Loss::Huber => "huber",
+            Loss::Cauchy => "cauchy",
+        }
+    }
 }
 
 /// The scale c of the robust loss.
@@ -130,7 +156,8 @@ impl Default for IdentifyOptions {
 }
 
 /// Why the iterations stopped.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Termination {
     /// The scaled step fell below the tolerance.
     Converged,
@@ -155,26 +182,43 @@ impl Termination {
 }
 
 /// Identifiability status of one parameter at the final estimate.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Status {
-    /// Estimated with a standard deviation small against its expected size.
+    /// Estimated with a standard deviation small against its expected size;
+    /// the estimate stands for the parameter itself.
     Identifiable,
     /// Estimated, but its standard deviation is large against its expected size.
     Weak,
-    /// Not identifiable: kept at its nominal value.
+    /// Estimated, but the estimate also carries unidentifiable parameters
+    /// kept at their start ([`ParameterEstimate::absorbs`]): right for the
+    /// group, not for the parameter alone.
+    Combined,
+    /// Not identifiable: kept at its start value.
     Unidentifiable,
 }
 
 impl Status {
-    /// `identifiable`, `weak` or `unidentifiable`.
+    /// `identifiable`, `weak`, `combined` or `unidentifiable`.
     pub fn as_str(self) -> &'static str {
         match self {
             Status::Identifiable => "identifiable",
             Status::Weak => "weak",
+            Status::Combined => "combined",
             Status::Unidentifiable => "unidentifiable",
         }
     }
+
+    /// Whether the parameter was estimated (not kept at its start).
+    pub fn is_estimated(self) -> bool {
+        self != Status::Unidentifiable
+    }
 }
+
+/// A shift of `combined` estimate i per unit of an unidentifiable j: below
+/// this fraction of σ_i, for a deviation of j of its expected size, the
+/// shift is lost in the estimate's own noise and i stays identifiable.
+pub const ABSORBS_SIGMA: f64 = 0.5;
 
 /// One iteration's record (the data behind the paper's figs. 5–6).
 #[derive(Clone, Debug, PartialEq)]
@@ -185,9 +229,10 @@ pub struct Iteration {
     pub poses: usize,
     /// max_j |δ_j| / e_j of the step taken.
     pub step_norm: f64,
-    /// The step of every parameter (m or rad; 0 for those not estimated).
+    /// The step of every parameter (m or rad; 0 for those not estimated),
+    /// in the order of [`Calibration::parameters`].
     pub step: Vec<f64>,
-    /// Parameter values after the step.
+    /// Parameter values after the step, in the same order.
     pub estimates: Vec<f64>,
     /// Levenberg–Marquardt damping used, if the step was damped.
     pub lambda: Option<f64>,
@@ -199,23 +244,57 @@ pub struct Iteration {
     pub pose_errors_m: Vec<f64>,
 }
 
-/// What to identify: the starting point (nominal model, starting frames),
-/// the unknowns, and how measurements are weighted.
-#[derive(Clone, Debug)]
-pub struct Problem {
-    /// Nominal model and starting frames.
-    pub start: Estimate,
-    /// The unknowns, in report order.
-    pub unknowns: Vec<Unknown>,
-    /// Measurement kind and noise.
-    pub setup: MeasurementSetup,
+/// One term of a linear dependence between parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dependence {
+    /// The other parameter.
+    pub unknown: Unknown,
+    /// Its stable id.
+    pub id: String,
+    /// k in J_j ≈ Σ k·J_i (units of i per unit of j).
+    pub factor: f64,
 }
 
-impl Problem {
-    /// Expected deviation size of each unknown (m, rad).
-    pub fn sizes(&self, expected: &ExpectedSize) -> Vec<f64> {
-        self.unknowns.iter().map(|&u| expected.of(u)).collect()
+/// Everything identification found about one parameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParameterEstimate {
+    /// The unknown.
+    pub unknown: Unknown,
+    /// Its stable id (`joint_2.theta`, `frame.rx`, `marker1.x`).
+    pub id: String,
+    /// Start value (m, rad; rotations of frames and markers relative to the start: 0).
+    pub nominal: f64,
+    /// Estimate (the start value when unidentifiable).
+    pub estimate: f64,
+    /// Standard deviation (m, rad); `None` when not estimated or m = p.
+    pub std: Option<f64>,
+    /// Identifiability status.
+    pub status: Status,
+    /// For a `combined` parameter: the unidentifiable ones whose effect its
+    /// estimate carries, estimate_i ≈ truth_i + Σ factor·(truth_j − start_j).
+    pub absorbs: Vec<Dependence>,
+    /// For an unidentifiable parameter: the estimated ones it trades with
+    /// (largest first, at most six).
+    pub trades_with: Vec<Dependence>,
+    /// An unidentifiable parameter with no effect at all on the measurements.
+    pub no_effect: bool,
+}
+
+impl ParameterEstimate {
+    /// Whether the unknown is an angle (rad) rather than a length (m).
+    pub fn is_angle(&self) -> bool {
+        self.unknown.is_angle()
     }
+}
+
+/// The covariance of the estimated parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Covariance {
+    /// The estimated unknowns, in matrix order (the order of
+    /// [`Calibration::parameters`], unidentifiable ones left out).
+    pub unknowns: Vec<Unknown>,
+    /// The matrix (m², m·rad, rad²), σ̂² (JᵀJ)⁻¹ in physical units.
+    pub matrix: DMatrix<f64>,
 }
 
 /// The result of identification.
@@ -223,25 +302,16 @@ impl Problem {
 pub struct Calibration {
     /// The identified model and frames.
     pub estimate: Estimate,
-    /// The unknowns.
-    pub params: Vec<Unknown>,
-    /// Their starting values (m, rad; rotations relative to the start: 0).
-    pub nominal: Vec<f64>,
-    /// Their estimates (the start for unidentifiable ones).
-    pub estimate_values: Vec<f64>,
-    /// Standard deviations (m, rad); `None` when not estimated or m = p.
-    pub std: Vec<Option<f64>>,
-    /// Status of each parameter.
-    pub status: Vec<Status>,
-    /// Rank analysis at the final estimate.
+    /// One entry per unknown, in the problem's order.
+    pub parameters: Vec<ParameterEstimate>,
+    /// Rank analysis at the final estimate (indices into `parameters`).
     pub identifiability: Identifiability,
-    /// Covariance (m², rad², ...) of the identifiable parameters, in the
-    /// order of `identifiability.identifiable`.
-    pub covariance: DMatrix<f64>,
-    /// σ̂: RMS weighted residual, ‖e‖ / sqrt(m − p).
-    pub sigma_hat: f64,
-    /// Equations minus estimated parameters.
-    pub dof: usize,
+    /// Covariance of the estimated parameters.
+    pub covariance: Covariance,
+    /// σ̂: RMS weighted residual, ‖e‖ / sqrt(m − p); `None` when m = p.
+    pub sigma_hat: Option<f64>,
+    /// The residual's degrees of freedom m − p: equations minus estimated parameters.
+    pub residual_dof: usize,
     /// Iteration history.
     pub iterations: Vec<Iteration>,
     /// Why the iterations stopped.
@@ -251,9 +321,28 @@ pub struct Calibration {
 }
 
 impl Calibration {
-    /// The estimates (m, rad), in unknown order.
-    pub fn estimate(&self) -> &[f64] {
-        &self.estimate_values
+    /// The parameter with id `id`.
+    pub fn parameter(&self, id: &str) -> Option<&ParameterEstimate> {
+        self.parameters.iter().find(|p| p.id == id)
+    }
+
+    /// The unknowns, in order.
+    pub fn unknowns(&self) -> Vec<Unknown> {
+        self.parameters.iter().map(|p| p.unknown).collect()
+    }
+
+    /// The estimates (m, rad), in order.
+    pub fn values(&self) -> Vec<f64> {
+        self.parameters.iter().map(|p| p.estimate).collect()
+    }
+
+    /// Ids of the parameters with `status`.
+    pub fn ids_with(&self, status: Status) -> Vec<&str> {
+        self.parameters
+            .iter()
+            .filter(|p| p.status == status)
+            .map(|p| p.id.as_str())
+            .collect()
     }
 }
 
@@ -298,25 +387,35 @@ pub enum IdentifyError {
     },
 }
 
+impl IdentifyError {
+    /// Whether the error lies in what was asked (too few poses for the
+    /// parameters, none selected) rather than in what the data show.
+    pub fn is_bad_request(&self) -> bool {
+        matches!(
+            self,
+            IdentifyError::NoParameters | IdentifyError::TooFewEquations { .. }
+        )
+    }
+}
+
 /// Describes an unidentifiable parameter: "id (trades with a ×k, b ×k)".
-pub fn describe_unidentified(
-    model: &KinematicModel,
-    params: &[Unknown],
-    u: &crate::identifiability::Unidentified,
-) -> String {
-    let id = params[u.index].id(model);
-    if u.no_effect {
-        return format!("{id} (no effect on the measurements)");
+pub fn describe_unidentified(p: &ParameterEstimate) -> String {
+    if p.no_effect {
+        return format!("{} (no effect on the measurements)", p.id);
     }
-    if u.trades_with.is_empty() {
-        return format!("{id} (dependent on the others)");
+    if p.trades_with.is_empty() {
+        return format!("{} (dependent on the others)", p.id);
     }
-    let terms: Vec<String> = u
-        .trades_with
+    format!("{} (trades with {})", p.id, describe_terms(&p.trades_with))
+}
+
+/// "a ×k, b ×k" for a list of dependence terms.
+pub fn describe_terms(terms: &[Dependence]) -> String {
+    let terms: Vec<String> = terms
         .iter()
-        .map(|&(i, k)| format!("{} ×{k:.4}", params[i].id(model)))
+        .map(|d| format!("{} ×{:.4}", d.id, d.factor))
         .collect();
-    format!("{id} (trades with {})", terms.join(", "))
+    terms.join(", ")
 }
 
 fn cost(e: &DVector<f64>) -> f64 {
@@ -338,19 +437,19 @@ struct StepContext<'a> {
     weights: &'a [f64],
 }
 
-/// One step on `data`: Gauss–Newton, or Levenberg–Marquardt with damping
-/// `lambda` (updated). `None` when no trial lowered the cost.
+/// One step on `data` along the columns `cols`: Gauss–Newton, or
+/// Levenberg–Marquardt with damping `lambda` (updated). `None` when no
+/// trial lowered the cost.
 fn take_step(
     ctx: &StepContext<'_>,
     current: &Estimate,
     data: &[Observation],
-    ident: &Identifiability,
+    cols: &[usize],
     jacobian: &DMatrix<f64>,
     e: &DVector<f64>,
     lambda: &mut f64,
 ) -> Option<Step> {
     let (unknowns, opts) = (&ctx.problem.unknowns, ctx.opts);
-    let cols = &ident.identifiable;
     let scaled = scale_columns(jacobian, ctx.sizes);
     let js = DMatrix::from_fn(scaled.nrows(), cols.len(), |i, k| scaled[(i, cols[k])]);
     let to_step = |y: &DVector<f64>| {
@@ -468,20 +567,20 @@ pub fn robust_weights(
         .collect()
 }
 
-/// Identifies `problem.unknowns` from measurement `batches`.
-pub fn identify(
+/// The checks before any iteration: something to identify, poses that
+/// differ, and enough equations.
+fn check_request(
     problem: &Problem,
     batches: &[Vec<Observation>],
+    campaign: &[Observation],
+    final_data: &[Observation],
     opts: &IdentifyOptions,
-) -> Result<Calibration, IdentifyError> {
+) -> Result<(), IdentifyError> {
     let unknowns = &problem.unknowns;
     let setup = &problem.setup;
-    let start = &problem.start;
     if unknowns.is_empty() {
         return Err(IdentifyError::NoParameters);
     }
-    let sizes = problem.sizes(&opts.expected);
-    let campaign: Vec<Observation> = batches.iter().flatten().cloned().collect();
     if campaign.len() > 1
         && campaign.iter().all(|o| {
             o.q.iter()
@@ -494,12 +593,8 @@ pub fn identify(
         });
     }
     let equations = |obs: &[Observation]| crate::problem::rows(setup, obs);
-    let final_data: Vec<Observation> = match opts.scheme {
-        Scheme::Cumulative => campaign.clone(),
-        Scheme::Newest => batches.last().cloned().unwrap_or_default(),
-    };
     let (smallest_eq, smallest_poses) = match opts.scheme {
-        Scheme::Cumulative => (equations(&final_data), final_data.len()),
+        Scheme::Cumulative => (equations(final_data), final_data.len()),
         Scheme::Newest => batches
             .iter()
             .map(|b| (equations(b), b.len()))
@@ -518,211 +613,571 @@ pub fn identify(
             needed: unknowns.len().div_ceil(per_pose),
         });
     }
+    Ok(())
+}
 
-    let mut current = start.clone();
-    let mut iterations = Vec::new();
-    let mut lambda = 0.0;
-    let mut termination = Termination::MaxIterations;
-    let n_batches = batches.len();
-    // Unknowns frozen at their start: unidentifiable at an estimate after
-    // having moved (a redundant pair whose pivot order flipped).
-    let mut frozen = vec![false; unknowns.len()];
-    // Unknowns estimated in the previous iteration: pivoted first next time.
-    let mut estimated = vec![false; unknowns.len()];
-    let mut weights = vec![1.0; final_data.len()];
-    let mut k = 0;
-    let mut limit = opts.max_iterations;
-    let ident = loop {
-        while k < limit {
-            let (data, batch): (Vec<Observation>, Option<usize>) = if n_batches > 1 && k < n_batches
-            {
-                match opts.scheme {
-                    Scheme::Cumulative => (
-                        batches[..=k].iter().flatten().cloned().collect(),
-                        Some(k + 1),
-                    ),
-                    Scheme::Newest => (batches[k].clone(), Some(k + 1)),
-                }
-            } else if n_batches > 1 && opts.scheme == Scheme::Newest {
-                break; // the batches cap the iterations
-            } else {
-                (final_data.clone(), None)
-            };
-            let w = robust_weights(&current, setup, &data, opts.robust.as_ref());
-            let lin = linearize(&current, setup, &data, unknowns, Some(&w));
-            if !lin.residuals.iter().all(|v| v.is_finite()) {
-                termination = Termination::Diverged;
-                break;
-            }
-            let ident = analyze_with(
-                &lin.jacobian,
-                &sizes,
-                opts.rank_tolerance,
-                &estimated,
-                &frozen,
-            );
-            if ident.rank == 0 {
-                return Err(IdentifyError::RankZero {
-                    ids: unknowns
-                        .iter()
-                        .map(|u| u.id(&start.model))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                });
-            }
-            for (j, e) in estimated.iter_mut().enumerate() {
-                *e = ident.identifiable.contains(&j);
-            }
-            let ctx = StepContext {
-                problem,
-                sizes: &sizes,
-                opts,
-                weights: &w,
-            };
-            let Some(step) = take_step(
-                &ctx,
-                &current,
-                &data,
-                &ident,
-                &lin.jacobian,
-                &lin.residuals,
-                &mut lambda,
-            ) else {
-                termination = Termination::Stalled;
-                break;
-            };
-            current = step.estimate;
-            let fitted = position_errors(&current.model, &current.frames, &data);
-            let (rms_m, max_m) = rms_max(&fitted);
-            iterations.push(Iteration {
-                batch,
-                poses: data.len(),
-                step_norm: step.scaled_norm,
-                step: step.step,
-                estimates: unknowns
-                    .iter()
-                    .map(|&u| current.value(u, &start.frames))
-                    .collect(),
-                lambda: step.lambda,
-                rms_m,
-                max_m,
-                pose_errors_m: position_errors(&current.model, &current.frames, &campaign),
-            });
-            k += 1;
-            let batches_done = batch.is_none_or(|b| b == n_batches);
-            if step.scaled_norm < opts.tolerance && batches_done {
-                termination = Termination::Converged;
-                break;
-            }
+/// The iterated least squares of [`identify`], as a state machine.
+struct Solver<'a> {
+    problem: &'a Problem,
+    batches: &'a [Vec<Observation>],
+    opts: &'a IdentifyOptions,
+    sizes: Vec<f64>,
+    /// Every pose of every batch.
+    campaign: Vec<Observation>,
+    /// The poses of the final fit (all, or the newest batch).
+    final_data: Vec<Observation>,
+    current: Estimate,
+    iterations: Vec<Iteration>,
+    lambda: f64,
+    termination: Termination,
+    /// Unknowns frozen at their start: unidentifiable at an estimate after
+    /// having moved (a redundant pair whose pivot order flipped).
+    frozen: Vec<bool>,
+    /// Unknowns estimated in the previous iteration: pivoted first next time.
+    estimated: Vec<bool>,
+    /// Iterations taken, and the limit of this round.
+    k: usize,
+    limit: usize,
+}
+
+impl<'a> Solver<'a> {
+    fn new(
+        problem: &'a Problem,
+        batches: &'a [Vec<Observation>],
+        opts: &'a IdentifyOptions,
+    ) -> Result<Solver<'a>, IdentifyError> {
+        let campaign: Vec<Observation> = batches.iter().flatten().cloned().collect();
+        let final_data: Vec<Observation> = match opts.scheme {
+            Scheme::Cumulative => campaign.clone(),
+            Scheme::Newest => batches.last().cloned().unwrap_or_default(),
+        };
+        check_request(problem, batches, &campaign, &final_data, opts)?;
+        let n = problem.unknowns.len();
+        Ok(Solver {
+            problem,
+            batches,
+            opts,
+            sizes: opts.expected.sizes(&problem.unknowns),
+            campaign,
+            final_data,
+            current: problem.start.clone(),
+            iterations: Vec::new(),
+            lambda: 0.0,
+            termination: Termination::MaxIterations,
+            frozen: vec![false; n],
+            estimated: vec![false; n],
+            k: 0,
+            limit: opts.max_iterations,
+        })
+    }
+
+    /// The data of the next iteration and its 1-based batch; `None` when
+    /// the batches cap the iterations (`newest`).
+    fn next_data(&self) -> Option<(Vec<Observation>, Option<usize>)> {
+        let n_batches = self.batches.len();
+        let k = self.k;
+        if n_batches > 1 && k < n_batches {
+            Some(match self.opts.scheme {
+                Scheme::Cumulative => (
+                    self.batches[..=k].iter().flatten().cloned().collect(),
+                    Some(k + 1),
+                ),
+                Scheme::Newest => (self.batches[k].clone(), Some(k + 1)),
+            })
+        } else if n_batches > 1 && self.opts.scheme == Scheme::Newest {
+            None
+        } else {
+            Some((self.final_data.clone(), None))
         }
-        if opts.scheme == Scheme::Newest && n_batches > 1 {
-            termination = match iterations.last() {
-                Some(it) if it.step_norm < opts.tolerance => Termination::Converged,
-                Some(_) => Termination::MaxIterations,
-                None => termination,
-            };
+    }
+
+    /// One iteration; `Ok(false)` when the iterations are over.
+    fn step(&mut self) -> Result<bool, IdentifyError> {
+        let Some((data, batch)) = self.next_data() else {
+            return Ok(false);
+        };
+        let (problem, opts) = (self.problem, self.opts);
+        let w = robust_weights(&self.current, &problem.setup, &data, opts.robust.as_ref());
+        let lin = linearize(
+            &self.current,
+            &problem.setup,
+            &data,
+            &problem.unknowns,
+            Some(&w),
+        );
+        if !lin.residuals.iter().all(|v| v.is_finite()) {
+            self.termination = Termination::Diverged;
+            return Ok(false);
         }
-        // Rank analysis at the estimate.
-        weights = robust_weights(&current, setup, &final_data, opts.robust.as_ref());
-        let lin = linearize(&current, setup, &final_data, unknowns, Some(&weights));
         let ident = analyze_with(
             &lin.jacobian,
-            &sizes,
+            &self.sizes,
             opts.rank_tolerance,
-            &estimated,
-            &frozen,
+            &self.estimated,
+            &self.frozen,
         );
+        if ident.rank == 0 {
+            return Err(IdentifyError::RankZero {
+                ids: problem
+                    .unknowns
+                    .iter()
+                    .map(|u| u.id(&problem.start.model))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+        for (j, e) in self.estimated.iter_mut().enumerate() {
+            *e = ident.identifiable.contains(&j);
+        }
+        let ctx = StepContext {
+            problem,
+            sizes: &self.sizes,
+            opts,
+            weights: &w,
+        };
+        let Some(step) = take_step(
+            &ctx,
+            &self.current,
+            &data,
+            &ident.identifiable,
+            &lin.jacobian,
+            &lin.residuals,
+            &mut self.lambda,
+        ) else {
+            self.termination = Termination::Stalled;
+            return Ok(false);
+        };
+        self.current = step.estimate;
+        self.record(&data, batch, step.step, step.scaled_norm, step.lambda);
+        self.k += 1;
+        let batches_done = batch.is_none_or(|b| b == self.batches.len());
+        if step.scaled_norm < opts.tolerance && batches_done {
+            self.termination = Termination::Converged;
+            return Ok(false);
+        }
+        Ok(true)
+    }
+
+    fn record(
+        &mut self,
+        data: &[Observation],
+        batch: Option<usize>,
+        step: Vec<f64>,
+        step_norm: f64,
+        lambda: Option<f64>,
+    ) {
+        let current = &self.current;
+        let fitted = position_errors(&current.model, &current.frames, data);
+        let (rms_m, max_m) = rms_max(&fitted);
+        let start = &self.problem.start.frames;
+        self.iterations.push(Iteration {
+            batch,
+            poses: data.len(),
+            step_norm,
+            step,
+            estimates: self
+                .problem
+                .unknowns
+                .iter()
+                .map(|&u| current.value(u, start))
+                .collect(),
+            lambda,
+            rms_m,
+            max_m,
+            pose_errors_m: position_errors(&current.model, &current.frames, &self.campaign),
+        });
+    }
+
+    /// Iterates until converged, stalled, diverged or out of iterations.
+    fn iterate(&mut self) -> Result<(), IdentifyError> {
+        self.termination = Termination::MaxIterations;
+        while self.k < self.limit {
+            if !self.step()? {
+                break;
+            }
+        }
+        if self.opts.scheme == Scheme::Newest && self.batches.len() > 1 {
+            self.termination = match self.iterations.last() {
+                Some(it) if it.step_norm < self.opts.tolerance => Termination::Converged,
+                Some(_) => Termination::MaxIterations,
+                None => self.termination,
+            };
+        }
+        Ok(())
+    }
+
+    /// The final data's robust weights at the current estimate.
+    fn final_weights(&self) -> Vec<f64> {
+        robust_weights(
+            &self.current,
+            &self.problem.setup,
+            &self.final_data,
+            self.opts.robust.as_ref(),
+        )
+    }
+
+    /// The rank analysis at the estimate. Unknowns it finds unidentifiable
+    /// after they moved are put back at their start and frozen, and `None`
+    /// asks for another round of iterations; otherwise the final analysis.
+    fn refreeze(&mut self) -> Option<Identifiability> {
+        let problem = self.problem;
+        let lin = linearize(
+            &self.current,
+            &problem.setup,
+            &self.final_data,
+            &problem.unknowns,
+            Some(&self.final_weights()),
+        );
+        let ident = analyze_with(
+            &lin.jacobian,
+            &self.sizes,
+            self.opts.rank_tolerance,
+            &self.estimated,
+            &self.frozen,
+        );
+        let start = &problem.start;
         let moved: Vec<usize> = ident
             .unidentified
             .iter()
             .map(|u| u.index)
             .filter(|&j| {
-                !frozen[j]
-                    && current.value(unknowns[j], &start.frames)
-                        != start.value(unknowns[j], &start.frames)
+                let u = problem.unknowns[j];
+                !self.frozen[j]
+                    && self.current.value(u, &start.frames) != start.value(u, &start.frames)
             })
             .collect();
-        let can_refine = opts.scheme == Scheme::Cumulative || n_batches == 1;
-        if moved.is_empty() || !can_refine || termination == Termination::Diverged {
-            break ident;
+        let n_batches = self.batches.len();
+        let can_refine = self.opts.scheme == Scheme::Cumulative || n_batches == 1;
+        if moved.is_empty() || !can_refine || self.termination == Termination::Diverged {
+            return Some(ident);
         }
-        // Put them back at the start and let the identifiable ones re-converge.
         for &j in &moved {
-            frozen[j] = true;
-            current.reset(unknowns[j], start);
+            self.frozen[j] = true;
+            self.current.reset(problem.unknowns[j], start);
         }
-        k = k.max(n_batches);
-        limit = k + opts.max_iterations;
-    };
-    let lin = linearize(&current, setup, &final_data, unknowns, Some(&weights));
-    let m = lin.residuals.len();
-    let p = ident.rank;
-    let dof = m.saturating_sub(p);
-    let sigma_hat = if dof > 0 {
-        (cost(&lin.residuals) / dof as f64).sqrt()
-    } else {
-        f64::NAN
-    };
-    let scaled = scale_columns(&lin.jacobian, &sizes);
-    let basis = DMatrix::from_fn(m, p, |i, k| scaled[(i, ident.identifiable[k])]);
-    let mut std = vec![None; unknowns.len()];
-    let mut covariance = DMatrix::zeros(p, p);
-    if p > 0 && dof > 0 {
-        let (_, r) = least_squares(&basis, &lin.residuals);
-        let diag = inverse_gram_diagonal(&r);
-        let cov_scaled = inverse_gram(&r);
-        for (k, &j) in ident.identifiable.iter().enumerate() {
-            std[j] = Some(sigma_hat * sizes[j] * diag[k].sqrt());
-        }
-        covariance = DMatrix::from_fn(p, p, |a, b| {
-            let (ja, jb) = (ident.identifiable[a], ident.identifiable[b]);
-            sigma_hat * sigma_hat * cov_scaled[(a, b)] * sizes[ja] * sizes[jb]
-        });
+        self.k = self.k.max(n_batches);
+        self.limit = self.k + self.opts.max_iterations;
+        None
     }
-    let status: Vec<Status> = (0..unknowns.len())
-        .map(|j| {
-            if !ident.identifiable.contains(&j) {
-                Status::Unidentifiable
-            } else if std[j].is_some_and(|s| s > opts.weak_ratio * sizes[j]) {
-                Status::Weak
-            } else {
-                Status::Identifiable
-            }
+
+    /// Statistics at the final estimate: σ̂, standard deviations, covariance,
+    /// statuses; unidentifiable unknowns back at their start.
+    fn finish(mut self, ident: Identifiability) -> Result<Calibration, IdentifyError> {
+        let problem = self.problem;
+        let (unknowns, start) = (&problem.unknowns, &problem.start);
+        let weights = self.final_weights();
+        let lin = linearize(
+            &self.current,
+            &problem.setup,
+            &self.final_data,
+            unknowns,
+            Some(&weights),
+        );
+        let m = lin.residuals.len();
+        let p = ident.rank;
+        let residual_dof = m.saturating_sub(p);
+        let sigma_hat =
+            (residual_dof > 0).then(|| (cost(&lin.residuals) / residual_dof as f64).sqrt());
+        let (std, matrix) = covariance(
+            &lin.jacobian,
+            &lin.residuals,
+            &self.sizes,
+            &ident,
+            sigma_hat,
+        );
+        for u in &ident.unidentified {
+            self.current.reset(unknowns[u.index], start);
+        }
+        let parameters = self.parameter_estimates(&ident, &std);
+        if self.opts.select == Select::Strict && !ident.unidentified.is_empty() {
+            let details: Vec<String> = parameters
+                .iter()
+                .filter(|p| p.status == Status::Unidentifiable)
+                .map(describe_unidentified)
+                .collect();
+            return Err(IdentifyError::Unidentifiable {
+                details: details.join("; "),
+            });
+        }
+        Ok(Calibration {
+            estimate: self.current,
+            covariance: Covariance {
+                unknowns: ident.identifiable.iter().map(|&j| unknowns[j]).collect(),
+                matrix,
+            },
+            parameters,
+            identifiability: ident,
+            sigma_hat,
+            residual_dof,
+            iterations: self.iterations,
+            termination: self.termination,
+            weights,
         })
-        .collect();
-    // Unknowns unidentifiable at the end keep their starting values.
-    for u in &ident.unidentified {
-        current.reset(unknowns[u.index], start);
     }
-    if opts.select == Select::Strict && !ident.unidentified.is_empty() {
-        let details: Vec<String> = ident
-            .unidentified
+
+    fn parameter_estimates(
+        &self,
+        ident: &Identifiability,
+        std: &[Option<f64>],
+    ) -> Vec<ParameterEstimate> {
+        let (unknowns, start) = (&self.problem.unknowns, &self.problem.start);
+        let model = &start.model;
+        let term = |i: usize, factor: f64| Dependence {
+            unknown: unknowns[i],
+            id: unknowns[i].id(model),
+            factor,
+        };
+        let mut out: Vec<ParameterEstimate> = unknowns
             .iter()
-            .map(|u| describe_unidentified(&start.model, unknowns, u))
+            .enumerate()
+            .map(|(j, &u)| {
+                let status = if !ident.identifiable.contains(&j) {
+                    Status::Unidentifiable
+                } else if std[j].is_some_and(|s| s > self.opts.weak_ratio * self.sizes[j]) {
+                    Status::Weak
+                } else {
+                    Status::Identifiable
+                };
+                ParameterEstimate {
+                    unknown: u,
+                    id: u.id(model),
+                    nominal: start.value(u, &start.frames),
+                    estimate: self.current.value(u, &start.frames),
+                    std: std[j],
+                    status,
+                    absorbs: Vec::new(),
+                    trades_with: Vec::new(),
+                    no_effect: false,
+                }
+            })
             .collect();
-        return Err(IdentifyError::Unidentifiable {
-            details: details.join("; "),
-        });
+        for dep in &ident.unidentified {
+            let j = dep.index;
+            out[j].no_effect = dep.no_effect;
+            out[j].trades_with = dep.trades_with.iter().map(|&(i, k)| term(i, k)).collect();
+            for &(i, k) in &dep.dependence {
+                // The shift of estimate i by a deviation of j of expected size.
+                let shift = (k * self.sizes[j]).abs();
+                let noise = std[i].unwrap_or(0.01 * self.sizes[i] / ABSORBS_SIGMA);
+                if shift >= ABSORBS_SIGMA * noise {
+                    out[i].absorbs.push(term(j, k));
+                    out[i].status = Status::Combined;
+                }
+            }
+        }
+        for p in &mut out {
+            p.absorbs
+                .sort_by(|a, b| b.factor.abs().total_cmp(&a.factor.abs()));
+        }
+        out
     }
-    Ok(Calibration {
-        nominal: unknowns
+}
+
+/// Standard deviations (m, rad; per unknown, `None` when not estimated)
+/// and covariance of the identifiable unknowns, from the R factor of the
+/// scaled identifiable Jacobian.
+fn covariance(
+    jacobian: &DMatrix<f64>,
+    residuals: &DVector<f64>,
+    sizes: &[f64],
+    ident: &Identifiability,
+    sigma_hat: Option<f64>,
+) -> (Vec<Option<f64>>, DMatrix<f64>) {
+    let p = ident.rank;
+    let mut std = vec![None; sizes.len()];
+    let Some(sigma) = sigma_hat.filter(|_| p > 0) else {
+        return (std, DMatrix::zeros(p, p));
+    };
+    let scaled = scale_columns(jacobian, sizes);
+    let basis = DMatrix::from_fn(scaled.nrows(), p, |i, k| scaled[(i, ident.identifiable[k])]);
+    let (_, r) = least_squares(&basis, residuals);
+    let diag = inverse_gram_diagonal(&r);
+    let cov_scaled = inverse_gram(&r);
+    for (k, &j) in ident.identifiable.iter().enumerate() {
+        std[j] = Some(sigma * sizes[j] * diag[k].sqrt());
+    }
+    let matrix = DMatrix::from_fn(p, p, |a, b| {
+        let (ja, jb) = (ident.identifiable[a], ident.identifiable[b]);
+        sigma * sigma * cov_scaled[(a, b)] * sizes[ja] * sizes[jb]
+    });
+    (std, matrix)
+}
+
+/// Identifies `problem.unknowns` from measurement `batches`.
+pub fn identify(
+    problem: &Problem,
+    batches: &[Vec<Observation>],
+    opts: &IdentifyOptions,
+) -> Result<Calibration, IdentifyError> {
+    let mut solver = Solver::new(problem, batches, opts)?;
+    loop {
+        solver.iterate()?;
+        if let Some(ident) = solver.refreeze() {
+            return solver.finish(ident);
+        }
+    }
+}
+
+/// Least squares of `data` along the unknowns `columns` only (indices into
+/// `problem.unknowns`), the others kept at their start; no rank decision.
+/// Returns the values of every unknown at the optimum (relative to the
+/// start frames, as [`ParameterEstimate::estimate`]). Used to fit a fixed
+/// parameter set to noise-free readings: the "equivalent truth" of a
+/// simulation.
+pub fn refit(
+    problem: &Problem,
+    data: &[Observation],
+    columns: &[usize],
+    opts: &IdentifyOptions,
+) -> Vec<f64> {
+    let sizes = opts.expected.sizes(&problem.unknowns);
+    let weights = vec![1.0; data.len()];
+    let ctx = StepContext {
+        problem,
+        sizes: &sizes,
+        opts,
+        weights: &weights,
+    };
+    let mut current = problem.start.clone();
+    let mut lambda = 0.0;
+    for _ in 0..opts.max_iterations {
+        let lin = linearize(
+            &current,
+            &problem.setup,
+            data,
+            &problem.unknowns,
+            Some(&weights),
+        );
+        let Some(step) = take_step(
+            &ctx,
+            &current,
+            data,
+            columns,
+            &lin.jacobian,
+            &lin.residuals,
+            &mut lambda,
+        ) else {
+            break;
+        };
+        current = step.estimate;
+        if step.scaled_norm < opts.tolerance {
+            break;
+        }
+    }
+    let start = &problem.start.frames;
+    problem
+        .unknowns
+        .iter()
+        .map(|&u| current.value(u, start))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measurement::{Frames, MeasurementKind, Noise};
+    use crate::simulate::{simulate, SimulationSpec};
+    use nalgebra::Vector3;
+    use robocal_model::{reference, Param, RowParam};
+
+    /// θ1 and the base yaw rotate the PUMA alike: with both asked for, one is
+    /// kept at its start and the other estimate carries both (`combined`),
+    /// absorbing it by the factor ±1; the theta of joint 2 stays identifiable.
+    #[test]
+    fn a_redundant_pair_is_combined_not_identifiable() {
+        let nominal = reference::puma560();
+        let setup = MeasurementSetup {
+            kind: MeasurementKind::Position,
+            noise: Noise {
+                position_m: 1e-5,
+                orientation_rad: 1.0,
+            },
+        };
+        let spec = SimulationSpec {
+            deviations: vec![
+                (Param::Row(0, RowParam::Theta), 1e-3),
+                (Param::Row(1, RowParam::Theta), -2e-3),
+            ],
+            random: None,
+            seed: 3,
+            noise_seed: None,
+            batches: 1,
+            poses_per_batch: 30,
+            validation_poses: 0,
+            outliers: None,
+        };
+        let frames = Frames::single_point(Vector3::new(0.05, 0.0, 0.1));
+        let sim = simulate(&nominal, &frames, &setup, &spec);
+        let problem = Problem {
+            start: Estimate {
+                model: nominal.clone(),
+                frames,
+            },
+            unknowns: vec![
+                Unknown::Model(Param::Base(robocal_model::FrameCoord::Rz)),
+                Unknown::Model(Param::Row(0, RowParam::Theta)),
+                Unknown::Model(Param::Row(1, RowParam::Theta)),
+            ],
+            setup,
+        };
+        let cal = identify(&problem, &sim.batches, &IdentifyOptions::default()).unwrap();
+        let statuses: Vec<Status> = cal.parameters.iter().map(|p| p.status).collect();
+        assert_eq!(
+            statuses.iter().filter(|&&s| s == Status::Combined).count(),
+            1,
+            "{statuses:?}"
+        );
+        let combined = cal
+            .parameters
             .iter()
-            .map(|&u| start.value(u, &start.frames))
-            .collect(),
-        estimate_values: unknowns
+            .find(|p| p.status == Status::Combined)
+            .unwrap();
+        let kept = cal
+            .parameters
             .iter()
-            .map(|&u| current.value(u, &start.frames))
-            .collect(),
-        estimate: current,
-        params: unknowns.clone(),
-        std,
-        status,
-        identifiability: ident,
-        covariance,
-        sigma_hat,
-        dof,
-        iterations,
-        termination,
-        weights,
-    })
+            .find(|p| p.status == Status::Unidentifiable)
+            .unwrap();
+        assert_eq!(combined.absorbs.len(), 1);
+        assert_eq!(combined.absorbs[0].id, kept.id);
+        assert!(
+            (combined.absorbs[0].factor - 1.0).abs() < 1e-9,
+            "{:?}",
+            combined.absorbs
+        );
+        // The combined estimate is the sum of the two true deviations.
+        let sum = 1e-3;
+        let sd = combined.std.unwrap();
+        assert!((combined.estimate - combined.nominal - sum).abs() < 4.0 * sd);
+        assert_eq!(
+            cal.parameter("joint_2.theta").unwrap().status,
+            Status::Identifiable
+        );
+        // Refitted to noise-free readings, the same set gives the group's value.
+        let mut ws = robocal_model::Workspace::new(&sim.truth);
+        let clean: Vec<Observation> = sim.batches[0]
+            .iter()
+            .map(|o| {
+                crate::simulate::measure(
+                    &sim.truth,
+                    &problem.start.frames,
+                    &problem.setup,
+                    o.q.clone(),
+                    &mut ws,
+                    None,
+                )
+            })
+            .collect();
+        let columns: Vec<usize> = cal.identifiability.identifiable.clone();
+        let equivalent = refit(&problem, &clean, &columns, &IdentifyOptions::default());
+        let j = cal
+            .parameters
+            .iter()
+            .position(|p| p.status == Status::Combined)
+            .unwrap();
+        assert!(
+            (equivalent[j] - combined.nominal - sum).abs() < 1e-9,
+            "{}",
+            equivalent[j]
+        );
+    }
 }

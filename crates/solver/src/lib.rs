@@ -3,7 +3,10 @@
 //! [`measurement`] defines what was measured, [`problem`] the weighted
 //! residuals and Jacobian, [`identifiability`] the rank analysis,
 //! [`mod@identify`] the iterated least squares, [`simulate`] synthetic campaigns
-//! and [`compensate`] inverse kinematics and joint-space compensation.
+//! and [`compensate`] inverse kinematics and joint-space compensation;
+//! [`calibrate`] makes every choice of a whole calibration from the data
+//! given (starting frames, model selection, cross-validation) and
+//! [`uncertainty`] propagates the parameter covariance to predictions.
 //! faer, which does the dense linear algebra, stays private to this crate.
 
 pub mod calibrate;
@@ -15,16 +18,19 @@ mod linalg;
 pub mod measurement;
 pub mod measurement_file;
 pub mod problem;
+pub mod progress;
 pub mod simulate;
 pub mod table;
+pub mod uncertainty;
 
 pub use identifiability::{ExpectedSize, Identifiability, Unidentified};
 pub use identify::{
-    identify, Calibration, IdentifyError, IdentifyOptions, Iteration, Loss, Method, Problem,
-    Robust, RobustScale, Scheme, Select, Status, Termination,
+    identify, Calibration, Covariance, Dependence, IdentifyError, IdentifyOptions, Iteration, Loss,
+    Method, ParameterEstimate, Robust, RobustScale, Scheme, Select, Status, Termination,
 };
 pub use measurement::{
     Frames, MarkerReading, MeasurementKind, MeasurementSetup, Noise, Observation,
 };
-pub use problem::{Estimate, Unknown};
+pub use problem::{Estimate, Problem, Unknown};
+pub use progress::{Progress, Silent};
 pub use table::{NumericTable, TableError};

@@ -134,26 +134,33 @@ fn marker_column(name: &str) -> Option<(&'static str, usize)> {
     None
 }
 
-/// Reads a measurement file for a chain with joints `joints` (name, is prismatic).
-pub fn read(
-    text: &str,
+/// marker number -> field -> column.
+type MarkerFields = BTreeMap<usize, BTreeMap<&'static str, usize>>;
+
+/// The columns of one marker's reading.
+struct MarkerCols {
+    xyz: [usize; 3],
+    rpy: Option<[usize; 3]>,
+    quat: Option<[usize; 4]>,
+}
+
+/// Each joint's column, and every marker coordinate column by marker.
+fn columns(
+    header: &[String],
     joints: &[(&str, bool)],
     layout: &FileLayout,
-) -> Result<MeasurementFile, MeasurementFileError> {
-    let table = parse_csv(text)?;
-    let header = &table.header;
+) -> Result<(Vec<usize>, MarkerFields), MeasurementFileError> {
     let mut joint_cols = Vec::with_capacity(joints.len());
     for (name, _) in joints {
-        let col = table
-            .column(name)
-            .ok_or_else(|| MeasurementFileError::MissingJoint {
+        let col = header.iter().position(|h| h == name).ok_or_else(|| {
+            MeasurementFileError::MissingJoint {
                 joint: name.to_string(),
                 header: header.join(", "),
-            })?;
+            }
+        })?;
         joint_cols.push(col);
     }
-    // marker number -> field -> column
-    let mut markers: BTreeMap<usize, BTreeMap<&'static str, usize>> = BTreeMap::new();
+    let mut markers = MarkerFields::new();
     for (c, name) in header.iter().enumerate() {
         if joint_cols.contains(&c) {
             continue;
@@ -179,75 +186,120 @@ pub fn read(
     if markers.is_empty() {
         return Err(MeasurementFileError::NoMarkers);
     }
+    Ok((joint_cols, markers))
+}
+
+/// The marker numbers to read: the layout's list (checked), or all.
+fn chosen_markers(
+    markers: &MarkerFields,
+    layout: &FileLayout,
+) -> Result<Vec<usize>, MeasurementFileError> {
     let found: Vec<usize> = markers.keys().copied().collect();
-    let chosen = match &layout.markers {
-        Some(list) => {
-            let distinct: std::collections::BTreeSet<_> = list.iter().collect();
-            if list.is_empty() || distinct.len() != list.len() {
-                return Err(MeasurementFileError::BadMarkerList { list: list.clone() });
-            }
-            for k in list {
-                if !markers.contains_key(k) {
-                    return Err(MeasurementFileError::UnknownMarker {
-                        marker: *k,
-                        found: found
-                            .iter()
-                            .map(|k| k.to_string())
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                    });
-                }
-            }
-            list.clone()
-        }
-        None => found,
+    let Some(list) = &layout.markers else {
+        return Ok(found);
     };
-    // Column name as written for a marker field (for messages).
-    let written = |k: usize, field: &str| format!("{field}{k}");
-    struct MarkerCols {
-        xyz: [usize; 3],
-        rpy: Option<[usize; 3]>,
-        quat: Option<[usize; 4]>,
+    let distinct: std::collections::BTreeSet<_> = list.iter().collect();
+    if list.is_empty() || distinct.len() != list.len() {
+        return Err(MeasurementFileError::BadMarkerList { list: list.clone() });
     }
-    let mut cols = Vec::new();
-    for &k in &chosen {
-        let m = &markers[&k];
-        let get = |f: &str| m.get(f).copied();
-        let need = |f: &str| {
-            get(f).ok_or_else(|| MeasurementFileError::IncompleteMarker {
-                marker: k,
-                missing: written(k, f),
-            })
-        };
-        let xyz = [need("x")?, need("y")?, need("z")?];
-        let has_rpy = ["phix", "phiy", "phiz"].iter().any(|f| get(f).is_some());
-        let has_quat = ["qw", "qx", "qy", "qz"].iter().any(|f| get(f).is_some());
-        if has_rpy && has_quat {
-            return Err(MeasurementFileError::Orientation {
-                marker: k,
-                problem: "has both phix/phiy/phiz and qw/qx/qy/qz columns".into(),
-            });
-        }
-        let rpy = if has_rpy {
-            Some([need("phix")?, need("phiy")?, need("phiz")?])
-        } else {
-            None
-        };
-        let quat = if has_quat {
-            Some([need("qw")?, need("qx")?, need("qy")?, need("qz")?])
-        } else {
-            None
-        };
-        if layout.orientation && rpy.is_none() && quat.is_none() {
-            return Err(MeasurementFileError::Orientation {
-                marker: k,
-                problem:
-                    "pose measurements need orientation columns (phix/phiy/phiz or qw/qx/qy/qz)"
-                        .into(),
-            });
-        }
-        cols.push(MarkerCols { xyz, rpy, quat });
+    if let Some(k) = list.iter().find(|k| !markers.contains_key(k)) {
+        return Err(MeasurementFileError::UnknownMarker {
+            marker: *k,
+            found: found
+                .iter()
+                .map(|k| k.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
     }
+    Ok(list.clone())
+}
+
+/// Marker `k`'s columns, complete and with one orientation form (if any).
+fn marker_cols(
+    k: usize,
+    m: &BTreeMap<&'static str, usize>,
+    orientation: bool,
+) -> Result<MarkerCols, MeasurementFileError> {
+    let get = |f: &str| m.get(f).copied();
+    let need = |f: &str| {
+        get(f).ok_or_else(|| MeasurementFileError::IncompleteMarker {
+            marker: k,
+            missing: format!("{f}{k}"),
+        })
+    };
+    let xyz = [need("x")?, need("y")?, need("z")?];
+    let has_rpy = ["phix", "phiy", "phiz"].iter().any(|f| get(f).is_some());
+    let has_quat = ["qw", "qx", "qy", "qz"].iter().any(|f| get(f).is_some());
+    if has_rpy && has_quat {
+        return Err(MeasurementFileError::Orientation {
+            marker: k,
+            problem: "has both phix/phiy/phiz and qw/qx/qy/qz columns".into(),
+        });
+    }
+    let rpy = if has_rpy {
+        Some([need("phix")?, need("phiy")?, need("phiz")?])
+    } else {
+        None
+    };
+    let quat = if has_quat {
+        Some([need("qw")?, need("qx")?, need("qy")?, need("qz")?])
+    } else {
+        None
+    };
+    if orientation && rpy.is_none() && quat.is_none() {
+        return Err(MeasurementFileError::Orientation {
+            marker: k,
+            problem: "pose measurements need orientation columns (phix/phiy/phiz or qw/qx/qy/qz)"
+                .into(),
+        });
+    }
+    Ok(MarkerCols { xyz, rpy, quat })
+}
+
+/// The orientation of one reading, if the layout reads orientations.
+fn orientation(
+    row: &[f64],
+    mc: &MarkerCols,
+    layout: &FileLayout,
+    line: usize,
+    marker: usize,
+) -> Result<Option<UnitQuaternion<f64>>, MeasurementFileError> {
+    if !layout.orientation {
+        return Ok(None);
+    }
+    if let Some(r) = mc.rpy {
+        let a = layout.angle_unit_rad;
+        return Ok(Some(UnitQuaternion::from_euler_angles(
+            row[r[0]] * a,
+            row[r[1]] * a,
+            row[r[2]] * a,
+        )));
+    }
+    let Some(qc) = mc.quat else {
+        return Ok(None);
+    };
+    let q = Quaternion::new(row[qc[0]], row[qc[1]], row[qc[2]], row[qc[3]]);
+    let norm = q.norm();
+    if (norm - 1.0).abs() > 1e-3 {
+        return Err(MeasurementFileError::BadQuaternion { line, marker, norm });
+    }
+    Ok(Some(UnitQuaternion::from_quaternion(q)))
+}
+
+/// Reads a measurement file for a chain with joints `joints` (name, is prismatic).
+pub fn read(
+    text: &str,
+    joints: &[(&str, bool)],
+    layout: &FileLayout,
+) -> Result<MeasurementFile, MeasurementFileError> {
+    let table = parse_csv(text)?;
+    let (joint_cols, markers) = columns(&table.header, joints, layout)?;
+    let chosen = chosen_markers(&markers, layout)?;
+    let cols = chosen
+        .iter()
+        .map(|&k| marker_cols(k, &markers[&k], layout.orientation))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut observations = Vec::with_capacity(table.rows.len());
     for (row, &line) in table.rows.iter().zip(&table.lines) {
         let q = joint_cols
@@ -266,33 +318,10 @@ pub fn read(
         for (i, mc) in cols.iter().enumerate() {
             let position =
                 Vector3::new(row[mc.xyz[0]], row[mc.xyz[1]], row[mc.xyz[2]]) * layout.length_unit_m;
-            let orientation = if !layout.orientation {
-                None
-            } else if let Some(r) = mc.rpy {
-                let a = layout.angle_unit_rad;
-                Some(UnitQuaternion::from_euler_angles(
-                    row[r[0]] * a,
-                    row[r[1]] * a,
-                    row[r[2]] * a,
-                ))
-            } else if let Some(qc) = mc.quat {
-                let q = Quaternion::new(row[qc[0]], row[qc[1]], row[qc[2]], row[qc[3]]);
-                let norm = q.norm();
-                if (norm - 1.0).abs() > 1e-3 {
-                    return Err(MeasurementFileError::BadQuaternion {
-                        line,
-                        marker: chosen[i],
-                        norm,
-                    });
-                }
-                Some(UnitQuaternion::from_quaternion(q))
-            } else {
-                None
-            };
             readings.push(MarkerReading {
                 marker: i,
                 position,
-                orientation,
+                orientation: orientation(row, mc, layout, line, chosen[i])?,
             });
         }
         observations.push(Observation {

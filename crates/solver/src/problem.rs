@@ -28,6 +28,18 @@ use robocal_model::{parameter_jacobian, FrameCoord, KinematicModel, Param, Works
 
 use crate::measurement::{predict, Frames, MeasurementKind, MeasurementSetup, Observation};
 
+/// What to identify: the starting point (nominal model, starting frames),
+/// the unknowns, and how measurements are weighted.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    /// Nominal model and starting frames.
+    pub start: Estimate,
+    /// The unknowns, in report order.
+    pub unknowns: Vec<Unknown>,
+    /// Measurement kind and noise.
+    pub setup: MeasurementSetup,
+}
+
 /// One unknown of the identification.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Unknown {

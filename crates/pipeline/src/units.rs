@@ -3,7 +3,9 @@
 //! A scalar is a number in SI units (m, rad) or a string "value unit" with
 //! unit one of m, mm, um (µm), rad, mrad, urad (µrad), deg. A vector is a
 //! list of such scalars or one string of numbers followed by one unit,
-//! e.g. "800 300 -300 mm".
+//! e.g. "800 300 -300 mm". A number without a unit is SI (m or rad); the
+//! plan notes an angle above 2π written that way, which is almost always
+//! degrees meant.
 
 use serde::Deserialize;
 
@@ -17,7 +19,8 @@ pub enum Dimension {
 }
 
 impl Dimension {
-    fn name(self) -> &'static str {
+    /// "a length (m, mm, um)" or "an angle (rad, mrad, urad, deg)".
+    pub fn name(self) -> &'static str {
         match self {
             Dimension::Length => "a length (m, mm, um)",
             Dimension::Angle => "an angle (rad, mrad, urad, deg)",
@@ -50,23 +53,29 @@ pub struct Quantity {
 }
 
 impl Quantity {
-    /// The value in SI units, checking that it is of dimension `want`.
-    pub fn get(&self, want: Dimension, what: &str) -> anyhow::Result<f64> {
+    /// The value in SI units, checking that it is of dimension `want`,
+    /// finite, and of a plausible size; the error says what is wrong.
+    pub fn get(&self, want: Dimension) -> Result<f64, String> {
         if let Some(d) = self.dimension {
             if d != want {
-                anyhow::bail!("{what}: expected {}, got {}", want.name(), d.name());
+                return Err(format!("expected {}, got {}", want.name(), d.name()));
             }
         }
         if !self.si.is_finite() {
-            anyhow::bail!("{what}: {} is not a finite number", self.written);
+            return Err(format!("{} is not a finite number", self.written));
         }
         if self.si.abs() > MAX_QUANTITY {
-            anyhow::bail!(
-                "{what}: {:e} is implausibly large (more than {MAX_QUANTITY:e} m or rad)",
+            return Err(format!(
+                "{:e} is implausibly large (more than {MAX_QUANTITY:e} m or rad)",
                 self.written
-            );
+            ));
         }
         Ok(self.si)
+    }
+
+    /// Whether the value was written without a unit.
+    pub fn unitless(&self) -> bool {
+        self.dimension.is_none()
     }
 }
 
@@ -126,10 +135,10 @@ pub struct Vector3Q(pub [Quantity; 3]);
 
 impl Vector3Q {
     /// The vector in SI units, each component of dimension `want`.
-    pub fn get(&self, want: Dimension, what: &str) -> anyhow::Result<[f64; 3]> {
+    pub fn get(&self, want: Dimension) -> Result<[f64; 3], String> {
         let mut out = [0.0; 3];
         for (o, q) in out.iter_mut().zip(&self.0) {
-            *o = q.get(want, what)?;
+            *o = q.get(want)?;
         }
         Ok(out)
     }
@@ -173,23 +182,23 @@ mod tests {
     #[test]
     fn units_convert_to_si() {
         let q: Quantity = serde_yaml::from_str("3.1480 mrad").unwrap();
-        assert!((q.get(Dimension::Angle, "x").unwrap() - 3.148e-3).abs() < 1e-18);
+        assert!((q.get(Dimension::Angle).unwrap() - 3.148e-3).abs() < 1e-18);
         let q: Quantity = serde_yaml::from_str("90 deg").unwrap();
         assert!((q.si - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
         let q: Quantity = serde_yaml::from_str("0.25").unwrap();
-        assert_eq!(q.get(Dimension::Length, "x").unwrap(), 0.25);
+        assert_eq!(q.get(Dimension::Length).unwrap(), 0.25);
+        assert!(q.unitless());
         let q: Quantity = serde_yaml::from_str("2 mm").unwrap();
         assert!(q
-            .get(Dimension::Angle, "joint_1.theta")
+            .get(Dimension::Angle)
             .unwrap_err()
-            .to_string()
             .contains("expected an angle"));
         assert!(serde_yaml::from_str::<Quantity>("2 furlong").is_err());
         let v: Vector3Q = serde_yaml::from_str("\"800 300 -300 mm\"").unwrap();
-        let v = v.get(Dimension::Length, "p").unwrap();
+        let v = v.get(Dimension::Length).unwrap();
         assert!((v[0] - 0.8).abs() < 1e-15 && (v[2] + 0.3).abs() < 1e-15);
         let v: Vector3Q = serde_yaml::from_str("[0.1, 50 mm, 0]").unwrap();
-        assert!((v.get(Dimension::Length, "p").unwrap()[1] - 0.05).abs() < 1e-15);
+        assert!((v.get(Dimension::Length).unwrap()[1] - 0.05).abs() < 1e-15);
         assert!(serde_yaml::from_str::<Vector3Q>("[1, 2]").is_err());
     }
 }

@@ -1,10 +1,11 @@
-//! The YAML configuration of `robocal run` (documented key by key in
-//! configs/README.md). Paths are relative to the configuration file.
+//! The configuration schema of a run (documented key by key in
+//! configs/README.md): serde types that mirror the YAML, with unknown keys
+//! refused. Values are checked and converted to SI later, by
+//! [`crate::plan`]. Paths are relative to the configuration file.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::Context;
 use serde::Deserialize;
 
 use crate::units::{Quantity, Vector3Q};
@@ -404,7 +405,7 @@ pub struct TargetConfig {
 }
 
 /// `output:`
-#[derive(Debug, Deserialize, Default)]
+#[derive(Clone, Debug, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct OutputConfig {
     /// Output folder (relative to the config file); `--out` overrides it.
@@ -421,23 +422,8 @@ pub struct OutputConfig {
 /// Largest configuration file accepted (no real one comes near it).
 pub const MAX_CONFIG_BYTES: u64 = 4 * 1024 * 1024;
 
-/// Parses the text of a configuration file (no file is read).
+/// Parses the text of a configuration (YAML, or JSON, which is YAML too);
+/// no file is read.
 pub fn parse(text: &str) -> Result<Config, serde_yaml::Error> {
     serde_yaml::from_str(text)
-}
-
-/// Reads a configuration file; paths inside become relative to its folder.
-pub fn load(path: &Path) -> anyhow::Result<(Config, PathBuf)> {
-    let text = crate::files::read_text(path, MAX_CONFIG_BYTES)?;
-    let config = parse(&text).with_context(|| format!("{}", path.display()))?;
-    let dir = path
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."));
-    let dir = if dir.as_os_str().is_empty() {
-        PathBuf::from(".")
-    } else {
-        dir
-    };
-    Ok((config, dir))
 }

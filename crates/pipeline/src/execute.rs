@@ -1,0 +1,119 @@
+//! Executing a plan: measure (or read), fit, validate, compensate, export.
+
+use std::time::Instant;
+
+use robocal_model::export::calibrated_urdf;
+use robocal_solver::calibrate::{Fit, ModelSelection};
+use robocal_solver::progress::Progress;
+use robocal_solver::{Estimate, IdentifyError, Observation, Scheme};
+
+use crate::compensation::{compensate_all, Compensated};
+use crate::error::Error;
+use crate::measured::{fitted_poses, measure, Measured};
+use crate::plan::RunPlan;
+use crate::validation::{validate, Validated};
+
+/// Everything a run computed.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// The measurements.
+    pub measured: Measured,
+    /// The chosen fit, with its model-selection steps.
+    pub fit: Fit,
+    /// Nominal geometry with the frames fitted (or known): the "before".
+    pub baseline: Estimate,
+    /// Simulations: each parameter's equivalent truth (`None` when not
+    /// estimated), see [`crate::truth`].
+    pub equivalent_truth: Option<Vec<Option<f64>>>,
+    /// The configured validation, or a simulation's fresh poses.
+    pub validation: Option<Validated>,
+    /// The validation RMS (m) the covariance predicts ([`crate::stats::predicted_validation_rms`]).
+    pub predicted_validation_rms_m: f64,
+    /// The compensated targets.
+    pub compensation: Vec<Compensated>,
+    /// The calibrated URDF text.
+    pub calibrated_urdf: String,
+    /// Wall-clock seconds spent identifying (not part of the report).
+    pub identify_s: f64,
+}
+
+impl Outcome {
+    /// The poses of the final fit: all of them, or the newest batch.
+    pub fn fitted(&self, scheme: Scheme) -> Vec<Observation> {
+        fitted_poses(&self.measured, scheme)
+    }
+}
+
+fn identify_error(plan: &RunPlan) -> impl Fn(IdentifyError) -> Error + '_ {
+    |cause| Error::Identify {
+        path: plan.config_path.clone(),
+        cause,
+    }
+}
+
+/// Measures (or reads), identifies, validates, compensates and exports.
+pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error> {
+    let simulated = plan.simulation().is_some();
+    if simulated {
+        progress.begin("simulating the campaign", None);
+    }
+    let measured = measure(plan);
+    if simulated {
+        progress.end();
+    }
+    let t0 = Instant::now();
+    // Model selection reports its own steps; a single fit is one task.
+    let single = plan.identification.selection == ModelSelection::None;
+    if single {
+        progress.begin("identification", None);
+    }
+    let fit = plan
+        .identification
+        .fit_with(&measured.batches, progress)
+        .map_err(identify_error(plan));
+    if single {
+        progress.end();
+    }
+    let fit = fit?;
+    let identify_s = t0.elapsed().as_secs_f64();
+    let baseline = plan
+        .identification
+        .baseline(&measured.all())
+        .map_err(identify_error(plan))?;
+    let validation = validate(plan, &measured, &fit, &baseline, progress)?;
+    let fitted = fitted_poses(&measured, plan.identification.options.scheme);
+    let equivalent_truth = measured
+        .truth
+        .as_ref()
+        .map(|t| crate::truth::equivalent_truth(plan, &fit, t, &fitted));
+    let predicted_validation_rms_m = crate::stats::predicted_validation_rms(
+        plan,
+        &fit.calibration,
+        &measured,
+        validation.as_ref(),
+    );
+    let compensation = compensate_all(plan, &fit, &baseline, measured.truth.as_ref())?;
+    let urdf = &plan.robot;
+    let calibrated_urdf = calibrated_urdf(
+        &urdf.urdf.text,
+        &urdf.tree,
+        &urdf.chain,
+        plan.nominal(),
+        &fit.calibration.estimate.model,
+    )
+    .map_err(|cause| Error::Export {
+        path: urdf.urdf.path.clone(),
+        cause,
+    })?;
+    Ok(Outcome {
+        measured,
+        fit,
+        baseline,
+        equivalent_truth,
+        validation,
+        predicted_validation_rms_m,
+        compensation,
+        calibrated_urdf,
+        identify_s,
+    })
+}

@@ -1,0 +1,65 @@
+//! The measurements of a run: a simulated campaign (with its true robot)
+//! or a measurement file's rows.
+
+use robocal_model::KinematicModel;
+use robocal_solver::simulate::simulate;
+use robocal_solver::{Frames, Observation, Scheme};
+
+use crate::plan::RunPlan;
+use crate::sources::Source;
+
+/// The true robot of a simulation.
+#[derive(Clone, Debug)]
+pub struct Truth {
+    /// Its kinematic model.
+    pub model: KinematicModel,
+    /// The true frames between it and the instrument.
+    pub frames: Frames,
+    /// Noise-free readings of it at fresh validation poses.
+    pub validation: Vec<Observation>,
+}
+
+/// The measurements a run used.
+#[derive(Clone, Debug)]
+pub struct Measured {
+    /// The data, batch by batch (one batch for a file).
+    pub batches: Vec<Vec<Observation>>,
+    /// The true robot, when simulated.
+    pub truth: Option<Truth>,
+}
+
+impl Measured {
+    /// Every pose, batch after batch.
+    pub fn all(&self) -> Vec<Observation> {
+        self.batches.iter().flatten().cloned().collect()
+    }
+}
+
+/// Simulates the campaign, or takes the file's rows.
+pub fn measure(plan: &RunPlan) -> Measured {
+    match &plan.source {
+        Source::File(f) => Measured {
+            batches: vec![f.data.observations.clone()],
+            truth: None,
+        },
+        Source::Simulated(s) => {
+            let sim = simulate(plan.nominal(), &s.frames, plan.setup(), &s.spec);
+            Measured {
+                batches: sim.batches,
+                truth: Some(Truth {
+                    model: sim.truth,
+                    frames: s.frames.clone(),
+                    validation: sim.validation,
+                }),
+            }
+        }
+    }
+}
+
+/// The poses of the final fit: all of them, or the newest batch.
+pub fn fitted_poses(measured: &Measured, scheme: Scheme) -> Vec<Observation> {
+    match scheme {
+        Scheme::Cumulative => measured.all(),
+        Scheme::Newest => measured.batches.last().cloned().unwrap_or_default(),
+    }
+}

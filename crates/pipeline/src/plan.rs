@@ -1,0 +1,820 @@
+//! A run's plan: the configuration checked and resolved against the robot
+//! and the data, before any computation.
+//!
+//! [`ConfigFile::read`] parses the YAML; [`RunPlan::new`] resolves every
+//! value to SI, reads the URDF and the measurement files, chooses the
+//! parameters and the candidate sets of model selection, and checks the
+//! settings against each other. Every problem found is an [`Error`] naming
+//! the file and key; legal but suspicious settings become notes.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use robocal_model::export::non_exportable;
+use robocal_model::{urdf, KinematicModel, ModelError, Param, RobotTree, RowParam, SerialChain};
+use robocal_solver::calibrate::{self, ModelSelection};
+use robocal_solver::compensate::Target;
+use robocal_solver::{
+    ExpectedSize, Frames, IdentifyOptions, Loss, MeasurementKind, MeasurementSetup, Method, Noise,
+    Robust, RobustScale, Scheme, Select, Unknown,
+};
+
+use crate::config::{self, Config, KindConfig};
+use crate::error::Error;
+use crate::inputs::{read_text, sha256_hex, tidy, InputText};
+use crate::params::{is_shorthand, param_set};
+use crate::resolve::Resolver;
+use crate::sources::{self, MeasuredFile, Simulated, Source};
+use crate::units::Dimension;
+
+/// Most iterations `solver.max_iterations` may ask for.
+pub const MAX_ITERATIONS: usize = 10_000;
+
+/// A configuration as read, before any check.
+#[derive(Debug)]
+pub struct ConfigFile {
+    /// The file as given (for messages and the report).
+    pub path: PathBuf,
+    /// The folder the configuration's paths are relative to.
+    pub dir: PathBuf,
+    /// sha256 of its bytes.
+    pub sha256: String,
+    /// Its contents.
+    pub config: Config,
+}
+
+impl ConfigFile {
+    /// Reads and parses a configuration file; its paths are relative to its folder.
+    pub fn read(path: &Path) -> Result<ConfigFile, Error> {
+        let input = read_text(path, config::MAX_CONFIG_BYTES, None)?;
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        ConfigFile::parse(&input.text, path, &dir)
+    }
+
+    /// Parses configuration text; `path` names it in messages, `dir` is the
+    /// folder its paths are relative to.
+    pub fn parse(text: &str, path: &Path, dir: &Path) -> Result<ConfigFile, Error> {
+        let config = config::parse(text).map_err(|cause| Error::Yaml {
+            path: path.to_path_buf(),
+            cause,
+        })?;
+        Ok(ConfigFile {
+            path: path.to_path_buf(),
+            dir: dir.to_path_buf(),
+            sha256: sha256_hex(text.as_bytes()),
+            config,
+        })
+    }
+}
+
+/// The robot: its URDF, the tree and the chain calibrated.
+#[derive(Clone, Debug)]
+pub struct Robot {
+    /// The URDF file, its text and hash.
+    pub urdf: InputText,
+    /// The parsed tree.
+    pub tree: RobotTree,
+    /// The chain calibrated.
+    pub chain: SerialChain,
+}
+
+/// How the calibration is validated.
+#[derive(Clone, Debug)]
+pub enum Validation {
+    /// Leave-one-out cross-validation.
+    Loo,
+    /// K-fold cross-validation over a seeded permutation.
+    Kfold {
+        /// Folds.
+        k: usize,
+        /// Seed.
+        seed: u64,
+    },
+    /// One held-out random fraction of the poses.
+    Holdout {
+        /// Fraction held out.
+        fraction: f64,
+        /// Seed.
+        seed: u64,
+    },
+    /// A separate measurement file.
+    File(MeasuredFile),
+}
+
+impl Validation {
+    /// Held-out index sets for `n` poses (empty for a file).
+    pub fn folds(&self, n: usize) -> Vec<Vec<usize>> {
+        match *self {
+            Validation::Loo => calibrate::loo(n),
+            Validation::Kfold { k, seed } => calibrate::kfold(n, k, seed),
+            Validation::Holdout { fraction, seed } => calibrate::holdout(n, fraction, seed),
+            Validation::File(..) => Vec::new(),
+        }
+    }
+}
+
+/// The frame compensation targets are given, compensated and judged in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetFrame {
+    /// The base link frame (frames known).
+    Base,
+    /// The measurement frame (frames estimated: the base link's placement
+    /// trades with the instrument's frame and is not observable alone).
+    Measurement,
+}
+
+/// What to compensate.
+#[derive(Clone, Debug)]
+pub struct CompensationPlan {
+    /// The targets of the first marker, in `frame`.
+    pub targets: Vec<Target>,
+    /// Indices of the joints the compensation may move.
+    pub joints: Vec<usize>,
+    /// The frame of the targets.
+    pub frame: TargetFrame,
+}
+
+/// Everything a run decided before computing.
+#[derive(Clone, Debug)]
+pub struct RunPlan {
+    /// The configuration file (path and hash; its output names).
+    pub config_path: PathBuf,
+    /// sha256 of the configuration's bytes.
+    pub config_sha256: String,
+    /// The robot.
+    pub robot: Robot,
+    /// The identification plan: nominal model, measurement setup, frames,
+    /// candidate parameter sets, selection and solver options.
+    pub identification: calibrate::Plan,
+    /// The configuration's word for model selection (`none`, `bic`, ...).
+    pub selection_word: &'static str,
+    /// Where the measurements come from.
+    pub source: Source,
+    /// How to validate.
+    pub validation: Option<Validation>,
+    /// What to compensate.
+    pub compensation: Option<CompensationPlan>,
+    /// The paper's stopping rule, mm and mrad.
+    pub paper_tolerance: f64,
+    /// Output names from the configuration: folder, report, URDF.
+    pub output: config::OutputConfig,
+    /// The folder of the configuration file.
+    pub config_dir: PathBuf,
+    /// Notes for the user (parameters left out, suspicious values, ...).
+    pub notes: Vec<String>,
+}
+
+impl RunPlan {
+    /// Checks and resolves a configuration (reading the files it names).
+    pub fn new(file: ConfigFile) -> Result<RunPlan, Error> {
+        let ConfigFile {
+            path,
+            dir,
+            sha256,
+            config,
+        } = file;
+        let mut r = Resolver::new(&path);
+        let robot = load_robot(&mut r, &config, &dir)?;
+        let nominal = KinematicModel::from_chain(&robot.chain);
+        let params = select_parameters(&mut r, &config, &robot.chain, &nominal)?;
+        let (setup, point) = measurement_setup(&mut r, &config)?;
+        let source = measurement_source(
+            &mut r, &config, &dir, &robot, &nominal, &setup, &params, point,
+        )?;
+        let estimate_frames = match config.measurements.frames {
+            Some(config::FramesMode::Estimate) => true,
+            Some(config::FramesMode::Known) => false,
+            None => matches!(source, Source::File(_)),
+        };
+        let known_frames = known_frames(&r, &source, estimate_frames, point)?;
+        if estimate_frames
+            && matches!(source, Source::File(_))
+            && config.measurements.point.is_some()
+        {
+            r.notes.push("measurements.point is not used: with frames: estimate the marker offsets on the tip link are estimated from the data".into());
+        }
+        let frame_guess = match &config.measurements.frame_guess {
+            Some(g) => Some(sources::pose(&mut r, g, "measurements.frame_guess")?),
+            None => None,
+        };
+        let options = solver_options(&mut r, &config, setup.noise.position_m)?;
+        check_newest(&r, &options, &source, setup.kind, params.len())?;
+        let (candidates, selection) = candidates(config.parameters.select_model, &params);
+        let identification = calibrate::Plan {
+            nominal,
+            setup,
+            known_frames,
+            frame_guess,
+            markers: source.markers(),
+            candidates,
+            selection,
+            options,
+        };
+        let validation = match &config.validation {
+            None => None,
+            Some(v) => Some(validation(
+                &mut r,
+                v,
+                &dir,
+                &robot.chain,
+                &identification,
+                &config,
+                &source,
+            )?),
+        };
+        let compensation = compensation(&mut r, &config, &identification.nominal, estimate_frames)?;
+        Ok(RunPlan {
+            config_path: path,
+            config_sha256: sha256,
+            robot,
+            identification,
+            selection_word: selection_word(config.parameters.select_model),
+            source,
+            validation,
+            compensation,
+            paper_tolerance: config.solver.paper_tolerance.unwrap_or(0.01),
+            output: config.output,
+            config_dir: dir,
+            notes: r.notes,
+        })
+    }
+
+    /// The nominal model.
+    pub fn nominal(&self) -> &KinematicModel {
+        &self.identification.nominal
+    }
+
+    /// The measurement kind and noise.
+    pub fn setup(&self) -> &MeasurementSetup {
+        &self.identification.setup
+    }
+
+    /// The robot parameters the configuration identifies (all candidates'
+    /// union: the last candidate), canonical order.
+    pub fn parameters(&self) -> &[Unknown] {
+        self.identification
+            .candidates
+            .last()
+            .map_or(&[], Vec::as_slice)
+    }
+
+    /// Whether the measurement frame and the markers are estimated.
+    pub fn frames_estimated(&self) -> bool {
+        self.identification.known_frames.is_none()
+    }
+
+    /// The simulation, if the measurements are simulated.
+    pub fn simulation(&self) -> Option<&Simulated> {
+        match &self.source {
+            Source::Simulated(s) => Some(s),
+            Source::File(_) => None,
+        }
+    }
+
+    /// The simulation, to change (say, its noise seed, for Monte Carlo runs).
+    pub fn simulation_mut(&mut self) -> Option<&mut Simulated> {
+        match &mut self.source {
+            Source::Simulated(s) => Some(s),
+            Source::File(_) => None,
+        }
+    }
+
+    /// Every file the run reads: the configuration, the URDF, measurement files.
+    pub fn input_paths(&self) -> Vec<PathBuf> {
+        let mut paths = vec![self.config_path.clone(), self.robot.urdf.path.clone()];
+        if let Source::File(f) = &self.source {
+            paths.push(f.path.clone());
+        }
+        if let Some(Validation::File(f)) = &self.validation {
+            paths.push(f.path.clone());
+        }
+        paths
+    }
+
+    /// The calibrated URDF's file name: `output.urdf`, else `<robot>_calibrated.urdf`.
+    pub fn urdf_name(&self) -> String {
+        self.output
+            .urdf
+            .clone()
+            .unwrap_or_else(|| format!("{}_calibrated.urdf", self.robot.chain.robot))
+    }
+
+    /// The report's file name: `output.report`, else `report.json`.
+    pub fn report_name(&self) -> String {
+        self.output
+            .report
+            .clone()
+            .unwrap_or_else(|| "report.json".into())
+    }
+}
+
+fn selection_word(s: config::SelectModelConfig) -> &'static str {
+    match s {
+        config::SelectModelConfig::None => "none",
+        config::SelectModelConfig::Bic => "bic",
+        config::SelectModelConfig::BicForward => "bic-forward",
+        config::SelectModelConfig::Cv => "cv",
+    }
+}
+
+/// Reads the URDF and extracts the chain.
+fn load_robot(r: &mut Resolver, config: &Config, dir: &Path) -> Result<Robot, Error> {
+    let path = dir.join(&config.robot.urdf);
+    let bytes = urdf::read_bytes(&path).map_err(|e| match e {
+        ModelError::Io { path, source } => Error::Read {
+            path,
+            by: Some(format!("{}: robot.urdf", r.path.display())),
+            cause: source,
+        },
+        cause => Error::Urdf {
+            path: path.clone(),
+            cause,
+        },
+    })?;
+    let urdf_error = |cause| Error::Urdf {
+        path: path.clone(),
+        cause,
+    };
+    let tree = urdf::parse_bytes(&bytes).map_err(urdf_error)?;
+    let chain = SerialChain::from_tree(
+        &tree,
+        config.robot.base.as_deref(),
+        config.robot.tip.as_deref(),
+    )
+    .map_err(urdf_error)?;
+    let reach = chain.reach();
+    if reach > SerialChain::PLAUSIBLE_REACH_M {
+        r.notes.push(format!(
+            "{}: the chain's links add up to {reach:.1} m, implausible for an arm: URDF lengths are metres; is this file written in millimetres?",
+            path.display()
+        ));
+    }
+    Ok(Robot {
+        urdf: InputText {
+            path: tidy(&path),
+            sha256: sha256_hex(&bytes),
+            text: String::from_utf8_lossy(&bytes).into_owned(),
+        },
+        tree,
+        chain,
+    })
+}
+
+/// The union of `parameters.identify`, minus `exclude`, canonical order;
+/// parameters the calibrated URDF could not hold are refused when named,
+/// left out (with a note) when a shorthand brings them.
+fn select_parameters(
+    r: &mut Resolver,
+    config: &Config,
+    chain: &SerialChain,
+    nominal: &KinematicModel,
+) -> Result<Vec<Param>, Error> {
+    let blocked: BTreeSet<Param> = non_exportable(chain, nominal).into_iter().collect();
+    let mut chosen = BTreeSet::new();
+    let mut left_out = BTreeSet::new();
+    for word in &config.parameters.identify {
+        let set = param_set(nominal, word).map_err(|e| r.error("parameters.identify", e))?;
+        for p in set {
+            if !blocked.contains(&p) {
+                chosen.insert(p);
+            } else if is_shorthand(word) {
+                left_out.insert(p);
+            } else {
+                return Err(r.error("parameters.identify", format!(
+                    "{} cannot be written to the calibrated URDF: the tip link '{}' is the child of moving joint '{}'; choose a tip link below a fixed joint",
+                    nominal.param_id(p),
+                    chain.tip_link,
+                    chain.path.last().cloned().unwrap_or_default()
+                )));
+            }
+        }
+    }
+    if !left_out.is_empty() {
+        let ids: Vec<String> = left_out.iter().map(|&p| nominal.param_id(p)).collect();
+        r.notes.push(format!(
+            "left out {}: the tip link '{}' is the child of the last moving joint, so the calibrated URDF could not hold them",
+            ids.join(", "),
+            chain.tip_link
+        ));
+    }
+    for word in &config.parameters.exclude {
+        for p in param_set(nominal, word).map_err(|e| r.error("parameters.exclude", e))? {
+            chosen.remove(&p);
+        }
+    }
+    let params: Vec<Param> = nominal
+        .parameters()
+        .into_iter()
+        .filter(|p| chosen.contains(p))
+        .collect();
+    if params.is_empty() {
+        return Err(r.error("parameters.identify", "no parameter selected"));
+    }
+    Ok(params)
+}
+
+/// The measurement kind and noise, and `measurements.point` (m).
+fn measurement_setup(
+    r: &mut Resolver,
+    config: &Config,
+) -> Result<(MeasurementSetup, [f64; 3]), Error> {
+    let m = &config.measurements;
+    let point = match &m.point {
+        Some(v) => r.vector(v, Dimension::Length, "measurements.point")?,
+        None => [0.0; 3],
+    };
+    let position_m = r
+        .positive(
+            &m.noise.position,
+            Dimension::Length,
+            "measurements.noise.position",
+        )
+        .map_err(|e| match e {
+            Error::Invalid { path, key, message } if message.starts_with("must be positive") => {
+                Error::Invalid {
+                    path,
+                    key,
+                    message: format!(
+                        "{message} (a noise-free instrument does not exist; use e.g. 0.01 mm)"
+                    ),
+                }
+            }
+            e => e,
+        })?;
+    let kind = match m.kind {
+        KindConfig::Position => MeasurementKind::Position,
+        KindConfig::Pose => MeasurementKind::Pose,
+    };
+    let orientation_rad = match (&m.noise.orientation, kind) {
+        (Some(q), _) => r.positive(q, Dimension::Angle, "measurements.noise.orientation")?,
+        (None, MeasurementKind::Pose) => {
+            return Err(r.error(
+                "measurements.noise.orientation",
+                "is required for pose measurements",
+            ))
+        }
+        (None, MeasurementKind::Position) => 1.0,
+    };
+    let setup = MeasurementSetup {
+        kind,
+        noise: Noise {
+            position_m,
+            orientation_rad,
+        },
+    };
+    Ok((setup, point))
+}
+
+/// The simulation or the measurement file.
+#[allow(clippy::too_many_arguments)]
+fn measurement_source(
+    r: &mut Resolver,
+    config: &Config,
+    dir: &Path,
+    robot: &Robot,
+    nominal: &KinematicModel,
+    setup: &MeasurementSetup,
+    params: &[Param],
+    point: [f64; 3],
+) -> Result<Source, Error> {
+    let s = &config.measurements.source;
+    match (&s.simulate, &s.file) {
+        (Some(sim), None) => Ok(Source::Simulated(Simulated {
+            frames: sources::simulated_frames(r, sim, point)?,
+            spec: sources::simulation_spec(r, sim, nominal, params)?,
+        })),
+        (None, Some(f)) => Ok(Source::File(sources::read_measurement_file(
+            r,
+            &dir.join(&f.path),
+            f,
+            &robot.chain,
+            setup.kind,
+            "measurements.source.file",
+        )?)),
+        _ => Err(r.error(
+            "measurements.source",
+            "give exactly one of `simulate:` or `file:`",
+        )),
+    }
+}
+
+/// The frames when they are known: a simulation's true frames, or the
+/// identity frame and one marker at `point` for a file.
+fn known_frames(
+    r: &Resolver,
+    source: &Source,
+    estimate: bool,
+    point: [f64; 3],
+) -> Result<Option<Frames>, Error> {
+    if estimate {
+        return Ok(None);
+    }
+    match source {
+        Source::Simulated(s) => Ok(Some(s.frames.clone())),
+        Source::File(f) if f.data.markers.len() > 1 => Err(r.error(
+            "measurements.frames",
+            format!(
+                "`known` describes one marker at measurements.point, but {} has markers {:?}: use `frames: estimate`, or choose one with measurements.source.file.markers",
+                f.path.display(),
+                f.data.markers
+            ),
+        )),
+        Source::File(_) => Ok(Some(Frames::single_point(point.into()))),
+    }
+}
+
+/// The solver's options from `solver:` (and the simulation's `fit`).
+fn solver_options(
+    r: &mut Resolver,
+    config: &Config,
+    position_m: f64,
+) -> Result<IdentifyOptions, Error> {
+    let s = &config.solver;
+    let fit = config
+        .measurements
+        .source
+        .simulate
+        .as_ref()
+        .map_or(config::FitConfig::Cumulative, |s| s.fit);
+    let mut options = IdentifyOptions {
+        method: match s.method {
+            config::MethodConfig::GaussNewton => Method::GaussNewton,
+            config::MethodConfig::LevenbergMarquardt => Method::LevenbergMarquardt,
+        },
+        select: match s.select {
+            config::SelectConfig::Auto => Select::Auto,
+            config::SelectConfig::Strict => Select::Strict,
+        },
+        scheme: match fit {
+            config::FitConfig::Cumulative => Scheme::Cumulative,
+            config::FitConfig::Newest => Scheme::Newest,
+        },
+        ..IdentifyOptions::default()
+    };
+    if let Some(rc) = &s.robust {
+        let scale = if rc.scale.unitless() {
+            if rc.scale.si.is_nan() || rc.scale.si <= 0.0 {
+                return Err(r.error("solver.robust.scale", "must be positive"));
+            }
+            RobustScale::Median(rc.scale.si)
+        } else {
+            RobustScale::Sigma(
+                r.positive(&rc.scale, Dimension::Length, "solver.robust.scale")? / position_m,
+            )
+        };
+        let loss = match rc.loss {
+            config::LossConfig::Huber => Loss::Huber,
+            config::LossConfig::Cauchy => Loss::Cauchy,
+        };
+        options.robust = Some(Robust { loss, scale });
+    }
+    if let Some(v) = s.max_iterations {
+        if v == 0 || v > MAX_ITERATIONS {
+            return Err(r.error(
+                "solver.max_iterations",
+                format!("must be between 1 and {MAX_ITERATIONS}, got {v}"),
+            ));
+        }
+        options.max_iterations = v;
+    }
+    for (name, value, slot) in [
+        ("tolerance", s.tolerance, &mut options.tolerance),
+        (
+            "rank_tolerance",
+            s.rank_tolerance,
+            &mut options.rank_tolerance,
+        ),
+        ("weak_ratio", s.weak_ratio, &mut options.weak_ratio),
+    ] {
+        let Some(v) = value else { continue };
+        let key = format!("solver.{name}");
+        if !(v.is_finite() && v > 0.0) {
+            return Err(r.error(&key, format!("must be a positive number, got {v}")));
+        }
+        if name == "rank_tolerance" && v >= 1.0 {
+            return Err(r.error(
+                &key,
+                format!(
+                    "is relative to the largest pivot and must be below 1 (default 1e-6), got {v}"
+                ),
+            ));
+        }
+        *slot = v;
+    }
+    if let Some(e) = &s.expected {
+        options.expected = ExpectedSize {
+            length_m: r.positive(&e.length, Dimension::Length, "solver.expected.length")?,
+            angle_rad: r.positive(&e.angle, Dimension::Angle, "solver.expected.angle")?,
+        };
+    }
+    Ok(options)
+}
+
+/// `fit: newest` fits one batch at a time: each must have enough equations.
+fn check_newest(
+    r: &Resolver,
+    options: &IdentifyOptions,
+    source: &Source,
+    kind: MeasurementKind,
+    parameters: usize,
+) -> Result<(), Error> {
+    let Source::Simulated(sim) = source else {
+        return Ok(());
+    };
+    let spec = &sim.spec;
+    if options.scheme == Scheme::Newest
+        && spec.batches > 1
+        && spec.poses_per_batch * kind.equations() < parameters
+    {
+        return Err(r.error("measurements.source.simulate.fit", format!(
+            "newest uses one batch of {} poses ({} equations) for {parameters} parameters: use at least {} poses per batch",
+            spec.poses_per_batch,
+            spec.poses_per_batch * kind.equations(),
+            parameters.div_ceil(kind.equations())
+        )));
+    }
+    Ok(())
+}
+
+/// The candidate parameter sets of model selection, smallest first.
+fn candidates(
+    select: config::SelectModelConfig,
+    params: &[Param],
+) -> (Vec<Vec<Unknown>>, ModelSelection) {
+    let unknowns: Vec<Unknown> = params.iter().map(|&p| Unknown::Model(p)).collect();
+    let rows = |kinds: &[RowParam]| -> Vec<Unknown> {
+        unknowns
+            .iter()
+            .copied()
+            .filter(|u| matches!(u, Unknown::Model(Param::Row(_, r)) if kinds.contains(r)))
+            .collect()
+    };
+    match select {
+        config::SelectModelConfig::None => (vec![unknowns.clone()], ModelSelection::None),
+        config::SelectModelConfig::BicForward => (vec![unknowns.clone()], ModelSelection::Forward),
+        sel @ (config::SelectModelConfig::Bic | config::SelectModelConfig::Cv) => {
+            let mut sets = vec![
+                Vec::new(),
+                rows(&[RowParam::Theta]),
+                rows(&[RowParam::Theta, RowParam::D, RowParam::A, RowParam::Beta]),
+                unknowns.clone(),
+            ];
+            sets.dedup();
+            let how = if sel == config::SelectModelConfig::Bic {
+                ModelSelection::Bic
+            } else {
+                ModelSelection::Cv(5)
+            };
+            (sets, how)
+        }
+    }
+}
+
+/// `validation:`, exactly one of its schemes.
+fn validation(
+    r: &mut Resolver,
+    v: &config::ValidationConfig,
+    dir: &Path,
+    chain: &SerialChain,
+    identification: &calibrate::Plan,
+    config: &Config,
+    source: &Source,
+) -> Result<Validation, Error> {
+    let given = [
+        v.loo.is_some(),
+        v.kfold.is_some(),
+        v.holdout.is_some(),
+        v.file.is_some(),
+    ];
+    if given.iter().filter(|&&b| b).count() != 1 {
+        return Err(r.error(
+            "validation",
+            "give exactly one of loo, kfold, holdout, file",
+        ));
+    }
+    let seed = v.seed.unwrap_or(0);
+    let poses = match source {
+        Source::Simulated(s) => s.spec.poses_per_batch.saturating_mul(s.spec.batches),
+        Source::File(f) => f.data.observations.len(),
+    };
+    if let Some(loo) = v.loo {
+        if !loo {
+            return Err(r.error(
+                "validation.loo",
+                "write `loo: true` or leave validation out",
+            ));
+        }
+        return Ok(Validation::Loo);
+    }
+    if let Some(k) = v.kfold {
+        if k < 2 {
+            return Err(r.error("validation.kfold", format!("must be at least 2, got {k}")));
+        }
+        if k > poses {
+            return Err(r.error(
+                "validation.kfold",
+                format!("{k} folds for {poses} poses; use at most one fold a pose (or loo: true)"),
+            ));
+        }
+        return Ok(Validation::Kfold { k, seed });
+    }
+    if let Some(fraction) = v.holdout {
+        if !(fraction > 0.0 && fraction < 1.0) {
+            return Err(r.error(
+                "validation.holdout",
+                format!("must be a fraction between 0 and 1, got {fraction}"),
+            ));
+        }
+        return Ok(Validation::Holdout { fraction, seed });
+    }
+    let file = v
+        .file
+        .as_ref()
+        .ok_or_else(|| r.error("validation", "nothing given"))?;
+    let f = config.measurements.source.file.as_ref().ok_or_else(|| {
+        r.error(
+            "validation.file",
+            "needs a file source (its layout options are reused)",
+        )
+    })?;
+    let data = sources::read_measurement_file(
+        r,
+        &dir.join(file),
+        f,
+        chain,
+        identification.setup.kind,
+        "validation.file",
+    )?;
+    if data.data.markers.len() != identification.markers {
+        return Err(r.error(
+            "validation.file",
+            format!(
+                "{} has markers {:?}, the measurements {} marker(s): they must be the same",
+                data.path.display(),
+                data.data.markers,
+                identification.markers
+            ),
+        ));
+    }
+    Ok(Validation::File(data))
+}
+
+/// Compensation targets and joints, resolved against the model.
+fn compensation(
+    r: &mut Resolver,
+    config: &Config,
+    nominal: &KinematicModel,
+    estimate_frames: bool,
+) -> Result<Option<CompensationPlan>, Error> {
+    let Some(c) = &config.compensation else {
+        return Ok(None);
+    };
+    let names = nominal.joint_names();
+    let joints = match &c.joints {
+        Some(list) => list
+            .iter()
+            .map(|j| {
+                names.iter().position(|n| n == j).ok_or_else(|| {
+                    r.error(
+                        "compensation.joints",
+                        format!(
+                            "'{j}' is not a moving joint of the chain ({})",
+                            names.join(", ")
+                        ),
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>, Error>>()?,
+        None => (0..names.len()).collect(),
+    };
+    let mut targets = Vec::new();
+    for (i, t) in c.targets.iter().enumerate() {
+        let key = format!("compensation.targets[{i}]");
+        let p = r.vector(&t.position, Dimension::Length, &format!("{key}.position"))?;
+        let p = Vector3::new(p[0], p[1], p[2]);
+        targets.push(match &t.rpy {
+            Some(rpy) => {
+                let a = r.vector(rpy, Dimension::Angle, &format!("{key}.rpy"))?;
+                Target::Pose(Isometry3::from_parts(
+                    Translation3::from(p),
+                    UnitQuaternion::from_euler_angles(a[0], a[1], a[2]),
+                ))
+            }
+            None => Target::Position(p),
+        });
+    }
+    Ok(Some(CompensationPlan {
+        targets,
+        joints,
+        frame: if estimate_frames {
+            TargetFrame::Measurement
+        } else {
+            TargetFrame::Base
+        },
+    }))
+}

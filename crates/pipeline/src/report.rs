@@ -1,0 +1,895 @@
+//! The report of a run: one typed value, serialised as report.json (SI
+//! units, every number's unit in its key or beside it), and read back by
+//! later tools. It holds only what the run knows: provenance of its inputs,
+//! a truth column only for simulations, compensation figures that say
+//! whether they come from the identified model or from a true robot.
+
+use std::collections::BTreeMap;
+
+use robocal_model::XyzRpy;
+use robocal_solver::calibrate::rms;
+use robocal_solver::compensate::Target;
+use robocal_solver::measurement::{orientation_errors, position_errors, rms_max};
+use robocal_solver::{
+    Calibration, Dependence, MeasurementKind, Scheme, Status, Termination, Unknown,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::execute::Outcome;
+use crate::plan::{RunPlan, TargetFrame};
+use crate::quality::{overfitting, Overfitting, Problem};
+use crate::sources::Source;
+use crate::stats::{paper_check, strong_correlations, Correlation, PaperCheck};
+use crate::validation::ValidationKind;
+
+/// The version of robocal that wrote a report.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// A finding with its message, as the report lists it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Said<T> {
+    /// The finding, with its data.
+    #[serde(flatten)]
+    pub what: T,
+    /// What it means, in words.
+    pub message: String,
+}
+
+impl<T: std::fmt::Display> Said<T> {
+    /// The finding and its message.
+    pub fn new(what: T) -> Said<T> {
+        let message = what.to_string();
+        Said { what, message }
+    }
+}
+
+/// A file the run read.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InputFile {
+    /// Its path, as the run named it.
+    pub path: String,
+    /// sha256 of its bytes.
+    pub sha256: String,
+}
+
+/// The files the run read.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Inputs {
+    /// The configuration.
+    pub config: InputFile,
+    /// The robot description.
+    pub urdf: InputFile,
+}
+
+/// The chain calibrated.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChainReport {
+    /// Base link.
+    pub base_link: String,
+    /// Tip link.
+    pub tip_link: String,
+    /// The moving joints, base to tip.
+    pub joints: Vec<String>,
+}
+
+/// Where the measurements came from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SourceReport {
+    /// A simulated campaign.
+    Simulate {
+        /// Seed of every random stream.
+        seed: u64,
+        /// Number of batches.
+        batches: usize,
+        /// Poses per batch.
+        poses_per_batch: usize,
+        /// `cumulative` or `newest`.
+        fit: String,
+        /// Noise-free validation poses.
+        validation_poses: usize,
+    },
+    /// A measurement file.
+    File {
+        /// The file.
+        path: String,
+        /// sha256 of its bytes.
+        sha256: String,
+        /// Data rows read (poses).
+        rows: usize,
+        /// Marker numbers used, as in the file's columns.
+        markers: Vec<usize>,
+    },
+}
+
+/// What was measured.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeasurementReport {
+    /// `position` or `pose`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// The measured point on the tip link (known frames), m.
+    pub point_m: Option<[f64; 3]>,
+    /// Declared instrument σ per position axis, m.
+    pub noise_position_m: f64,
+    /// Declared σ per orientation axis, rad (pose data).
+    pub noise_orientation_rad: Option<f64>,
+    /// The source.
+    pub source: SourceReport,
+}
+
+/// The unit of a parameter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Unit {
+    /// Metres.
+    #[serde(rename = "m")]
+    Metre,
+    /// Radians.
+    #[serde(rename = "rad")]
+    Radian,
+}
+
+impl Unit {
+    fn of(u: Unknown) -> Unit {
+        if u.is_angle() {
+            Unit::Radian
+        } else {
+            Unit::Metre
+        }
+    }
+}
+
+/// One term of a dependence: another parameter and its factor.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Term {
+    /// The other parameter.
+    pub id: String,
+    /// Units of this parameter's estimate per unit of the other.
+    pub factor: f64,
+}
+
+impl Term {
+    fn from(d: &Dependence) -> Term {
+        Term {
+            id: d.id.clone(),
+            factor: d.factor,
+        }
+    }
+}
+
+/// One parameter: its values in its unit (m or rad).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ParameterReport {
+    /// Stable id.
+    pub id: String,
+    /// `m` or `rad`.
+    pub unit: Unit,
+    /// Start value (frame and marker rotations relative to the start: 0).
+    pub nominal: f64,
+    /// Estimate (the start for unidentifiable ones).
+    pub estimate: f64,
+    /// Standard deviation.
+    pub std: Option<f64>,
+    /// `identifiable`, `weak`, `combined` or `unidentifiable`.
+    pub status: Status,
+    /// For `combined`: the unidentifiable parameters its estimate carries.
+    pub absorbs: Vec<Term>,
+    /// For `unidentifiable`: the estimated parameters it trades with.
+    pub trades_with: Vec<Term>,
+    /// An unidentifiable parameter with no effect at all.
+    pub no_effect: bool,
+    /// Simulations: the value on the true robot.
+    pub truth: Option<f64>,
+    /// Simulations, estimated parameters: the same set fitted to noise-free
+    /// readings of the true robot at the same poses (what the estimate
+    /// should equal up to its σ).
+    pub equivalent_truth: Option<f64>,
+}
+
+/// Expected deviation sizes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Scaling {
+    /// Of a length, m.
+    pub length_m: f64,
+    /// Of an angle, rad.
+    pub angle_rad: f64,
+}
+
+/// The rank analysis at the estimate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IdentifiabilityReport {
+    /// Numerical rank of the scaled identification Jacobian.
+    pub rank: usize,
+    /// Parameters asked for (with the frames and markers).
+    pub n_params: usize,
+    /// Condition number of the scaled identifiable columns.
+    pub condition_number: Option<f64>,
+    /// Ids kept at their start.
+    pub unidentifiable: Vec<String>,
+    /// Ids estimated with a large σ.
+    pub weak: Vec<String>,
+    /// Ids whose estimates stand for a redundant group.
+    pub combined: Vec<String>,
+    /// The columns' scale and the weak rule's unit.
+    pub scaling: Scaling,
+    /// Relative pivot tolerance of the rank decision.
+    pub rank_tolerance: f64,
+    /// Weak when σ > this × the expected size.
+    pub weak_ratio: f64,
+}
+
+/// The covariance of the estimated parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CovarianceReport {
+    /// The estimated parameters, in matrix order.
+    pub ids: Vec<String>,
+    /// Their units, in the same order (entries are in unit_a × unit_b).
+    pub units: Vec<Unit>,
+    /// Row by row.
+    pub matrix: Vec<Vec<f64>>,
+}
+
+/// One iteration of the solver.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IterationReport {
+    /// 1-based batch fitted (none in the refinement phase).
+    pub batch: Option<usize>,
+    /// Poses fitted.
+    pub poses: usize,
+    /// max_j |δ_j| / expected size_j of the step.
+    pub step_norm: f64,
+    /// RMS position error of the fitted poses after the step, m.
+    pub rms_m: f64,
+    /// Largest position error of the fitted poses after the step, m.
+    pub max_m: f64,
+    /// Levenberg–Marquardt damping, if the step was damped.
+    pub lambda: Option<f64>,
+    /// Every parameter's value after the step (m, rad), by id.
+    pub estimates: BTreeMap<String, f64>,
+    /// Position error of every pose of the campaign after the step, m.
+    pub pose_errors_m: Vec<f64>,
+}
+
+/// Errors of the fitted poses before and after calibration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitReport {
+    /// Poses fitted.
+    pub poses: usize,
+    /// Marker readings fitted.
+    pub readings: usize,
+    /// What "before" is: `nominal`, or `nominal geometry, frames fitted`.
+    pub before: String,
+    /// Position RMS before, m.
+    pub rms_before_m: f64,
+    /// Position RMS after, m.
+    pub rms_after_m: f64,
+    /// Largest position error before, m.
+    pub max_before_m: f64,
+    /// Largest position error after, m.
+    pub max_after_m: f64,
+    /// Orientation RMS before, rad (pose data).
+    pub orientation_rms_before_rad: Option<f64>,
+    /// Orientation RMS after, rad (pose data).
+    pub orientation_rms_after_rad: Option<f64>,
+}
+
+/// Held-out errors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ValidationReport {
+    /// `simulated`, `loo`, `kfold`, `holdout` or `file`.
+    pub kind: ValidationKind,
+    /// Held-out poses.
+    pub poses: usize,
+    /// Held-out marker readings.
+    pub readings: usize,
+    /// Position RMS before calibration, m.
+    pub rms_before_m: f64,
+    /// Position RMS after calibration, m.
+    pub rms_after_m: f64,
+    /// Largest position error before, m.
+    pub max_before_m: f64,
+    /// Largest position error after, m.
+    pub max_after_m: f64,
+    /// Cross-validation: the robot parameters each fold's selection kept.
+    pub parameters_per_fold: Vec<usize>,
+}
+
+/// A pose in the report: xyz (m) and rpy (rad).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PoseReport {
+    /// Translation, m.
+    pub xyz: [f64; 3],
+    /// Roll, pitch, yaw, rad.
+    pub rpy: [f64; 3],
+}
+
+impl PoseReport {
+    pub(crate) fn of(t: &nalgebra::Isometry3<f64>) -> PoseReport {
+        let f = XyzRpy::from_isometry(t);
+        PoseReport {
+            xyz: f.xyz,
+            rpy: f.rpy,
+        }
+    }
+}
+
+/// The frames between the robot and the instrument, as identified.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FramesReport {
+    /// Whether they were estimated (else known).
+    pub estimated: bool,
+    /// The base link's pose in the measurement frame.
+    pub base_in_measurement_frame: PoseReport,
+    /// Its inverse.
+    pub measurement_frame_in_base: PoseReport,
+    /// Each marker's pose on the tip link.
+    pub markers_in_tip: Vec<PoseReport>,
+    /// The markers' numbers, as in the measurement file.
+    pub marker_numbers: Vec<usize>,
+}
+
+/// The noise estimated from the residuals: σ̂ × the declared noise.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NoiseEstimate {
+    /// Per position coordinate, m.
+    pub position_m: Option<f64>,
+    /// Per orientation axis, rad (pose data).
+    pub orientation_rad: Option<f64>,
+}
+
+/// One step of model selection.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepReport {
+    /// The robot parameters this step adds.
+    pub added: Vec<String>,
+    /// Robot parameters in the model after this step.
+    pub parameters: usize,
+    /// Its score (see `criterion`); none when its fit failed.
+    pub score: Option<f64>,
+    /// Whether the chosen model contains this step.
+    pub in_model: bool,
+}
+
+/// How the parameters were chosen.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelSelectionReport {
+    /// The configuration's word: `none`, `bic`, `bic-forward` or `cv`.
+    pub method: String,
+    /// What a score is: `bic` (dimensionless) or `cv_rms_m`; none without selection.
+    pub criterion: Option<String>,
+    /// The steps, in order.
+    pub steps: Vec<StepReport>,
+    /// Robot parameters in the chosen model.
+    pub chosen_parameters: usize,
+}
+
+/// The estimate's uncertainty, propagated.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UncertaintyReport {
+    /// Pairs of estimates correlated with |ρ| > 0.95.
+    pub correlations_above_0_95: Vec<Correlation>,
+    /// The validation RMS the covariance predicts, m.
+    pub predicted_validation_rms_m: f64,
+}
+
+/// A pose the robust loss down-weighted.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DownWeighted {
+    /// 1-based pose of the fitted set.
+    pub pose: usize,
+    /// Its line in the measurement file.
+    pub line: Option<usize>,
+    /// Its weight, 0..1.
+    pub weight: f64,
+}
+
+/// The robust loss and what it did.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobustReport {
+    /// `huber` or `cauchy`; none for plain least squares.
+    pub loss: Option<String>,
+    /// Poses with a weight below 0.99.
+    pub down_weighted: Vec<DownWeighted>,
+}
+
+/// A joint of the chain and its unit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointUnit {
+    /// The joint.
+    pub name: String,
+    /// `rad` (revolute) or `m` (prismatic).
+    pub unit: Unit,
+}
+
+/// One compensated target.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetReport {
+    /// Target position in the compensation frame, m.
+    pub target_m: [f64; 3],
+    /// Target orientation (roll, pitch, yaw), rad, for pose targets.
+    pub target_rpy_rad: Option<[f64; 3]>,
+    /// Joint values of the nominal IK (units of `joints`).
+    pub joints_nominal: Vec<f64>,
+    /// Corrected joint values.
+    pub joints_corrected: Vec<f64>,
+    /// Correction: corrected − nominal.
+    pub joint_correction: Vec<f64>,
+    /// Position error the identified model predicts at the corrected joints, m.
+    pub predicted_error_m: f64,
+    /// Orientation error the identified model predicts, rad (pose targets).
+    pub predicted_orientation_error_rad: Option<f64>,
+    /// 1σ position uncertainty of the compensated point, √trace(J·C·Jᵀ), m.
+    pub uncertainty_m: f64,
+    /// Simulations: the true robot's position error at the nominal joints, m.
+    pub true_error_before_m: Option<f64>,
+    /// Simulations: the true robot's position error at the corrected joints, m.
+    pub true_error_after_m: Option<f64>,
+    /// Simulations, pose targets: orientation error before, rad.
+    pub true_orientation_error_before_rad: Option<f64>,
+    /// Simulations, pose targets: orientation error after, rad.
+    pub true_orientation_error_after_rad: Option<f64>,
+}
+
+/// The compensation of the configured targets.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CompensationReport {
+    /// The frame targets are given, compensated and judged in.
+    pub frame: TargetFrame,
+    /// The compensated point: this marker (its number as in the file; 1
+    /// for simulations and known frames).
+    pub marker: usize,
+    /// The chain's joints, with units.
+    pub joints: Vec<JointUnit>,
+    /// The joints the compensation could move.
+    pub moved: Vec<String>,
+    /// The targets.
+    pub targets: Vec<TargetReport>,
+}
+
+/// The verdict.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QualityReport {
+    /// Whether any problem holds.
+    pub poor: bool,
+    /// The problems.
+    pub problems: Vec<Said<Problem>>,
+}
+
+/// The files a front end wrote for the run (none when the report comes
+/// straight from the library).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Outputs {
+    /// The report itself.
+    pub report: String,
+    /// The calibrated URDF, if written (not for a poor calibration).
+    pub calibrated_urdf: Option<String>,
+    /// Per-reading residuals.
+    pub residuals: String,
+    /// Wall-clock timings.
+    pub timing: String,
+}
+
+/// Everything a run knows, SI units throughout.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// The robocal version that wrote it.
+    pub robocal_version: String,
+    /// The files read, with their hashes.
+    pub inputs: Inputs,
+    /// The robot's name.
+    pub robot: String,
+    /// The chain.
+    pub chain: ChainReport,
+    /// What was measured, and where it came from.
+    pub measurement: MeasurementReport,
+    /// Notes.
+    pub notes: Vec<String>,
+    /// Every parameter.
+    pub parameters: Vec<ParameterReport>,
+    /// The rank analysis.
+    pub identifiability: IdentifiabilityReport,
+    /// Covariance of the estimated parameters.
+    pub covariance: CovarianceReport,
+    /// σ̂: the residuals' RMS in units of the declared noise (none without redundancy).
+    pub sigma_hat: Option<f64>,
+    /// The residual's degrees of freedom: equations − estimated parameters.
+    pub residual_dof: usize,
+    /// The noise per coordinate estimated from the residuals.
+    pub noise_estimate: NoiseEstimate,
+    /// The solver's iterations.
+    pub iterations: Vec<IterationReport>,
+    /// Why the solver stopped.
+    pub termination: Termination,
+    /// The paper's stopping rule, for multi-batch campaigns.
+    pub paper_check: Option<PaperCheck>,
+    /// Errors of the fitted poses.
+    pub fit: FitReport,
+    /// Held-out errors.
+    pub validation: Option<ValidationReport>,
+    /// The frames, as identified.
+    pub frames: FramesReport,
+    /// How the parameters were chosen.
+    pub model_selection: ModelSelectionReport,
+    /// Propagated uncertainty.
+    pub uncertainty: UncertaintyReport,
+    /// Signs of overfitting.
+    pub overfitting: Vec<Said<Overfitting>>,
+    /// The robust loss.
+    pub robust: RobustReport,
+    /// The compensation.
+    pub compensation: Option<CompensationReport>,
+    /// The verdict.
+    pub quality: QualityReport,
+    /// The files written (set by the front end that writes them).
+    pub outputs: Option<Outputs>,
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+impl Report {
+    /// The report of `plan` executed as `outcome`, judged `problems`.
+    pub fn new(plan: &RunPlan, outcome: &Outcome, problems: &[Problem]) -> Report {
+        let cal = &outcome.fit.calibration;
+        let chain = &plan.robot.chain;
+        let noise = plan.setup().noise;
+        let pose = plan.setup().kind == MeasurementKind::Pose;
+        Report {
+            robocal_version: VERSION.to_string(),
+            inputs: inputs(plan),
+            robot: chain.robot.clone(),
+            chain: ChainReport {
+                base_link: chain.base_link.clone(),
+                tip_link: chain.tip_link.clone(),
+                joints: chain.joint_names().iter().map(|s| s.to_string()).collect(),
+            },
+            measurement: measurement(plan),
+            notes: plan.notes.clone(),
+            parameters: parameters(outcome),
+            identifiability: identifiability(plan, cal),
+            covariance: covariance(cal),
+            sigma_hat: cal.sigma_hat,
+            residual_dof: cal.residual_dof,
+            noise_estimate: NoiseEstimate {
+                position_m: cal.sigma_hat.map(|s| s * noise.position_m),
+                orientation_rad: cal
+                    .sigma_hat
+                    .filter(|_| pose)
+                    .map(|s| s * noise.orientation_rad),
+            },
+            iterations: iterations(cal),
+            termination: cal.termination,
+            paper_check: plan
+                .simulation()
+                .and_then(|s| paper_check(cal, s.spec.batches, plan.paper_tolerance)),
+            fit: fit(plan, outcome),
+            validation: validation(outcome),
+            frames: frames(plan, cal),
+            model_selection: model_selection(plan, outcome),
+            uncertainty: UncertaintyReport {
+                correlations_above_0_95: strong_correlations(cal),
+                predicted_validation_rms_m: outcome.predicted_validation_rms_m,
+            },
+            overfitting: overfitting(outcome).into_iter().map(Said::new).collect(),
+            robust: robust(plan, outcome),
+            compensation: compensation(plan, outcome),
+            quality: QualityReport {
+                poor: !problems.is_empty(),
+                problems: problems.iter().cloned().map(Said::new).collect(),
+            },
+            outputs: None,
+        }
+    }
+
+    /// The parameter with id `id`.
+    pub fn parameter(&self, id: &str) -> Option<&ParameterReport> {
+        self.parameters.iter().find(|p| p.id == id)
+    }
+
+    /// report.json's text: pretty JSON and a final newline.
+    pub fn to_json(&self) -> String {
+        let mut text = serde_json::to_string_pretty(self).unwrap_or_default();
+        text.push('\n');
+        text
+    }
+}
+
+fn inputs(plan: &RunPlan) -> Inputs {
+    Inputs {
+        config: InputFile {
+            path: crate::inputs::tidy(&plan.config_path).display().to_string(),
+            sha256: plan.config_sha256.clone(),
+        },
+        urdf: InputFile {
+            path: plan.robot.urdf.path.display().to_string(),
+            sha256: plan.robot.urdf.sha256.clone(),
+        },
+    }
+}
+
+fn measurement(plan: &RunPlan) -> MeasurementReport {
+    let setup = plan.setup();
+    let pose = setup.kind == MeasurementKind::Pose;
+    let source = match &plan.source {
+        Source::Simulated(s) => SourceReport::Simulate {
+            seed: s.spec.seed,
+            batches: s.spec.batches,
+            poses_per_batch: s.spec.poses_per_batch,
+            fit: match plan.identification.options.scheme {
+                Scheme::Cumulative => "cumulative".into(),
+                Scheme::Newest => "newest".into(),
+            },
+            validation_poses: s.spec.validation_poses,
+        },
+        Source::File(f) => SourceReport::File {
+            path: f.path.display().to_string(),
+            sha256: f.sha256.clone(),
+            rows: f.data.observations.len(),
+            markers: f.data.markers.clone(),
+        },
+    };
+    MeasurementReport {
+        kind: if pose { "pose" } else { "position" }.into(),
+        point_m: plan
+            .identification
+            .known_frames
+            .as_ref()
+            .and_then(|f| f.markers.first())
+            .map(|m| m.translation.vector.into()),
+        noise_position_m: setup.noise.position_m,
+        noise_orientation_rad: pose.then_some(setup.noise.orientation_rad),
+        source,
+    }
+}
+
+fn parameters(outcome: &Outcome) -> Vec<ParameterReport> {
+    let cal = &outcome.fit.calibration;
+    let truth = outcome.measured.truth.as_ref();
+    cal.parameters
+        .iter()
+        .enumerate()
+        .map(|(j, p)| ParameterReport {
+            id: p.id.clone(),
+            unit: Unit::of(p.unknown),
+            nominal: p.nominal,
+            estimate: p.estimate,
+            std: p.std,
+            status: p.status,
+            absorbs: p.absorbs.iter().map(Term::from).collect(),
+            trades_with: p.trades_with.iter().map(Term::from).collect(),
+            no_effect: p.no_effect,
+            truth: truth.map(|t| crate::truth::raw_truth(t, &outcome.fit, p.unknown)),
+            equivalent_truth: outcome
+                .equivalent_truth
+                .as_ref()
+                .and_then(|e| e.get(j).copied().flatten()),
+        })
+        .collect()
+}
+
+fn identifiability(plan: &RunPlan, cal: &Calibration) -> IdentifiabilityReport {
+    let opts = &plan.identification.options;
+    let ids = |s| cal.ids_with(s).iter().map(|i| i.to_string()).collect();
+    IdentifiabilityReport {
+        rank: cal.identifiability.rank,
+        n_params: cal.parameters.len(),
+        condition_number: finite(cal.identifiability.condition_number),
+        unidentifiable: ids(Status::Unidentifiable),
+        weak: ids(Status::Weak),
+        combined: ids(Status::Combined),
+        scaling: Scaling {
+            length_m: opts.expected.length_m,
+            angle_rad: opts.expected.angle_rad,
+        },
+        rank_tolerance: opts.rank_tolerance,
+        weak_ratio: opts.weak_ratio,
+    }
+}
+
+fn covariance(cal: &Calibration) -> CovarianceReport {
+    let c = &cal.covariance;
+    let id = |u: &Unknown| {
+        cal.parameters
+            .iter()
+            .find(|p| p.unknown == *u)
+            .map(|p| p.id.clone())
+            .unwrap_or_default()
+    };
+    CovarianceReport {
+        ids: c.unknowns.iter().map(id).collect(),
+        units: c.unknowns.iter().map(|&u| Unit::of(u)).collect(),
+        matrix: (0..c.matrix.nrows())
+            .map(|i| c.matrix.row(i).iter().copied().collect())
+            .collect(),
+    }
+}
+
+fn iterations(cal: &Calibration) -> Vec<IterationReport> {
+    cal.iterations
+        .iter()
+        .map(|it| IterationReport {
+            batch: it.batch,
+            poses: it.poses,
+            step_norm: it.step_norm,
+            rms_m: it.rms_m,
+            max_m: it.max_m,
+            lambda: it.lambda,
+            estimates: cal
+                .parameters
+                .iter()
+                .zip(&it.estimates)
+                .map(|(p, &v)| (p.id.clone(), v))
+                .collect(),
+            pose_errors_m: it.pose_errors_m.clone(),
+        })
+        .collect()
+}
+
+fn fit(plan: &RunPlan, outcome: &Outcome) -> FitReport {
+    let fitted = outcome.fitted(plan.identification.options.scheme);
+    let (b, a) = (&outcome.baseline, &outcome.fit.calibration.estimate);
+    let (rb, mb) = rms_max(&position_errors(&b.model, &b.frames, &fitted));
+    let (ra, ma) = rms_max(&position_errors(&a.model, &a.frames, &fitted));
+    let orientation = (plan.setup().kind == MeasurementKind::Pose).then(|| {
+        (
+            rms(&orientation_errors(&b.model, &b.frames, &fitted)),
+            rms(&orientation_errors(&a.model, &a.frames, &fitted)),
+        )
+    });
+    FitReport {
+        poses: fitted.len(),
+        readings: fitted.iter().map(|o| o.readings.len()).sum(),
+        before: if plan.frames_estimated() {
+            "nominal geometry, frames fitted"
+        } else {
+            "nominal"
+        }
+        .into(),
+        rms_before_m: rb,
+        rms_after_m: ra,
+        max_before_m: mb,
+        max_after_m: ma,
+        orientation_rms_before_rad: orientation.map(|o| o.0),
+        orientation_rms_after_rad: orientation.map(|o| o.1),
+    }
+}
+
+fn validation(outcome: &Outcome) -> Option<ValidationReport> {
+    let v = outcome.validation.as_ref()?;
+    let (rb, mb) = rms_max(&v.before_errors());
+    let (ra, ma) = rms_max(&v.after_errors());
+    let poses: std::collections::BTreeSet<usize> = v.readings.iter().map(|r| r.pose).collect();
+    Some(ValidationReport {
+        kind: v.kind,
+        poses: poses.len(),
+        readings: v.readings.len(),
+        rms_before_m: rb,
+        rms_after_m: ra,
+        max_before_m: mb,
+        max_after_m: ma,
+        parameters_per_fold: v.model_sizes.clone(),
+    })
+}
+
+fn frames(plan: &RunPlan, cal: &Calibration) -> FramesReport {
+    let f = &cal.estimate.frames;
+    FramesReport {
+        estimated: plan.frames_estimated(),
+        base_in_measurement_frame: PoseReport::of(&f.frame),
+        measurement_frame_in_base: PoseReport::of(&f.frame.inverse()),
+        markers_in_tip: f.markers.iter().map(PoseReport::of).collect(),
+        marker_numbers: match &plan.source {
+            Source::File(file) => file.data.markers.clone(),
+            Source::Simulated(_) => (1..=f.markers.len()).collect(),
+        },
+    }
+}
+
+fn model_selection(plan: &RunPlan, outcome: &Outcome) -> ModelSelectionReport {
+    let nominal = plan.nominal();
+    // Each step's model is every step before it plus its own addition
+    // (nested candidates; forward selection's rejected step is its last).
+    let mut count = 0;
+    let steps = outcome
+        .fit
+        .steps
+        .iter()
+        .map(|s| {
+            count += s.added.len();
+            StepReport {
+                added: s.added.iter().map(|u| u.id(nominal)).collect(),
+                parameters: count,
+                score: s.score,
+                in_model: s.in_model,
+            }
+        })
+        .collect();
+    let criterion = match plan.identification.selection {
+        robocal_solver::calibrate::ModelSelection::None => None,
+        robocal_solver::calibrate::ModelSelection::Cv(_) => Some("cv_rms_m".to_string()),
+        _ => Some("bic".to_string()),
+    };
+    ModelSelectionReport {
+        method: plan.selection_word.to_string(),
+        criterion,
+        steps,
+        chosen_parameters: outcome.fit.model_size,
+    }
+}
+
+fn robust(plan: &RunPlan, outcome: &Outcome) -> RobustReport {
+    let fitted = outcome.fitted(plan.identification.options.scheme);
+    RobustReport {
+        loss: plan
+            .identification
+            .options
+            .robust
+            .map(|r| r.loss.as_str().to_string()),
+        down_weighted: outcome
+            .fit
+            .calibration
+            .weights
+            .iter()
+            .enumerate()
+            .filter(|(_, &w)| w < 0.99)
+            .map(|(i, &w)| DownWeighted {
+                pose: i + 1,
+                line: fitted.get(i).and_then(|o| o.line),
+                weight: w,
+            })
+            .collect(),
+    }
+}
+
+fn compensation(plan: &RunPlan, outcome: &Outcome) -> Option<CompensationReport> {
+    let c = plan.compensation.as_ref()?;
+    let model = plan.nominal();
+    let names = model.joint_names();
+    let targets = outcome
+        .compensation
+        .iter()
+        .map(|t| {
+            let rpy = match t.target {
+                Target::Pose(p) => Some(robocal_model::frame::rotation_rpy(&p.rotation)),
+                Target::Position(_) => None,
+            };
+            let orientation = |e: (f64, f64)| rpy.map(|_| e.1);
+            TargetReport {
+                target_m: t.target.position().into(),
+                target_rpy_rad: rpy,
+                joints_nominal: t.q_nominal.clone(),
+                joints_corrected: t.q_corrected.clone(),
+                joint_correction: t.correction(),
+                predicted_error_m: t.predicted_error.0,
+                predicted_orientation_error_rad: orientation(t.predicted_error),
+                uncertainty_m: t.uncertainty_m,
+                true_error_before_m: t.true_before.map(|e| e.0),
+                true_error_after_m: t.true_after.map(|e| e.0),
+                true_orientation_error_before_rad: t.true_before.and_then(orientation),
+                true_orientation_error_after_rad: t.true_after.and_then(orientation),
+            }
+        })
+        .collect();
+    Some(CompensationReport {
+        frame: c.frame,
+        marker: match &plan.source {
+            Source::File(f) => f.data.markers.first().copied().unwrap_or(1),
+            Source::Simulated(_) => 1,
+        },
+        joints: model
+            .rows
+            .iter()
+            .zip(&names)
+            .map(|(r, n)| JointUnit {
+                name: n.to_string(),
+                unit: match r.kind {
+                    robocal_model::JointKind::Revolute => Unit::Radian,
+                    robocal_model::JointKind::Prismatic => Unit::Metre,
+                },
+            })
+            .collect(),
+        moved: c.joints.iter().map(|&i| names[i].to_string()).collect(),
+        targets,
+    })
+}

@@ -1,0 +1,141 @@
+//! Per-reading residuals: one row per marker reading of the fit and
+//! validation sets, with the measured position, the predictions before and
+//! after calibration, their errors and the reading's robust weight.
+//!
+//! For cross-validation the validation rows are each reading's held-out
+//! prediction (before: the frames-only fit of the other poses; after: their
+//! calibration). For a simulation's fresh poses "measured" is the true
+//! robot's noise-free position. Positions are in the measurement frame, m.
+
+use std::fmt::Write;
+
+use robocal_solver::calibrate::predicted_positions;
+use robocal_solver::Observation;
+
+use crate::execute::Outcome;
+use crate::plan::RunPlan;
+use crate::sources::Source;
+
+/// The residuals.csv header.
+pub const HEADER: &str = "set,pose,line,marker,measured_x_m,measured_y_m,measured_z_m,before_x_m,before_y_m,before_z_m,after_x_m,after_y_m,after_z_m,error_before_m,error_after_m,weight";
+
+/// One reading.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Residual {
+    /// `fit` or `validation`.
+    pub set: &'static str,
+    /// 1-based pose within its set (fitted poses for cross-validation).
+    pub pose: usize,
+    /// Its line in the measurement file, if it came from one.
+    pub line: Option<usize>,
+    /// The marker's number (as in the file; 1, 2, ... for simulations).
+    pub marker: usize,
+    /// Measured position, m.
+    pub measured: [f64; 3],
+    /// Predicted before calibration, m.
+    pub before: [f64; 3],
+    /// Predicted after calibration, m.
+    pub after: [f64; 3],
+    /// Robust weight of the pose in the fit (fit rows only).
+    pub weight: Option<f64>,
+}
+
+impl Residual {
+    /// Position error before calibration, m.
+    pub fn error_before(&self) -> f64 {
+        distance(&self.measured, &self.before)
+    }
+
+    /// Position error after calibration, m.
+    pub fn error_after(&self) -> f64 {
+        distance(&self.measured, &self.after)
+    }
+}
+
+fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Every reading of the fit, then of the validation.
+pub fn rows(plan: &RunPlan, outcome: &Outcome) -> Vec<Residual> {
+    let numbers: Vec<usize> = match &plan.source {
+        Source::File(f) => f.data.markers.clone(),
+        Source::Simulated(s) => (1..=s.frames.markers.len()).collect(),
+    };
+    let number = |k: usize| numbers.get(k).copied().unwrap_or(k + 1);
+    let fitted = outcome.fitted(plan.identification.options.scheme);
+    let before = predicted_positions(&outcome.baseline, &fitted);
+    let after = predicted_positions(&outcome.fit.calibration.estimate, &fitted);
+    let weights = &outcome.fit.calibration.weights;
+    let mut out = Vec::new();
+    let readings = fitted
+        .iter()
+        .enumerate()
+        .flat_map(|(i, o)| o.readings.iter().map(move |r| (i, o, r)));
+    for ((i, o, r), (b, a)) in readings.zip(before.iter().zip(&after)) {
+        out.push(Residual {
+            set: "fit",
+            pose: i + 1,
+            line: o.line,
+            marker: number(r.marker),
+            measured: r.position.into(),
+            before: (*b).into(),
+            after: (*a).into(),
+            weight: weights.get(i).copied(),
+        });
+    }
+    if let Some(v) = &outcome.validation {
+        let source: Vec<Observation> = match (&plan.validation, &outcome.measured.truth) {
+            (Some(crate::plan::Validation::File(f)), _) => f.data.observations.clone(),
+            (None, Some(t)) => t.validation.clone(),
+            _ => outcome.measured.all(),
+        };
+        for h in &v.readings {
+            out.push(Residual {
+                set: "validation",
+                pose: h.pose + 1,
+                line: source.get(h.pose).and_then(|o| o.line),
+                marker: number(h.marker),
+                measured: h.measured.into(),
+                before: h.before.into(),
+                after: h.after.into(),
+                weight: None,
+            });
+        }
+    }
+    out
+}
+
+/// residuals.csv: [`HEADER`], then one line a reading (numbers in the
+/// shortest form that reads back exactly; empty cells for no line and no
+/// weight).
+pub fn csv(rows: &[Residual]) -> String {
+    let mut s = String::from(HEADER);
+    s.push('\n');
+    let opt = |v: Option<String>| v.unwrap_or_default();
+    for r in rows {
+        let _ = write!(
+            s,
+            "{},{},{},{}",
+            r.set,
+            r.pose,
+            opt(r.line.map(|l| l.to_string())),
+            r.marker
+        );
+        for v in r.measured.iter().chain(&r.before).chain(&r.after) {
+            let _ = write!(s, ",{v:e}");
+        }
+        let _ = writeln!(
+            s,
+            ",{:e},{:e},{}",
+            r.error_before(),
+            r.error_after(),
+            opt(r.weight.map(|w| format!("{w}")))
+        );
+    }
+    s
+}

@@ -1,0 +1,356 @@
+//! Where the measurements come from: a simulated campaign or a measurement
+//! file, resolved from the configuration and checked against the robot.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Isometry3;
+use robocal_model::{JointKind, KinematicModel, Param, SerialChain, XyzRpy};
+use robocal_solver::measurement_file::{self, FileLayout, MeasurementFile};
+use robocal_solver::simulate::{RandomDeviations, SimulationSpec};
+use robocal_solver::{Frames, MeasurementKind};
+
+use crate::config::{FileConfig, JointLimitsConfig, PoseConfig, SimulateConfig};
+use crate::error::Error;
+use crate::inputs::{read_text, MAX_MEASUREMENT_BYTES};
+use crate::params::param_set;
+use crate::resolve::Resolver;
+use crate::units::Dimension;
+
+/// Most poses a simulation may ask for (per campaign and for validation).
+pub const MAX_SIMULATED_POSES: usize = 1_000_000;
+
+/// A simulated campaign.
+#[derive(Clone, Debug)]
+pub struct Simulated {
+    /// What to simulate.
+    pub spec: SimulationSpec,
+    /// The true frames between the robot and the instrument.
+    pub frames: Frames,
+}
+
+/// Measurements read from a file.
+#[derive(Clone, Debug)]
+pub struct MeasuredFile {
+    /// The file (joined to the configuration's folder, `..` folded).
+    pub path: PathBuf,
+    /// sha256 of its bytes.
+    pub sha256: String,
+    /// Its contents.
+    pub data: MeasurementFile,
+}
+
+/// Where the measurements come from.
+#[derive(Clone, Debug)]
+pub enum Source {
+    /// A simulated campaign of a true robot that deviates from nominal.
+    Simulated(Simulated),
+    /// A measurement file.
+    File(MeasuredFile),
+}
+
+impl Source {
+    /// The number of markers measured.
+    pub fn markers(&self) -> usize {
+        match self {
+            Source::Simulated(s) => s.frames.markers.len(),
+            Source::File(f) => f.data.markers.len(),
+        }
+    }
+}
+
+/// A pose written as xyz and rpy, SI.
+pub(crate) fn pose(r: &mut Resolver, p: &PoseConfig, key: &str) -> Result<Isometry3<f64>, Error> {
+    let xyz = r.vector(&p.xyz, Dimension::Length, &format!("{key}.xyz"))?;
+    let rpy = r.vector(&p.rpy, Dimension::Angle, &format!("{key}.rpy"))?;
+    Ok(XyzRpy { xyz, rpy }.to_isometry())
+}
+
+/// The simulated campaign's true frames: `frame` and `markers` of the
+/// simulation, else the identity frame and `point`.
+pub(crate) fn simulated_frames(
+    r: &mut Resolver,
+    sim: &SimulateConfig,
+    point: [f64; 3],
+) -> Result<Frames, Error> {
+    const KEY: &str = "measurements.source.simulate";
+    let mut frames = Frames::single_point(point.into());
+    if let Some(f) = &sim.frame {
+        frames.frame = pose(r, f, &format!("{KEY}.frame"))?;
+    }
+    if let Some(list) = &sim.markers {
+        if list.is_empty() {
+            return Err(r.error(&format!("{KEY}.markers"), "give at least one marker"));
+        }
+        frames.markers = list
+            .iter()
+            .map(|v| {
+                let p = r.vector(v, Dimension::Length, &format!("{KEY}.markers"))?;
+                Ok(Isometry3::translation(p[0], p[1], p[2]))
+            })
+            .collect::<Result<_, Error>>()?;
+    }
+    Ok(frames)
+}
+
+/// The simulation's specification; `identified` are the parameters the
+/// configuration identifies (the default of `random.parameters`).
+pub(crate) fn simulation_spec(
+    r: &mut Resolver,
+    sim: &SimulateConfig,
+    nominal: &KinematicModel,
+    identified: &[Param],
+) -> Result<SimulationSpec, Error> {
+    const KEY: &str = "measurements.source.simulate";
+    if sim.poses == 0 || sim.batches == 0 {
+        return Err(r.error(
+            KEY,
+            format!(
+                "poses and batches must be at least 1 (got {} poses, {} batches)",
+                sim.poses, sim.batches
+            ),
+        ));
+    }
+    let total = sim.poses.saturating_mul(sim.batches);
+    if total > MAX_SIMULATED_POSES || sim.validation_poses > MAX_SIMULATED_POSES {
+        return Err(r.error(
+            KEY,
+            format!(
+            "{} poses × {} batches and {} validation poses: at most {MAX_SIMULATED_POSES} of each",
+            sim.poses, sim.batches, sim.validation_poses
+        ),
+        ));
+    }
+    let mut deviations = Vec::new();
+    for (id, q) in &sim.deviations {
+        let key = format!("{KEY}.deviations.{id}");
+        let p = nominal
+            .param_by_id(id)
+            .map_err(|e| r.error(&format!("{KEY}.deviations"), e.to_string()))?;
+        let dim = if p.is_angle() {
+            Dimension::Angle
+        } else {
+            Dimension::Length
+        };
+        deviations.push((p, r.scalar(q, dim, &key)?));
+    }
+    let random = match &sim.random {
+        Some(rc) => {
+            let params = match &rc.parameters {
+                Some(words) => {
+                    let mut out = Vec::new();
+                    for w in words {
+                        out.extend(
+                            param_set(nominal, w)
+                                .map_err(|e| r.error(&format!("{KEY}.random.parameters"), e))?,
+                        );
+                    }
+                    out
+                }
+                None => identified.to_vec(),
+            };
+            Some(RandomDeviations {
+                params,
+                length_m: r.length(&rc.length, &format!("{KEY}.random.length"))?,
+                angle_rad: r.angle(&rc.angle, &format!("{KEY}.random.angle"))?,
+            })
+        }
+        None => None,
+    };
+    let outliers = match &sim.outliers {
+        Some(o) => {
+            if !(0.0..=1.0).contains(&o.fraction) {
+                return Err(r.error(
+                    &format!("{KEY}.outliers.fraction"),
+                    format!("must be between 0 and 1, got {}", o.fraction),
+                ));
+            }
+            Some((
+                o.fraction,
+                r.length(&o.size, &format!("{KEY}.outliers.size"))?,
+            ))
+        }
+        None => None,
+    };
+    Ok(SimulationSpec {
+        deviations,
+        random,
+        seed: sim.seed,
+        noise_seed: None,
+        batches: sim.batches,
+        poses_per_batch: sim.poses,
+        validation_poses: sim.validation_poses,
+        outliers,
+    })
+}
+
+fn unit_factor(
+    r: &Resolver,
+    name: Option<&str>,
+    default: &str,
+    table: &[(&str, f64)],
+    key: &str,
+) -> Result<f64, Error> {
+    let name = name.unwrap_or(default);
+    table
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|&(_, v)| v)
+        .ok_or_else(|| {
+            let known: Vec<&str> = table.iter().map(|(n, _)| *n).collect();
+            r.error(
+                key,
+                format!("unknown unit '{name}' (use {})", known.join(" or ")),
+            )
+        })
+}
+
+/// Reads the measurement file `path` as `f` says, for `chain` and
+/// measurements of `kind`; notes go to the resolver.
+pub(crate) fn read_measurement_file(
+    r: &mut Resolver,
+    path: &Path,
+    f: &FileConfig,
+    chain: &SerialChain,
+    kind: MeasurementKind,
+    key: &str,
+) -> Result<MeasuredFile, Error> {
+    let units = f.units.as_ref();
+    let layout = FileLayout {
+        length_unit_m: unit_factor(
+            r,
+            units.and_then(|u| u.length.as_deref()),
+            "m",
+            &[("m", 1.0), ("mm", 1e-3)],
+            "measurements.source.file.units.length",
+        )?,
+        angle_unit_rad: unit_factor(
+            r,
+            units.and_then(|u| u.angle.as_deref()),
+            "rad",
+            &[("rad", 1.0), ("deg", std::f64::consts::PI / 180.0)],
+            "measurements.source.file.units.angle",
+        )?,
+        markers: f.markers.clone(),
+        ignore_extra_columns: f.ignore_extra_columns,
+        orientation: kind == MeasurementKind::Pose,
+    };
+    let by = Some(format!("{}: {key}", r.path.display()));
+    let input = read_text(path, MAX_MEASUREMENT_BYTES, by)?;
+    let joints: Vec<(&str, bool)> = chain
+        .joints
+        .iter()
+        .map(|j| (j.name.as_str(), j.kind == JointKind::Prismatic))
+        .collect();
+    let data = measurement_file::read(&input.text, &joints, &layout).map_err(|cause| {
+        Error::Measurements {
+            path: path.to_path_buf(),
+            cause,
+        }
+    })?;
+    let data_error = |line, message: String| Error::Data {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    if data.observations.is_empty() {
+        return Err(data_error(None, "no measurements".into()));
+    }
+    check_joint_limits(r, path, &data, chain, f.joint_limits)?;
+    check_length_unit(path, &data, chain, layout.length_unit_m)?;
+    Ok(MeasuredFile {
+        path: input.path,
+        sha256: input.sha256,
+        data,
+    })
+}
+
+/// A length unit mix-up scales the measured points by ~1000 against the
+/// robot's own motion; markers sit near the tip, so the two spreads agree
+/// within a small factor for sound data.
+fn check_length_unit(
+    path: &Path,
+    data: &MeasurementFile,
+    chain: &SerialChain,
+    length_unit_m: f64,
+) -> Result<(), Error> {
+    let model = KinematicModel::from_chain(chain);
+    let ratio = robocal_solver::frames_start::scale_ratio(&model, &data.observations);
+    if (0.05..=20.0).contains(&ratio) {
+        return Ok(());
+    }
+    let reach = chain.reach();
+    let message = if reach > SerialChain::PLAUSIBLE_REACH_M {
+        format!(
+            "the measured points spread {ratio:.3e} times as far as the robot's tip moves, and the URDF's links add up to {reach:.1} m: the URDF is probably written in millimetres (URDF lengths are metres)"
+        )
+    } else {
+        format!(
+            "the measured points spread {ratio:.3e} times as far as the robot's tip moves; the file's length unit is probably not {}: set measurements.source.file.units.length",
+            if length_unit_m == 1.0 { "m (mm?)" } else { "mm (m?)" }
+        )
+    };
+    Err(Error::Data {
+        path: path.to_path_buf(),
+        line: None,
+        message,
+    })
+}
+
+/// Applies `measurements.source.file.joint_limits` to the rows of `data`.
+fn check_joint_limits(
+    r: &mut Resolver,
+    path: &Path,
+    data: &MeasurementFile,
+    chain: &SerialChain,
+    policy: JointLimitsConfig,
+) -> Result<(), Error> {
+    if policy == JointLimitsConfig::Ignore {
+        return Ok(());
+    }
+    // Slack for limits written in degrees and read back in radians.
+    const SLACK: f64 = 1e-9;
+    let mut outside = Vec::new();
+    for (row, obs) in data.observations.iter().enumerate() {
+        for (j, &q) in chain.joints.iter().zip(&obs.q) {
+            let below = j.lower.is_some_and(|l| q < l - SLACK);
+            let above = j.upper.is_some_and(|u| q > u + SLACK);
+            if below || above {
+                let unit = match j.kind {
+                    JointKind::Revolute => "rad",
+                    JointKind::Prismatic => "m",
+                };
+                let bound = |b: Option<f64>| b.map_or("-".to_string(), |v| format!("{v:.4}"));
+                outside.push((
+                    obs.line.unwrap_or(row + 2),
+                    format!(
+                        "joint '{}' = {q:.4} {unit} is outside its URDF limits [{}, {}] {unit}",
+                        j.name,
+                        bound(j.lower),
+                        bound(j.upper)
+                    ),
+                ));
+            }
+        }
+    }
+    let Some((line, first)) = outside.first().cloned() else {
+        return Ok(());
+    };
+    if policy == JointLimitsConfig::Error {
+        return Err(Error::Data {
+            path: path.to_path_buf(),
+            line: Some(line),
+            message: format!(
+                "{first} (measurements.source.file.joint_limits: error; `warn` keeps such rows)"
+            ),
+        });
+    }
+    let more = match outside.len() {
+        1 => String::new(),
+        n => format!(" (and {} more)", n - 1),
+    };
+    r.notes.push(format!(
+        "{} line {line}: {first}{more}; the rows are used (measurements.source.file.joint_limits: warn)",
+        path.display()
+    ));
+    Ok(())
+}

@@ -1,0 +1,136 @@
+//! Statistics of a finished calibration: the validation error its
+//! covariance predicts, strongly correlated estimates, and the paper's
+//! stopping rule.
+
+use robocal_solver::uncertainty::position_variances;
+use robocal_solver::{Calibration, Observation, Status};
+
+use crate::measured::Measured;
+use crate::plan::RunPlan;
+use crate::validation::{Validated, ValidationKind};
+
+/// |ρ| above which a pair of estimates is reported as strongly correlated.
+pub const STRONG_CORRELATION: f64 = 0.95;
+
+/// The held-out marker position RMS (m) the covariance predicts: per
+/// reading, 3·σ̂_p² (a new measurement's noise, σ̂_p the noise per
+/// coordinate estimated from the residuals; none for a simulation's
+/// noise-free validation poses) plus trace(J·C·Jᵀ) (the estimate's
+/// uncertainty propagated to the predicted position), averaged over the
+/// validation readings (the fitted ones for cross-validation).
+pub fn predicted_validation_rms(
+    plan: &RunPlan,
+    cal: &Calibration,
+    measured: &Measured,
+    validation: Option<&Validated>,
+) -> f64 {
+    let (data, new_noise): (Vec<Observation>, bool) = match (validation, &plan.validation) {
+        (Some(v), _) if v.kind == ValidationKind::Simulated => (
+            measured
+                .truth
+                .as_ref()
+                .map(|t| t.validation.clone())
+                .unwrap_or_default(),
+            false,
+        ),
+        (_, Some(crate::plan::Validation::File(f))) => (f.data.observations.clone(), true),
+        _ => (measured.all(), true),
+    };
+    let variances = position_variances(cal, &data);
+    if variances.is_empty() {
+        return 0.0;
+    }
+    let propagated = variances.iter().sum::<f64>() / variances.len() as f64;
+    let sigma = cal.sigma_hat.unwrap_or(0.0) * plan.setup().noise.position_m;
+    let noise = if new_noise { 3.0 * sigma * sigma } else { 0.0 };
+    (noise + propagated).sqrt()
+}
+
+/// A pair of estimates correlated with |ρ| above [`STRONG_CORRELATION`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Correlation {
+    /// One parameter's id.
+    pub a: String,
+    /// The other's.
+    pub b: String,
+    /// Their correlation coefficient.
+    pub rho: f64,
+}
+
+/// Pairs of estimated parameters whose estimates correlate strongly.
+pub fn strong_correlations(cal: &Calibration) -> Vec<Correlation> {
+    let c = &cal.covariance.matrix;
+    let ids: Vec<String> = cal
+        .covariance
+        .unknowns
+        .iter()
+        .map(|u| {
+            cal.parameters
+                .iter()
+                .find(|p| p.unknown == *u)
+                .map(|p| p.id.clone())
+                .unwrap_or_default()
+        })
+        .collect();
+    let mut out = Vec::new();
+    for a in 0..ids.len() {
+        for b in a + 1..ids.len() {
+            let rho = c[(a, b)] / (c[(a, a)] * c[(b, b)]).sqrt();
+            if rho.abs() > STRONG_CORRELATION {
+                out.push(Correlation {
+                    a: ids[a].clone(),
+                    b: ids[b].clone(),
+                    rho,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The paper's stopping rule (dζ < tolerance in mm and mrad), applied to
+/// the parameters that end `identifiable`, for multi-batch campaigns.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PaperCheck {
+    /// The tolerance, mm or mrad.
+    pub tolerance_mm_mrad: f64,
+    /// Largest step (mm or mrad) of those parameters, per iteration.
+    pub steps_mm_mrad: Vec<f64>,
+    /// Largest step at the last batch's iteration, mm or mrad.
+    pub last_batch_step_mm_mrad: f64,
+    /// First 1-based iteration whose step is below the tolerance.
+    pub first_iteration_below: Option<usize>,
+    /// Whether any iteration met the rule.
+    pub met: bool,
+}
+
+/// The paper's rule for a campaign of `batches` batches (none for one batch).
+pub fn paper_check(cal: &Calibration, batches: usize, tolerance: f64) -> Option<PaperCheck> {
+    if batches < 2 {
+        return None;
+    }
+    let steps: Vec<f64> = cal
+        .iterations
+        .iter()
+        .map(|it| {
+            it.step
+                .iter()
+                .zip(&cal.parameters)
+                .filter(|(_, p)| p.status == Status::Identifiable)
+                .map(|(d, _)| d.abs() * 1e3)
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let last_batch = cal
+        .iterations
+        .iter()
+        .rposition(|i| i.batch == Some(batches))?;
+    let first = steps.iter().position(|&s| s < tolerance).map(|k| k + 1);
+    Some(PaperCheck {
+        tolerance_mm_mrad: tolerance,
+        last_batch_step_mm_mrad: steps[last_batch],
+        steps_mm_mrad: steps,
+        first_iteration_below: first,
+        met: first.is_some(),
+    })
+}

@@ -1,0 +1,384 @@
+//! The human summary of a report (mm, mrad; SI in the report itself).
+//! Rendered from the [`Report`] alone, so a report read back from
+//! report.json prints the same summary.
+
+use std::fmt::Write;
+
+use robocal_solver::Status;
+
+use crate::plan::TargetFrame;
+use crate::report::{ParameterReport, Report, SourceReport, Term, Unit};
+use crate::validation::ValidationKind;
+
+fn mm(v: f64) -> String {
+    format!("{:.4}", v * 1e3)
+}
+
+/// A deviation in display units: mm or mrad.
+fn dev(unit: Unit, v: f64) -> String {
+    let u = match unit {
+        Unit::Metre => "mm",
+        Unit::Radian => "mrad",
+    };
+    format!("{:>10.4} {u:<4}", v * 1e3)
+}
+
+fn terms(t: &[Term]) -> String {
+    let list: Vec<String> = t
+        .iter()
+        .map(|d| format!("{} ×{:.4}", d.id, d.factor))
+        .collect();
+    list.join(", ")
+}
+
+/// The whole summary.
+pub fn render(r: &Report) -> String {
+    let mut s = String::new();
+    header(&mut s, r);
+    iterations(&mut s, r);
+    parameters(&mut s, r);
+    selection(&mut s, r);
+    errors(&mut s, r);
+    compensation(&mut s, r);
+    s
+}
+
+fn header(s: &mut String, r: &Report) {
+    let _ = writeln!(
+        s,
+        "robot '{}': {} → {}, {} moving joints; {} parameters to identify",
+        r.robot,
+        r.chain.base_link,
+        r.chain.tip_link,
+        r.chain.joints.len(),
+        r.parameters.len()
+    );
+    match &r.measurement.source {
+        SourceReport::Simulate {
+            seed,
+            batches,
+            poses_per_batch,
+            fit,
+            validation_poses,
+        } => {
+            let _ = writeln!(
+                s,
+                "simulated: {batches} batch(es) of {poses_per_batch} poses (seed {seed}), fit {fit}; {validation_poses} noise-free validation poses"
+            );
+        }
+        SourceReport::File {
+            path,
+            sha256,
+            rows,
+            markers,
+        } => {
+            let _ = writeln!(
+                s,
+                "measured: {rows} poses read from {path} (sha256 {}…), marker(s) {}",
+                &sha256[..sha256.len().min(12)],
+                markers
+                    .iter()
+                    .map(|m| m.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
+    let m = &r.measurement;
+    let what = match m.point_m {
+        Some(p) => format!(
+            "{} of ({}, {}, {}) mm on {}, frames known",
+            m.kind,
+            mm(p[0]),
+            mm(p[1]),
+            mm(p[2]),
+            r.chain.tip_link
+        ),
+        None => format!(
+            "{} of the markers on {}, measurement frame and marker offsets estimated",
+            m.kind, r.chain.tip_link
+        ),
+    };
+    let orientation = m
+        .noise_orientation_rad
+        .map_or(String::new(), |o| format!(", {} mrad", mm(o)));
+    let _ = writeln!(
+        s,
+        "measured quantity: {what}; noise σ = {} mm{orientation} per axis",
+        mm(m.noise_position_m)
+    );
+    for note in &r.notes {
+        let _ = writeln!(s, "note: {note}");
+    }
+}
+
+fn iterations(s: &mut String, r: &Report) {
+    s.push_str("\niterations\n   #  batch  poses   scaled step   rms (mm)   max (mm)\n");
+    for (k, it) in r.iterations.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{:>4}  {:>5}  {:>5}  {:>12.3e}  {:>9}  {:>9}",
+            k + 1,
+            it.batch.map_or("-".to_string(), |b| b.to_string()),
+            it.poses,
+            it.step_norm,
+            mm(it.rms_m),
+            mm(it.max_m)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "termination: {} after {} iterations; σ̂ = {} (residual RMS in units of the declared noise; {} residual degrees of freedom)",
+        r.termination.as_str(),
+        r.iterations.len(),
+        r.sigma_hat.map_or("-".to_string(), |v| format!("{v:.3}")),
+        r.residual_dof
+    );
+    if let Some(c) = &r.paper_check {
+        let _ = writeln!(
+            s,
+            "paper's rule (step of the identifiable parameters < {} mm or mrad): {}; step at the last batch {:.4}",
+            c.tolerance_mm_mrad,
+            match c.first_iteration_below {
+                Some(k) => format!("met at iteration {k}"),
+                None => "never met".to_string(),
+            },
+            c.last_batch_step_mm_mrad
+        );
+    }
+}
+
+/// The truth column's value and error/std of one parameter.
+fn truth_cells(p: &ParameterReport) -> (String, String) {
+    let truth = p.equivalent_truth.or(p.truth);
+    let t = truth.map_or(format!("{:>15}", "-"), |t| dev(p.unit, t - p.nominal));
+    let z = match (p.std, p.equivalent_truth) {
+        (Some(sd), Some(t)) => format!("{:.2}", (p.estimate - t) / sd),
+        _ => "-".to_string(),
+    };
+    (t, z)
+}
+
+fn parameters(s: &mut String, r: &Report) {
+    let id = &r.identifiability;
+    let _ = writeln!(
+        s,
+        "\nidentifiability: rank {} of {}, condition number {} (columns scaled by {} mm, {} mrad)",
+        id.rank,
+        id.n_params,
+        id.condition_number
+            .map_or("-".to_string(), |c| format!("{c:.1}")),
+        mm(id.scaling.length_m),
+        mm(id.scaling.angle_rad)
+    );
+    let width = r
+        .parameters
+        .iter()
+        .map(|p| p.id.chars().count())
+        .max()
+        .unwrap_or(10)
+        .max(10);
+    let _ = writeln!(
+        s,
+        "  {:<width$}  {:<14}  {:>15}  {:>15}  {:>15}  {:>9}",
+        "parameter", "status", "estimate-nom.", "std", "truth-nom.", "error/std"
+    );
+    for p in &r.parameters {
+        let (t, z) = truth_cells(p);
+        let _ = writeln!(
+            s,
+            "  {:<width$}  {:<14}  {}  {}  {}  {:>9}",
+            p.id,
+            p.status.as_str(),
+            dev(p.unit, p.estimate - p.nominal),
+            p.std.map_or(format!("{:>15}", "-"), |sd| dev(p.unit, sd)),
+            t,
+            z
+        );
+    }
+    if r.parameters.iter().any(|p| p.truth.is_some()) {
+        s.push_str("  (truth: for estimated parameters the equivalent truth, what the same set reaches on noise-free readings of the true robot at the same poses; for the others the true value)\n");
+    }
+    for p in &r.parameters {
+        match p.status {
+            Status::Unidentifiable if p.no_effect => {
+                let _ = writeln!(
+                    s,
+                    "warning: unidentifiable, kept nominal: {} (no effect on the measurements)",
+                    p.id
+                );
+            }
+            Status::Unidentifiable if p.trades_with.is_empty() => {
+                let _ = writeln!(
+                    s,
+                    "warning: unidentifiable, kept nominal: {} (dependent on the others)",
+                    p.id
+                );
+            }
+            Status::Unidentifiable => {
+                let _ = writeln!(
+                    s,
+                    "warning: unidentifiable, kept nominal: {} (trades with {})",
+                    p.id,
+                    terms(&p.trades_with)
+                );
+            }
+            Status::Combined => {
+                let _ = writeln!(s, "combined: {} stands for a group: its estimate also carries {} (kept at their start)", p.id, terms(&p.absorbs));
+            }
+            _ => {}
+        }
+    }
+    if !id.weak.is_empty() {
+        let _ = writeln!(
+            s,
+            "warning: weak (std > {} × expected size): {}",
+            id.weak_ratio,
+            id.weak.join(", ")
+        );
+    }
+}
+
+fn selection(s: &mut String, r: &Report) {
+    let m = &r.model_selection;
+    if m.steps.is_empty() {
+        return;
+    }
+    let list: Vec<String> = m
+        .steps
+        .iter()
+        .map(|st| {
+            let what = if st.added.is_empty() {
+                "frames only".to_string()
+            } else {
+                format!("+ {}", st.added.join(", "))
+            };
+            let score = st
+                .score
+                .map_or("failed".to_string(), |v| match m.criterion.as_deref() {
+                    Some("cv_rms_m") => format!("{} mm", mm(v)),
+                    _ => format!("{v:.2}"),
+                });
+            let kept = if st.in_model { "" } else { " (not kept)" };
+            format!("  {what}: {score}{kept}\n")
+        })
+        .collect();
+    let _ = write!(
+        s,
+        "\nmodel selection ({}, {}): {} robot parameter(s) kept\n{}",
+        m.method,
+        m.criterion.as_deref().unwrap_or("-"),
+        m.chosen_parameters,
+        list.concat()
+    );
+}
+
+fn errors(s: &mut String, r: &Report) {
+    let f = &r.fit;
+    let _ = writeln!(
+        s,
+        "\nfit ({} marker readings): RMS {} mm ({}) → {} mm, max {} mm → {} mm",
+        f.readings,
+        mm(f.rms_before_m),
+        f.before,
+        mm(f.rms_after_m),
+        mm(f.max_before_m),
+        mm(f.max_after_m)
+    );
+    if let (Some(b), Some(a)) = (f.orientation_rms_before_rad, f.orientation_rms_after_rad) {
+        let _ = writeln!(s, "fit orientation: RMS {} mrad → {} mrad", mm(b), mm(a));
+    }
+    if let Some(v) = &r.validation {
+        let what = match v.kind {
+            ValidationKind::Simulated => "fresh poses, true robot",
+            ValidationKind::Loo => "leave-one-out, every choice re-made per fold",
+            ValidationKind::Kfold => "k-fold cross-validation",
+            ValidationKind::Holdout => "held-out poses",
+            ValidationKind::File => "validation file",
+        };
+        let _ = writeln!(
+            s,
+            "validation ({} readings, {what}): RMS {} mm → {} mm, max {} mm → {} mm",
+            v.readings,
+            mm(v.rms_before_m),
+            mm(v.rms_after_m),
+            mm(v.max_before_m),
+            mm(v.max_after_m)
+        );
+    }
+    for c in &r.uncertainty.correlations_above_0_95 {
+        let _ = writeln!(s, "correlated: {} and {}, ρ = {:.3}", c.a, c.b, c.rho);
+    }
+    let _ = writeln!(
+        s,
+        "validation RMS the covariance predicts: {} mm",
+        mm(r.uncertainty.predicted_validation_rms_m)
+    );
+    for o in &r.overfitting {
+        let _ = writeln!(s, "warning: overfitting? {}", o.message);
+    }
+    if let Some(p) = r.noise_estimate.position_m {
+        let _ = writeln!(
+            s,
+            "noise estimated from the residuals: {} mm per coordinate{}",
+            mm(p),
+            r.noise_estimate
+                .orientation_rad
+                .map_or(String::new(), |o| format!(", {} mrad", mm(o)))
+        );
+    }
+}
+
+fn compensation(s: &mut String, r: &Report) {
+    let Some(c) = &r.compensation else {
+        return;
+    };
+    let frame = match c.frame {
+        TargetFrame::Base => "targets in the base link frame",
+        TargetFrame::Measurement => {
+            "targets in the measurement frame (the base link's placement is estimated with it)"
+        }
+    };
+    let _ = writeln!(
+        s,
+        "\ncompensation of marker {} through {}; {frame}",
+        c.marker,
+        c.moved.join(", ")
+    );
+    let simulated = c.targets.iter().any(|t| t.true_error_after_m.is_some());
+    let _ = writeln!(
+        s,
+        "  figures: the error the identified model predicts at the corrected joints ± its 1σ uncertainty from the parameter covariance{}",
+        if simulated {
+            "; the true robot's error before → after (simulation)"
+        } else {
+            " (no true robot: measured data)"
+        }
+    );
+    for t in &c.targets {
+        let corr: Vec<String> = c
+            .joints
+            .iter()
+            .zip(&t.joint_correction)
+            .filter(|(j, _)| c.moved.contains(&j.name))
+            .map(|(j, v)| match j.unit {
+                Unit::Radian => format!("{:.4} mrad", v * 1e3),
+                Unit::Metre => format!("{:.4} mm", v * 1e3),
+            })
+            .collect();
+        let truth = match (t.true_error_before_m, t.true_error_after_m) {
+            (Some(b), Some(a)) => format!("; true robot {} mm → {} mm", mm(b), mm(a)),
+            _ => String::new(),
+        };
+        let _ = writeln!(
+            s,
+            "  target ({}, {}, {}) mm: correction [{}]; predicted {} mm ± {} mm{truth}",
+            mm(t.target_m[0]),
+            mm(t.target_m[1]),
+            mm(t.target_m[2]),
+            corr.join(", "),
+            mm(t.predicted_error_m),
+            mm(t.uncertainty_m)
+        );
+    }
+}

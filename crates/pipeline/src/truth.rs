@@ -1,0 +1,71 @@
+//! What a simulated calibration should have found.
+//!
+//! A parameter's raw truth is its value on the true robot (frames and
+//! markers relative to the start frames, like the estimates). When some
+//! parameters of a redundant group are kept at their start, the estimated
+//! ones absorb their effect, and the raw truth is not what an unbiased
+//! estimate converges to. The *equivalent truth* is: the value that the
+//! same identified set (same unknowns estimated, the others at the same
+//! start) takes when fitted to noise-free readings of the true robot,
+//! through the true frames, at the same poses. estimate − equivalent truth
+//! is then pure estimation noise, so error/std is meaningful for every
+//! estimated parameter.
+
+use robocal_solver::calibrate::Fit;
+use robocal_solver::identify::refit;
+use robocal_solver::simulate::measure;
+use robocal_solver::{Estimate, Observation, Unknown};
+
+use crate::measured::Truth;
+use crate::plan::RunPlan;
+
+/// The true value of `u` relative to the start frames of `fit`.
+pub fn raw_truth(truth: &Truth, fit: &Fit, u: Unknown) -> f64 {
+    let true_estimate = Estimate {
+        model: truth.model.clone(),
+        frames: truth.frames.clone(),
+    };
+    true_estimate.value(u, &fit.start)
+}
+
+/// Each parameter's equivalent truth (`None` for those not estimated):
+/// the fit's identified set refitted to noise-free readings of `truth` at
+/// the poses `fitted`.
+pub fn equivalent_truth(
+    plan: &RunPlan,
+    fit: &Fit,
+    truth: &Truth,
+    fitted: &[Observation],
+) -> Vec<Option<f64>> {
+    let cal = &fit.calibration;
+    let setup = plan.setup();
+    let mut ws = robocal_model::Workspace::new(&truth.model);
+    let clean: Vec<Observation> = fitted
+        .iter()
+        .map(|o| {
+            measure(
+                &truth.model,
+                &truth.frames,
+                setup,
+                o.q.clone(),
+                &mut ws,
+                None,
+            )
+        })
+        .collect();
+    let problem = robocal_solver::Problem {
+        start: Estimate {
+            model: plan.nominal().clone(),
+            frames: fit.start.clone(),
+        },
+        unknowns: cal.unknowns(),
+        setup: setup.clone(),
+    };
+    let columns = &cal.identifiability.identifiable;
+    let values = refit(&problem, &clean, columns, &plan.identification.options);
+    cal.parameters
+        .iter()
+        .zip(values)
+        .map(|(p, v)| p.status.is_estimated().then_some(v))
+        .collect()
+}

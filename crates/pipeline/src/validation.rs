@@ -1,0 +1,124 @@
+//! Validation of a calibration: fresh noise-free poses of a simulation's
+//! true robot, a separate measurement file, or cross-validation that
+//! re-makes every choice without the held-out poses.
+
+use robocal_solver::calibrate::{predicted_positions, Fit, HeldOut};
+use robocal_solver::progress::Progress;
+use robocal_solver::{Estimate, Observation};
+
+use crate::error::Error;
+use crate::measured::Measured;
+use crate::plan::{RunPlan, Validation};
+
+/// Which validation produced the held-out errors.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ValidationKind {
+    /// Fresh noise-free poses of the true robot (simulations).
+    Simulated,
+    /// Leave-one-out cross-validation.
+    Loo,
+    /// K-fold cross-validation.
+    Kfold,
+    /// A held-out fraction of the poses.
+    Holdout,
+    /// A separate measurement file.
+    File,
+}
+
+/// The held-out readings of the validation.
+#[derive(Clone, Debug)]
+pub struct Validated {
+    /// The scheme.
+    pub kind: ValidationKind,
+    /// Each reading with its prediction before and after calibration.
+    /// `pose` indexes the validation poses (simulated or file), or the
+    /// fitted poses for cross-validation.
+    pub readings: Vec<HeldOut>,
+    /// For cross-validation: the robot parameters each fold kept.
+    pub model_sizes: Vec<usize>,
+}
+
+impl Validated {
+    /// Position errors (m) before calibration.
+    pub fn before_errors(&self) -> Vec<f64> {
+        self.readings
+            .iter()
+            .map(|r| (r.measured - r.before).norm())
+            .collect()
+    }
+
+    /// Position errors (m) after calibration.
+    pub fn after_errors(&self) -> Vec<f64> {
+        self.readings
+            .iter()
+            .map(|r| (r.measured - r.after).norm())
+            .collect()
+    }
+}
+
+/// Held-out readings of `data` predicted by `before` and `after`.
+fn held_out(before: &Estimate, after: &Estimate, data: &[Observation]) -> Vec<HeldOut> {
+    let b = predicted_positions(before, data);
+    let a = predicted_positions(after, data);
+    let readings = data
+        .iter()
+        .enumerate()
+        .flat_map(|(pose, o)| o.readings.iter().map(move |r| (pose, r)));
+    readings
+        .zip(b.into_iter().zip(a))
+        .map(|((pose, r), (before, after))| HeldOut {
+            fold: 0,
+            pose,
+            marker: r.marker,
+            measured: r.position,
+            before,
+            after,
+        })
+        .collect()
+}
+
+/// The configured validation (a simulation's fresh poses when none is
+/// configured); `baseline` is the uncalibrated reference.
+pub fn validate(
+    plan: &RunPlan,
+    measured: &Measured,
+    fit: &Fit,
+    baseline: &Estimate,
+    progress: &dyn Progress,
+) -> Result<Option<Validated>, Error> {
+    let after = &fit.calibration.estimate;
+    let direct = |kind, data: &[Observation]| Validated {
+        kind,
+        readings: held_out(baseline, after, data),
+        model_sizes: Vec::new(),
+    };
+    Ok(match (&plan.validation, &measured.truth) {
+        (None, Some(truth)) => Some(direct(ValidationKind::Simulated, &truth.validation)),
+        (None, None) => None,
+        (Some(Validation::File(f)), _) => Some(direct(ValidationKind::File, &f.data.observations)),
+        (Some(v), _) => {
+            let all = measured.all();
+            let folds = v.folds(all.len());
+            let (kind, task) = match v {
+                Validation::Loo => (ValidationKind::Loo, "leave-one-out folds"),
+                Validation::Kfold { .. } => (ValidationKind::Kfold, "k-fold folds"),
+                _ => (ValidationKind::Holdout, "hold-out fit"),
+            };
+            progress.begin(task, Some(folds.len()));
+            let cv = plan
+                .identification
+                .cross_validate(&all, &folds, progress)
+                .map_err(|cause| Error::Identify {
+                    path: plan.config_path.clone(),
+                    cause,
+                })?;
+            progress.end();
+            Some(Validated {
+                kind,
+                readings: cv.readings,
+                model_sizes: cv.model_sizes,
+            })
+        }
+    })
+}

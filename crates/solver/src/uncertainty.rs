@@ -1,0 +1,106 @@
+//! Uncertainty of predicted positions.
+//!
+//! With C the covariance of the estimated parameters and J_k (3 × p) the
+//! Jacobian of reading k's predicted marker position with respect to them,
+//! the predicted position's covariance is J_k·C·J_kᵀ and its trace the
+//! expected squared 3-D error the estimate's uncertainty causes there.
+//! Each trace is Σ_rows (J_r·C)·J_rᵀ, O(p²) a row: the m × m matrix J·C·Jᵀ
+//! is never formed.
+
+use crate::identify::Calibration;
+use crate::measurement::{MeasurementKind, MeasurementSetup, Noise, Observation};
+use crate::problem::linearize;
+
+/// trace(J_k·C·J_kᵀ) (m²) for every reading k of `data`, observation by
+/// observation, in the frame the calibration's estimate predicts in.
+pub fn position_variances(cal: &Calibration, data: &[Observation]) -> Vec<f64> {
+    let unknowns = &cal.covariance.unknowns;
+    if unknowns.is_empty() {
+        return vec![0.0; data.iter().map(|o| o.readings.len()).sum()];
+    }
+    // Unit noise: the Jacobian rows are then plain ∂p/∂ζ.
+    let setup = MeasurementSetup {
+        kind: MeasurementKind::Position,
+        noise: Noise {
+            position_m: 1.0,
+            orientation_rad: 1.0,
+        },
+    };
+    let j = linearize(&cal.estimate, &setup, data, unknowns, None).jacobian;
+    let jc = &j * &cal.covariance.matrix;
+    (0..j.nrows() / 3)
+        .map(|k| (3 * k..3 * k + 3).map(|r| jc.row(r).dot(&j.row(r))).sum())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::identify::{identify, IdentifyOptions};
+    use crate::measurement::Frames;
+    use crate::problem::{Estimate, Problem, Unknown};
+    use crate::simulate::{simulate, SimulationSpec};
+    use nalgebra::Vector3;
+    use robocal_model::{reference, Param, RowParam};
+
+    /// Against the full matrix J·C·Jᵀ formed explicitly (a second formula,
+    /// fine at this size).
+    #[test]
+    fn traces_match_the_full_product() {
+        let nominal = reference::puma560();
+        let setup = MeasurementSetup {
+            kind: MeasurementKind::Position,
+            noise: Noise {
+                position_m: 1e-4,
+                orientation_rad: 1.0,
+            },
+        };
+        let frames = Frames::single_point(Vector3::new(0.05, 0.0, 0.1));
+        let spec = SimulationSpec {
+            deviations: vec![(Param::Row(1, RowParam::A), 1e-3)],
+            random: None,
+            seed: 2,
+            noise_seed: None,
+            batches: 1,
+            poses_per_batch: 25,
+            validation_poses: 7,
+            outliers: None,
+        };
+        let sim = simulate(&nominal, &frames, &setup, &spec);
+        let unknowns: Vec<Unknown> = (0..6)
+            .flat_map(|i| [RowParam::Theta, RowParam::A].map(|p| Unknown::Model(Param::Row(i, p))))
+            .collect();
+        let problem = Problem {
+            start: Estimate {
+                model: nominal,
+                frames,
+            },
+            unknowns,
+            setup,
+        };
+        let cal = identify(&problem, &sim.batches, &IdentifyOptions::default()).unwrap();
+        let v = position_variances(&cal, &sim.validation);
+        let unit = MeasurementSetup {
+            kind: MeasurementKind::Position,
+            noise: Noise {
+                position_m: 1.0,
+                orientation_rad: 1.0,
+            },
+        };
+        let j = linearize(
+            &cal.estimate,
+            &unit,
+            &sim.validation,
+            &cal.covariance.unknowns,
+            None,
+        )
+        .jacobian;
+        let full = &j * &cal.covariance.matrix * j.transpose();
+        assert_eq!(v.len(), 7);
+        for (k, vk) in v.iter().enumerate() {
+            let t: f64 = (0..3).map(|r| full[(3 * k + r, 3 * k + r)]).sum();
+            assert!((vk - t).abs() <= 1e-12 * t.abs(), "{vk} vs {t}");
+            assert!(*vk > 0.0);
+        }
+    }
+}
