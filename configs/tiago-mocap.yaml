@@ -15,7 +15,7 @@ parameters:
 measurements:
   type: position
   noise:
-    position: 2 mm            # per coordinate, as the residuals show (σ̂ ≈ 1)
+    position: 2 mm            # per coordinate, declared; the residuals give σ̂ = 0.88, 1.77 mm
   source:
     file:
       path: ../tests/data/mocap/tiago_measurements.csv

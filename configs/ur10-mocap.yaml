@@ -1,5 +1,7 @@
-# A real Universal Robots UR10 measured with motion capture (FIGAROH
-# examples, Apache-2.0; tests/data/README.md): 23 poses of one marker frame
+# A real Universal Robots arm measured with motion capture (FIGAROH
+# examples, Apache-2.0; tests/data/README.md). The data set calls it a UR10;
+# its URDF (ur10_robot.urdf, robot name "ur10e") describes a UR10e, which is
+# what the report names. 23 poses of one marker frame
 # (position and roll-pitch-yaw) on wrist_3_link, in the capture system's
 # frame. The capture frame's pose and the marker's offset are unknown and
 # estimated with the robot's parameters; which robot parameters to keep is
@@ -17,7 +19,7 @@ parameters:
 measurements:
   type: pose
   noise:
-    position: 2 mm            # per coordinate, as the residuals show (σ̂ ≈ 1)
+    position: 2 mm            # per coordinate, declared; the residuals give σ̂ = 0.71, 1.41 mm
     orientation: 10 mrad
   source:
     file:

@@ -62,7 +62,7 @@ fn tiago_leave_one_out_beats_the_peer_and_frames_only() {
 fn unknown_frames_are_recovered_from_the_automatic_start() {
     let nominal = reference::puma560();
     let truth = Frames {
-        frame: Isometry3::from_parts(
+        measurement_from_base: Isometry3::from_parts(
             Translation3::new(1.7, -0.4, 0.9),
             UnitQuaternion::from_euler_angles(0.3, std::f64::consts::FRAC_PI_2, -2.0),
         ),
@@ -105,8 +105,13 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
         .contains(&robocal_solver::Unknown::Frame(FrameCoord::Ry)));
     let fit = plan.fit(&sim.batches).unwrap();
     let est = &fit.calibration.estimate.frames;
-    let dp = (est.frame.translation.vector - truth.frame.translation.vector).norm();
-    let dr = est.frame.rotation.angle_to(&truth.frame.rotation);
+    let dp = (est.measurement_from_base.translation.vector
+        - truth.measurement_from_base.translation.vector)
+        .norm();
+    let dr = est
+        .measurement_from_base
+        .rotation
+        .angle_to(&truth.measurement_from_base.rotation);
     let dm = (est.markers[0].translation.vector - truth.markers[0].translation.vector).norm();
     assert!(
         dp < 0.05e-3 && dr < 0.05e-3 && dm < 0.05e-3,
@@ -119,10 +124,16 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
         Translation3::new(0.005, 0.0, -0.003),
         UnitQuaternion::from_euler_angles(0.02, -0.01, 0.0),
     );
-    guessed.frame_guess = Some(off * truth.frame);
+    guessed.frame_guess = Some(off * truth.measurement_from_base);
     let g = guessed.fit(&sim.batches).unwrap();
-    let dg = (g.calibration.estimate.frames.frame.translation.vector
-        - truth.frame.translation.vector)
+    let dg = (g
+        .calibration
+        .estimate
+        .frames
+        .measurement_from_base
+        .translation
+        .vector
+        - truth.measurement_from_base.translation.vector)
         .norm();
     assert!(dg < 0.05e-3, "from a guess: {dg:e} m");
     // The automatic start alone is already close (millimetres at most).
@@ -174,7 +185,7 @@ fn simulated_campaign_replays_from_its_file() {
     };
     let m = get3(&truth["markers_in_tip"][0]);
     let true_frames = Frames {
-        frame: robocal_model::XyzRpy {
+        measurement_from_base: robocal_model::XyzRpy {
             xyz: get3(&f["xyz"]),
             rpy: get3(&f["rpy"]),
         }

@@ -183,6 +183,11 @@ fn compensation_uncertainty_matches_the_true_spread() {
         predicted_sq += c.uncertainty_m.powi(2) / draws as f64;
     }
     let ratio = (true_sq / predicted_sq).sqrt();
+    eprintln!(
+        "compensated point: true RMS {:.5} mm, reported 1σ RMS {:.5} mm, ratio {ratio:.3}",
+        true_sq.sqrt() * 1e3,
+        predicted_sq.sqrt() * 1e3
+    );
     assert!((0.75..1.3).contains(&ratio), "true / predicted = {ratio}");
 }
 

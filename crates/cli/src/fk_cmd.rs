@@ -42,7 +42,7 @@ pub fn run(args: &FkArgs) -> anyhow::Result<()> {
     let path = &args.joints;
     let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
     let table =
-        robocal_solver::table::parse_csv(&text).with_context(|| format!("{}", path.display()))?;
+        robocal_solver::csv::parse_csv(&text).with_context(|| format!("{}", path.display()))?;
     let names = chain.joint_names();
     for column in &table.header {
         if !names.contains(&column.as_str()) {

@@ -29,7 +29,7 @@ pub struct RunArgs {
     #[arg(long)]
     allow_poor: bool,
     /// Print nothing on stdout (errors and warnings still go to stderr).
-    #[arg(long, conflicts_with = "json")]
+    #[arg(long, short, conflicts_with = "json")]
     quiet: bool,
     /// Print the report (report.json's contents) on stdout instead of the summary.
     #[arg(long)]

@@ -85,7 +85,7 @@ pub fn campaign(plan: &RunPlan, sim: &Simulated) -> Campaign {
             .into_iter()
             .map(|p| (run.truth.param_id(p), run.truth.get(p)))
             .collect(),
-        base_in_measurement_frame: crate::report::PoseReport::of(&sim.frames.frame),
+        base_in_measurement_frame: crate::report::PoseReport::of(&sim.frames.measurement_from_base),
         markers_in_tip: sim
             .frames
             .markers

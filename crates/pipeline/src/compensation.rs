@@ -68,7 +68,7 @@ fn placement<'a>(
         model,
         base: match frame {
             TargetFrame::Base => Isometry3::identity(),
-            TargetFrame::Measurement => frames.frame,
+            TargetFrame::Measurement => frames.measurement_from_base,
         },
         marker: frames
             .markers

@@ -776,8 +776,8 @@ fn frames(plan: &RunPlan, cal: &Calibration) -> FramesReport {
     let f = &cal.estimate.frames;
     FramesReport {
         estimated: plan.frames_estimated(),
-        base_in_measurement_frame: PoseReport::of(&f.frame),
-        measurement_frame_in_base: PoseReport::of(&f.frame.inverse()),
+        base_in_measurement_frame: PoseReport::of(&f.measurement_from_base),
+        measurement_frame_in_base: PoseReport::of(&f.measurement_from_base.inverse()),
         markers_in_tip: f.markers.iter().map(PoseReport::of).collect(),
         marker_numbers: match &plan.source {
             Source::File(file) => file.data.markers.clone(),

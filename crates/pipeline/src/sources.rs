@@ -75,7 +75,7 @@ pub(crate) fn simulated_frames(
     const KEY: &str = "measurements.source.simulate";
     let mut frames = Frames::single_point(point.into());
     if let Some(f) = &sim.frame {
-        frames.frame = pose(r, f, &format!("{KEY}.frame"))?;
+        frames.measurement_from_base = pose(r, f, &format!("{KEY}.frame"))?;
     }
     if let Some(list) = &sim.markers {
         if list.is_empty() {
@@ -236,6 +236,8 @@ pub(crate) fn read_measurement_file(
     };
     let by = Some(format!("{}: {key}", r.path.display()));
     let input = read_text(path, MAX_MEASUREMENT_BYTES, by)?;
+    // Messages name the file as the report does, `..` folded.
+    let path = input.path.as_path();
     let joints: Vec<(&str, bool)> = chain
         .joints
         .iter()
@@ -274,7 +276,7 @@ fn check_length_unit(
     length_unit_m: f64,
 ) -> Result<(), Error> {
     let model = KinematicModel::from_chain(chain);
-    let ratio = robocal_solver::frames_start::scale_ratio(&model, &data.observations);
+    let ratio = robocal_solver::registration::scale_ratio(&model, &data.observations);
     if (0.05..=20.0).contains(&ratio) {
         return Ok(());
     }

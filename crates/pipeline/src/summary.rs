@@ -40,7 +40,8 @@ pub fn render(r: &Report) -> String {
     selection(&mut s, r);
     errors(&mut s, r);
     compensation(&mut s, r);
-    s
+    // Table cells pad their units; no line ends in spaces.
+    s.lines().map(|l| l.trim_end().to_string() + "\n").collect()
 }
 
 fn header(s: &mut String, r: &Report) {
@@ -178,25 +179,35 @@ fn parameters(s: &mut String, r: &Report) {
         .max()
         .unwrap_or(10)
         .max(10);
+    // Only simulations have a truth to compare with.
+    let simulated = r.parameters.iter().any(|p| p.truth.is_some());
+    let truth_head = if simulated {
+        format!("  {:>15}  {:>9}", "truth-nom.", "error/std")
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         s,
-        "  {:<width$}  {:<14}  {:>15}  {:>15}  {:>15}  {:>9}",
-        "parameter", "status", "estimate-nom.", "std", "truth-nom.", "error/std"
+        "  {:<width$}  {:<14}  {:>15}  {:>15}{truth_head}",
+        "parameter", "status", "estimate-nom.", "std"
     );
     for p in &r.parameters {
-        let (t, z) = truth_cells(p);
+        let truth = if simulated {
+            let (t, z) = truth_cells(p);
+            format!("  {t}  {z:>9}")
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             s,
-            "  {:<width$}  {:<14}  {}  {}  {}  {:>9}",
+            "  {:<width$}  {:<14}  {}  {}{truth}",
             p.id,
             p.status.as_str(),
             dev(p.unit, p.estimate - p.nominal),
             p.std.map_or(format!("{:>15}", "-"), |sd| dev(p.unit, sd)),
-            t,
-            z
         );
     }
-    if r.parameters.iter().any(|p| p.truth.is_some()) {
+    if simulated {
         s.push_str("  (truth: for estimated parameters the equivalent truth, what the same set reaches on noise-free readings of the true robot at the same poses; for the others the true value)\n");
     }
     for p in &r.parameters {
@@ -263,11 +274,14 @@ fn selection(s: &mut String, r: &Report) {
             format!("  {what}: {score}{kept}\n")
         })
         .collect();
+    let criterion = match m.criterion.as_deref() {
+        Some("cv_rms_m") => "cross-validated RMS",
+        _ => "BIC",
+    };
     let _ = write!(
         s,
-        "\nmodel selection ({}, {}): {} robot parameter(s) kept\n{}",
+        "\nmodel selection ({}, scores: {criterion}, lower is better): {} robot parameter(s) kept\n{}",
         m.method,
-        m.criterion.as_deref().unwrap_or("-"),
         m.chosen_parameters,
         list.concat()
     );

@@ -22,11 +22,11 @@
 use nalgebra::{Point3, Vector3};
 use robocal_model::{FrameCoord, KinematicModel};
 
-use crate::frames_start::initial_frames;
 use crate::identify::{identify, Calibration, IdentifyError, IdentifyOptions};
 use crate::measurement::{Frames, MeasurementKind, MeasurementSetup, Observation};
 use crate::problem::{residuals, Estimate, Problem, Unknown};
 use crate::progress::{Progress, Silent};
+use crate::registration::initial_frames;
 
 /// How to choose among candidate parameter sets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -105,7 +105,7 @@ impl Plan {
     fn start_frames(&self, data: &[Observation]) -> Frames {
         match (&self.known_frames, &self.frame_guess) {
             (Some(f), _) => f.clone(),
-            (None, Some(g)) => crate::frames_start::initial_frames_from(
+            (None, Some(g)) => crate::registration::initial_frames_from(
                 &self.nominal,
                 data,
                 self.markers,

@@ -11,7 +11,7 @@
 
 pub mod calibrate;
 pub mod compensate;
-pub mod frames_start;
+pub mod csv;
 pub mod identifiability;
 pub mod identify;
 mod linalg;
@@ -19,10 +19,11 @@ pub mod measurement;
 pub mod measurement_file;
 pub mod problem;
 pub mod progress;
+pub mod registration;
 pub mod simulate;
-pub mod table;
 pub mod uncertainty;
 
+pub use csv::{NumericTable, TableError};
 pub use identifiability::{ExpectedSize, Identifiability, Unidentified};
 pub use identify::{
     identify, Calibration, Covariance, Dependence, IdentifyError, IdentifyOptions, Iteration, Loss,
@@ -33,4 +34,3 @@ pub use measurement::{
 };
 pub use problem::{Estimate, Problem, Unknown};
 pub use progress::{Progress, Silent};
-pub use table::{NumericTable, TableError};

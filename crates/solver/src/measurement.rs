@@ -3,9 +3,10 @@
 //!
 //! A marker k is a frame rigidly attached to the tip link (`markers[k]`, its
 //! pose in the tip link frame). The instrument reports marker positions (and,
-//! for pose data, orientations) in its own measurement frame; `frame` is the
-//! pose of the robot's base link in that frame, so a marker's predicted pose
-//! is `frame · base_from_tip(q) · markers[k]`.
+//! for pose data, orientations) in its own measurement frame;
+//! `measurement_from_base` is the pose of the robot's base link in that
+//! frame, so a marker's predicted pose is
+//! `measurement_from_base · base_from_tip(q) · markers[k]`.
 
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use robocal_model::{tip_pose, KinematicModel, Workspace};
@@ -51,7 +52,7 @@ pub struct MeasurementSetup {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frames {
     /// Pose of the robot's base link in the measurement frame.
-    pub frame: Isometry3<f64>,
+    pub measurement_from_base: Isometry3<f64>,
     /// Each marker's pose in the tip link frame.
     pub markers: Vec<Isometry3<f64>>,
 }
@@ -60,7 +61,7 @@ impl Frames {
     /// The instrument measures in the base link frame, one marker at `point`.
     pub fn single_point(point: Vector3<f64>) -> Frames {
         Frames {
-            frame: Isometry3::identity(),
+            measurement_from_base: Isometry3::identity(),
             markers: vec![Isometry3::translation(point.x, point.y, point.z)],
         }
     }
@@ -115,7 +116,7 @@ pub fn predict(
     q: &[f64],
     ws: &mut Workspace,
 ) -> Isometry3<f64> {
-    frames.frame * tip_pose(model, q, ws) * frames.markers[marker]
+    frames.measurement_from_base * tip_pose(model, q, ws) * frames.markers[marker]
 }
 
 /// Position error (m) of every marker reading, observation by observation.

@@ -11,8 +11,8 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
+use crate::csv::{parse_csv, TableError};
 use crate::measurement::{MarkerReading, Observation};
-use crate::table::{parse_csv, TableError};
 
 /// How to read a measurement file.
 #[derive(Clone, Debug, PartialEq)]

@@ -107,7 +107,7 @@ impl Estimate {
         }
         // Translation and rotation are separate coordinates: the rotation turns
         // about the frame's own origin, so it never moves the translation.
-        let f = &mut out.frames.frame;
+        let f = &mut out.frames.measurement_from_base;
         f.translation.vector += frame_t;
         f.rotation = UnitQuaternion::from_scaled_axis(frame_r) * f.rotation;
         for (k, m) in out.frames.markers.iter_mut().enumerate() {
@@ -123,7 +123,11 @@ impl Estimate {
     pub fn value(&self, u: Unknown, start: &Frames) -> f64 {
         match u {
             Unknown::Model(p) => self.model.get(p),
-            Unknown::Frame(c) => coord(&self.frames.frame, &start.frame, c),
+            Unknown::Frame(c) => coord(
+                &self.frames.measurement_from_base,
+                &start.measurement_from_base,
+                c,
+            ),
             Unknown::Marker(k, c) => match (self.frames.markers.get(k), start.markers.get(k)) {
                 (Some(m), Some(s)) => coord(m, s, c),
                 _ => 0.0,
@@ -135,7 +139,11 @@ impl Estimate {
     pub fn reset(&mut self, u: Unknown, start: &Estimate) {
         match u {
             Unknown::Model(p) => self.model.set(p, start.model.get(p)),
-            Unknown::Frame(c) => reset_coord(&mut self.frames.frame, &start.frames.frame, c),
+            Unknown::Frame(c) => reset_coord(
+                &mut self.frames.measurement_from_base,
+                &start.frames.measurement_from_base,
+                c,
+            ),
             Unknown::Marker(k, c) => {
                 if let (Some(m), Some(s)) =
                     (self.frames.markers.get_mut(k), start.frames.markers.get(k))
@@ -276,8 +284,8 @@ pub fn linearize(
         .collect();
     let mut e = DVector::zeros(m);
     let mut jac = DMatrix::zeros(m, unknowns.len());
-    let w_rot = frames.frame.rotation;
-    let frame_origin = frames.frame.translation.vector;
+    let w_rot = frames.measurement_from_base.rotation;
+    let frame_origin = frames.measurement_from_base.translation.vector;
     let (sp, sr) = (
         1.0 / setup.noise.position_m,
         1.0 / setup.noise.orientation_rad,
@@ -291,7 +299,7 @@ pub fn linearize(
             // point, its frame turns with the tip.
             parameter_jacobian(model, &o.q, &marker.translation.vector, &mut ws, &mut full);
             let tip = robocal_model::tip_pose(model, &o.q, &mut ws);
-            let pose = frames.frame * tip * marker;
+            let pose = frames.measurement_from_base * tip * marker;
             reading_residual(
                 setup,
                 &r.position,

@@ -72,7 +72,7 @@ pub fn initial_frames_from(
         .map(|o| tip_pose(model, &o.q, &mut ws))
         .collect();
     let mut frames = Frames {
-        frame: Isometry3::identity(),
+        measurement_from_base: Isometry3::identity(),
         markers: vec![Isometry3::identity(); n_markers],
     };
     for _ in 0..8 {
@@ -83,7 +83,7 @@ pub fn initial_frames_from(
                 b.push(r.position);
             }
         }
-        frames.frame = match frame {
+        frames.measurement_from_base = match frame {
             Some(f) => f,
             None => register(&a, &b),
         };
@@ -108,12 +108,14 @@ pub fn initial_frames_from(
             let mut m = DMatrix::zeros(3 * rows.len(), 3);
             let mut y = DVector::zeros(3 * rows.len());
             for (i, (_, tip, r)) in rows.iter().enumerate() {
-                let rot = (frames.frame.rotation * tip.rotation)
+                let rot = (frames.measurement_from_base.rotation * tip.rotation)
                     .to_rotation_matrix()
                     .into_inner();
                 m.view_mut((3 * i, 0), (3, 3)).copy_from(&rot);
                 let rhs = r.position
-                    - (frames.frame * nalgebra::Point3::from(tip.translation.vector)).coords;
+                    - (frames.measurement_from_base
+                        * nalgebra::Point3::from(tip.translation.vector))
+                    .coords;
                 y.rows_mut(3 * i, 3).copy_from(&rhs);
             }
             let (offset, _) = least_squares(&m, &y);
@@ -122,7 +124,7 @@ pub fn initial_frames_from(
             let mut any = false;
             for (_, tip, r) in &rows {
                 if let Some(measured) = &r.orientation {
-                    let predicted = frames.frame.rotation * tip.rotation;
+                    let predicted = frames.measurement_from_base.rotation * tip.rotation;
                     sum += (predicted.inverse() * measured)
                         .to_rotation_matrix()
                         .into_inner();
