@@ -31,7 +31,10 @@ fn simulated_arms_reach_the_noise_limited_prediction() {
             // the group: within 4σ of the equivalent truth.
             within_4_sigma(&run);
             let v = out.validation.as_ref().unwrap();
-            let (before, after) = (rms(&v.before_errors()), rms(&v.after_errors()));
+            let (before, after) = (
+                rms(&v.held_out.before_errors()),
+                rms(&v.held_out.after_errors()),
+            );
             assert!(
                 before > 0.5e-3 && after < before / 20.0,
                 "{config}: {before} → {after}"
@@ -114,7 +117,10 @@ fn a_thirty_joint_chain_calibrates() {
         robocal_solver::Termination::Converged
     );
     let v = out.validation.as_ref().unwrap();
-    let (before, after) = (rms(&v.before_errors()), rms(&v.after_errors()));
+    let (before, after) = (
+        rms(&v.held_out.before_errors()),
+        rms(&v.held_out.after_errors()),
+    );
     let predicted = out.predicted_validation_rms_m;
     assert!(after < before / 10.0, "{before} → {after}");
     assert!(
@@ -167,7 +173,10 @@ fn vendor_chains_calibrate_completely() {
         assert!(run.problems.is_empty(), "{name}: {:?}", run.problems);
         within_4_sigma(&run);
         let v = run.outcome.validation.as_ref().unwrap();
-        let (before, after) = (rms(&v.before_errors()), rms(&v.after_errors()));
+        let (before, after) = (
+            rms(&v.held_out.before_errors()),
+            rms(&v.held_out.after_errors()),
+        );
         assert!(after < before / 20.0, "{name}: {before} → {after}");
         checked += 1;
     }

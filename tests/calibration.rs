@@ -78,8 +78,8 @@ fn puma_yaml_reproduces_the_paper_honestly() {
     assert!((0.8..1.25).contains(&sigma), "σ̂ = {sigma}");
     let v = run.outcome.validation.as_ref().unwrap();
     assert_eq!(v.kind, ValidationKind::Simulated);
-    let before = rms(&v.before_errors());
-    let after = rms(&v.after_errors());
+    let before = rms(&v.held_out.before_errors());
+    let after = rms(&v.held_out.after_errors());
     assert!(
         (2e-3..10e-3).contains(&before),
         "validation before {before} m"
@@ -88,7 +88,7 @@ fn puma_yaml_reproduces_the_paper_honestly() {
     // Compensation of P through joints 1-3, measured on the true robot.
     assert_eq!(run.plan.compensation.as_ref().unwrap().joints, [0, 1, 2]);
     let c = &run.outcome.compensation[0];
-    assert!((c.target.position() - nalgebra::Vector3::new(0.8, 0.3, -0.3)).norm() < 1e-15);
+    assert!((c.solved.target.position() - nalgebra::Vector3::new(0.8, 0.3, -0.3)).norm() < 1e-15);
     let (before, after) = (c.true_before.unwrap().0, c.true_after.unwrap().0);
     assert!(before > 1e-3, "before {before}");
     assert!(after < 0.05e-3, "after {after}");
@@ -101,7 +101,7 @@ fn puma_yaml_reproduces_the_paper_honestly() {
         c.uncertainty_m
     );
     assert!(
-        c.correction()[3..].iter().all(|&v| v == 0.0),
+        c.solved.correction()[3..].iter().all(|&v| v == 0.0),
         "only joints 1-3 move"
     );
     // History: every iteration records all 40 poses' errors (figs. 5-6).
@@ -245,7 +245,13 @@ fn complete_puma_model_has_the_theoretical_rank() {
         assert_eq!(cal.identifiability.rank, expected, "{kind}");
         let sigma = cal.sigma_hat.unwrap();
         assert!((0.8..1.25).contains(&sigma), "{kind}: σ̂ {sigma}");
-        let va = run.outcome.validation.as_ref().unwrap().after_errors();
+        let va = run
+            .outcome
+            .validation
+            .as_ref()
+            .unwrap()
+            .held_out
+            .after_errors();
         assert!(rms(&va) < 0.02e-3, "{kind}: validation {}", rms(&va));
         // The frames' redundancies are named: joint 1's offset trades with
         // the base yaw, and whichever is estimated carries both.
@@ -359,8 +365,15 @@ fn huber_loss_resists_gross_outliers() {
         )
     };
     let run_text = |name: &str, t: String| run_file(&write_config(dir.path(), name, &t));
-    let val =
-        |run: &robocal_pipeline::Run| rms(&run.outcome.validation.as_ref().unwrap().after_errors());
+    let val = |run: &robocal_pipeline::Run| {
+        rms(&run
+            .outcome
+            .validation
+            .as_ref()
+            .unwrap()
+            .held_out
+            .after_errors())
+    };
     let clean = run_text("clean.yaml", text("", ""));
     let outliers = ", outliers: {fraction: 0.05, size: 5 mm}";
     let plain = run_text("plain.yaml", text(outliers, ""));

@@ -21,13 +21,16 @@ fn loo_of(config: &str) -> (f64, f64) {
     let v = out.validation.as_ref().unwrap();
     assert_eq!(v.kind, ValidationKind::Loo);
     assert_eq!(
-        v.readings.len(),
+        v.held_out.readings.len(),
         out.measured.batches[0]
             .iter()
             .map(|o| o.readings.len())
             .sum::<usize>()
     );
-    (rms(&v.before_errors()), rms(&v.after_errors()))
+    (
+        rms(&v.held_out.before_errors()),
+        rms(&v.held_out.after_errors()),
+    )
 }
 
 /// Reference (a Python peer tool on the same files, leave-one-out marker
@@ -251,9 +254,12 @@ fn every_validation_kind_runs_on_files() {
         let run = run_file(&cfg);
         let v = run.outcome.validation.as_ref().unwrap();
         assert_eq!(serde_json::to_value(v.kind).unwrap(), kind);
-        assert_eq!(v.readings.len(), poses, "{kind}");
+        assert_eq!(v.held_out.readings.len(), poses, "{kind}");
         // Millimetre motion capture: held-out errors of a few millimetres.
-        let (b, a) = (rms(&v.before_errors()), rms(&v.after_errors()));
+        let (b, a) = (
+            rms(&v.held_out.before_errors()),
+            rms(&v.held_out.after_errors()),
+        );
         assert!(
             (1e-3..10e-3).contains(&b) && (1e-3..10e-3).contains(&a),
             "{kind}: {b} {a}"

@@ -19,7 +19,7 @@
 
 use nalgebra::Isometry3;
 use robocal_solver::calibrate::Fit;
-use robocal_solver::compensate::{compensate, target_error, IkOptions, Placement, Target};
+use robocal_solver::compensate::{compensate, target_error, Compensation, IkOptions, Placement};
 use robocal_solver::uncertainty::position_variances;
 use robocal_solver::{Estimate, Frames, MarkerReading, Observation};
 
@@ -27,15 +27,12 @@ use crate::error::Error;
 use crate::measured::Truth;
 use crate::plan::{RunPlan, TargetFrame};
 
-/// One compensated target.
+/// One compensated target, judged.
 #[derive(Clone, Debug)]
 pub struct Compensated {
-    /// The target, in the compensation frame.
-    pub target: Target,
-    /// Joint values (rad, m) of the nominal model's IK solution.
-    pub q_nominal: Vec<f64>,
-    /// Corrected joint values (rad, m).
-    pub q_corrected: Vec<f64>,
+    /// The target (in the compensation frame) and its joint solutions:
+    /// the nominal model's IK and the corrected joints.
+    pub solved: Compensation,
     /// Position (m) and orientation (rad) error the identified model
     /// predicts at the corrected joints.
     pub predicted_error: (f64, f64),
@@ -45,17 +42,6 @@ pub struct Compensated {
     pub true_before: Option<(f64, f64)>,
     /// Simulations: the true robot's error (m, rad) at the corrected joints.
     pub true_after: Option<(f64, f64)>,
-}
-
-impl Compensated {
-    /// Correction of every joint (rad, m): corrected − nominal.
-    pub fn correction(&self) -> Vec<f64> {
-        self.q_corrected
-            .iter()
-            .zip(&self.q_nominal)
-            .map(|(c, n)| c - n)
-            .collect()
-    }
 }
 
 /// A model seen from the compensation frame through `frames`.
@@ -123,13 +109,11 @@ pub fn compensate_all(
             .copied()
             .unwrap_or(0.0);
         out.push(Compensated {
-            target: *target,
             predicted_error: target_error(&calibrated, target, &done.q_corrected),
             uncertainty_m: variance.max(0.0).sqrt(),
             true_before: true_robot.map(|t| target_error(&t, target, &done.q_nominal)),
             true_after: true_robot.map(|t| target_error(&t, target, &done.q_corrected)),
-            q_nominal: done.q_nominal,
-            q_corrected: done.q_corrected,
+            solved: done,
         });
     }
     Ok(out)

@@ -124,12 +124,7 @@ impl fmt::Display for Problem {
             Problem::ValidationAbovePrediction {
                 validation_rms_m,
                 predicted_rms_m,
-            } => write!(
-                f,
-                "validation RMS {:.4} mm exceeds {PREDICTION_FACTOR} × the {:.4} mm the covariance predicts",
-                validation_rms_m * 1e3,
-                predicted_rms_m * 1e3
-            ),
+            } => above_prediction(f, *validation_rms_m, *predicted_rms_m),
             Problem::CompensationWorse {
                 target,
                 target_m,
@@ -151,6 +146,19 @@ impl fmt::Display for Problem {
             ),
         }
     }
+}
+
+fn above_prediction(
+    f: &mut fmt::Formatter<'_>,
+    validation_m: f64,
+    predicted_m: f64,
+) -> fmt::Result {
+    write!(
+        f,
+        "validation RMS {:.4} mm exceeds {PREDICTION_FACTOR} × the {:.4} mm the covariance predicts",
+        validation_m * 1e3,
+        predicted_m * 1e3
+    )
 }
 
 /// `base link` or `measurement`.
@@ -197,12 +205,7 @@ impl fmt::Display for Overfitting {
             Overfitting::AbovePrediction {
                 validation_rms_m,
                 predicted_rms_m,
-            } => write!(
-                f,
-                "validation RMS {:.4} mm exceeds {PREDICTION_FACTOR} × the {:.4} mm the covariance predicts",
-                validation_rms_m * 1e3,
-                predicted_rms_m * 1e3
-            ),
+            } => above_prediction(f, *validation_rms_m, *predicted_rms_m),
         }
     }
 }
@@ -212,7 +215,10 @@ pub fn overfitting(outcome: &Outcome) -> Vec<Overfitting> {
     let Some(v) = &outcome.validation else {
         return Vec::new();
     };
-    let (before, after) = (rms(&v.before_errors()), rms(&v.after_errors()));
+    let (before, after) = (
+        rms(&v.held_out.before_errors()),
+        rms(&v.held_out.after_errors()),
+    );
     let predicted = outcome.predicted_validation_rms_m;
     let mut out = Vec::new();
     if after > before {
@@ -273,7 +279,7 @@ pub fn judge(plan: &RunPlan, outcome: &Outcome) -> Vec<Problem> {
             if after.0 > before.0 {
                 out.push(Problem::CompensationWorse {
                     target,
-                    target_m: c.target.position().into(),
+                    target_m: c.solved.target.position().into(),
                     frame,
                     before_m: before.0,
                     after_m: after.0,

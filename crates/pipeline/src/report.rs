@@ -757,18 +757,19 @@ fn fit(plan: &RunPlan, outcome: &Outcome) -> FitReport {
 
 fn validation(outcome: &Outcome) -> Option<ValidationReport> {
     let v = outcome.validation.as_ref()?;
-    let (rb, mb) = rms_max(&v.before_errors());
-    let (ra, ma) = rms_max(&v.after_errors());
-    let poses: std::collections::BTreeSet<usize> = v.readings.iter().map(|r| r.pose).collect();
+    let (rb, mb) = rms_max(&v.held_out.before_errors());
+    let (ra, ma) = rms_max(&v.held_out.after_errors());
+    let poses: std::collections::BTreeSet<usize> =
+        v.held_out.readings.iter().map(|r| r.pose).collect();
     Some(ValidationReport {
         kind: v.kind,
         poses: poses.len(),
-        readings: v.readings.len(),
+        readings: v.held_out.readings.len(),
         rms_before_m: rb,
         rms_after_m: ra,
         max_before_m: mb,
         max_after_m: ma,
-        parameters_per_fold: v.model_sizes.clone(),
+        parameters_per_fold: v.held_out.model_sizes.clone(),
     })
 }
 
@@ -850,17 +851,17 @@ fn compensation(plan: &RunPlan, outcome: &Outcome) -> Option<CompensationReport>
         .compensation
         .iter()
         .map(|t| {
-            let rpy = match t.target {
+            let rpy = match t.solved.target {
                 Target::Pose(p) => Some(robocal_model::frame::rotation_rpy(&p.rotation)),
                 Target::Position(_) => None,
             };
             let orientation = |e: (f64, f64)| rpy.map(|_| e.1);
             TargetReport {
-                target_m: t.target.position().into(),
+                target_m: t.solved.target.position().into(),
                 target_rpy_rad: rpy,
-                joints_nominal: t.q_nominal.clone(),
-                joints_corrected: t.q_corrected.clone(),
-                joint_correction: t.correction(),
+                joints_nominal: t.solved.q_nominal.clone(),
+                joints_corrected: t.solved.q_corrected.clone(),
+                joint_correction: t.solved.correction(),
                 predicted_error_m: t.predicted_error.0,
                 predicted_orientation_error_rad: orientation(t.predicted_error),
                 uncertainty_m: t.uncertainty_m,

@@ -94,7 +94,7 @@ pub fn rows(plan: &RunPlan, outcome: &Outcome) -> Vec<Residual> {
             (None, Some(t)) => t.validation.clone(),
             _ => outcome.measured.all(),
         };
-        for h in &v.readings {
+        for h in &v.held_out.readings {
             out.push(Residual {
                 set: "validation",
                 pose: h.pose + 1,

@@ -2,7 +2,7 @@
 //! true robot, a separate measurement file, or cross-validation that
 //! re-makes every choice without the held-out poses.
 
-use robocal_solver::calibrate::{predicted_positions, Fit, HeldOut};
+use robocal_solver::calibrate::{predicted_positions, CrossValidation, Fit, HeldOut};
 use robocal_solver::progress::Progress;
 use robocal_solver::{Estimate, Observation};
 
@@ -31,30 +31,11 @@ pub enum ValidationKind {
 pub struct Validated {
     /// The scheme.
     pub kind: ValidationKind,
-    /// Each reading with its prediction before and after calibration.
-    /// `pose` indexes the validation poses (simulated or file), or the
-    /// fitted poses for cross-validation.
-    pub readings: Vec<HeldOut>,
-    /// For cross-validation: the robot parameters each fold kept.
-    pub model_sizes: Vec<usize>,
-}
-
-impl Validated {
-    /// Position errors (m) before calibration.
-    pub fn before_errors(&self) -> Vec<f64> {
-        self.readings
-            .iter()
-            .map(|r| (r.measured - r.before).norm())
-            .collect()
-    }
-
-    /// Position errors (m) after calibration.
-    pub fn after_errors(&self) -> Vec<f64> {
-        self.readings
-            .iter()
-            .map(|r| (r.measured - r.after).norm())
-            .collect()
-    }
+    /// Each reading with its prediction before and after calibration
+    /// (`pose` indexes the validation poses, simulated or file, or the
+    /// fitted poses for cross-validation), and for cross-validation the
+    /// robot parameters each fold kept.
+    pub held_out: CrossValidation,
 }
 
 /// Held-out readings of `data` predicted by `before` and `after`.
@@ -90,8 +71,10 @@ pub fn validate(
     let after = &fit.calibration.estimate;
     let direct = |kind, data: &[Observation]| Validated {
         kind,
-        readings: held_out(baseline, after, data),
-        model_sizes: Vec::new(),
+        held_out: CrossValidation {
+            readings: held_out(baseline, after, data),
+            model_sizes: Vec::new(),
+        },
     };
     Ok(match (&plan.validation, &measured.truth) {
         (None, Some(truth)) => Some(direct(ValidationKind::Simulated, &truth.validation)),
@@ -106,7 +89,7 @@ pub fn validate(
                 _ => (ValidationKind::Holdout, "hold-out fit"),
             };
             progress.begin(task, Some(folds.len()));
-            let cv = plan
+            let held_out = plan
                 .identification
                 .cross_validate(&all, &folds, progress)
                 .map_err(|cause| Error::Identify {
@@ -114,11 +97,7 @@ pub fn validate(
                     cause,
                 })?;
             progress.end();
-            Some(Validated {
-                kind,
-                readings: cv.readings,
-                model_sizes: cv.model_sizes,
-            })
+            Some(Validated { kind, held_out })
         }
     })
 }
