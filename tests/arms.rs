@@ -40,7 +40,7 @@ fn simulated_arms_reach_the_noise_limited_prediction() {
                 "{config}: {before} → {after}"
             );
             measured += after * after / draws as f64;
-            predicted += out.predicted_validation_rms_m.powi(2) / draws as f64;
+            predicted += out.predicted_validation_rms_m.unwrap().powi(2) / draws as f64;
         }
         let ratio = (measured / predicted).sqrt();
         eprintln!("{config}: validation RMS / predicted = {ratio:.3}");
@@ -121,7 +121,7 @@ fn a_thirty_joint_chain_calibrates() {
         rms(&v.held_out.before_errors()),
         rms(&v.held_out.after_errors()),
     );
-    let predicted = out.predicted_validation_rms_m;
+    let predicted = out.predicted_validation_rms_m.unwrap();
     assert!(after < before / 10.0, "{before} → {after}");
     assert!(
         after < 2.0 * predicted,

@@ -38,7 +38,7 @@ fn puma_yaml_reproduces_the_paper_honestly() {
     for (id, dev) in table3 {
         let p = report.parameter(id).unwrap();
         assert!(
-            (p.truth.unwrap() - p.nominal - dev * 1e-3).abs() < 1e-15,
+            (p.raw_truth.unwrap() - p.nominal - dev * 1e-3).abs() < 1e-15,
             "{id}"
         );
     }
@@ -96,8 +96,8 @@ fn puma_yaml_reproduces_the_paper_honestly() {
     // what the true robot's remaining error should be of the size of.
     assert!(c.predicted_error.0 < 1e-9);
     assert!(
-        after < 4.0 * c.uncertainty_m,
-        "{after} vs ±{}",
+        after < 4.0 * c.uncertainty_m.unwrap(),
+        "{after} vs ±{:?}",
         c.uncertainty_m
     );
     assert!(
@@ -105,7 +105,10 @@ fn puma_yaml_reproduces_the_paper_honestly() {
         "only joints 1-3 move"
     );
     // History: every iteration records all 40 poses' errors (figs. 5-6).
-    assert!(cal.iterations.iter().all(|it| it.pose_errors_m.len() == 40));
+    assert!(cal
+        .iterations
+        .iter()
+        .all(|it| it.reading_errors_m.len() == 40));
     assert_eq!(
         cal.iterations
             .iter()
@@ -131,7 +134,7 @@ fn puma_tool_yaml_identifies_all_twelve() {
         .report
         .parameters
         .iter()
-        .map(|p| ((p.estimate - p.truth.unwrap()) / p.std.unwrap()).powi(2))
+        .map(|p| ((p.estimate - p.raw_truth.unwrap()) / p.std.unwrap()).powi(2))
         .sum::<f64>()
         / 12.0;
     assert!((0.5..1.5).contains(&z2.sqrt()), "RMS z = {}", z2.sqrt());
@@ -398,4 +401,42 @@ fn huber_loss_resists_gross_outliers() {
         .count();
     assert!((2..=8).contains(&down), "{down} poses down-weighted");
     assert!(robust.report.robust.down_weighted.len() >= down);
+}
+
+/// Model selection with `fit: newest` scores each candidate on the batch
+/// its fit uses, and with the frames known the empty candidate is the
+/// nominal model itself (nothing to fit): both run, and the steps say so.
+#[test]
+fn model_selection_with_newest_batches_and_known_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(repo().join("configs/puma-newest.yaml"))
+        .unwrap()
+        .replace(
+            "../robots/",
+            &format!("{}/", repo().join("robots").display()),
+        );
+    for select in ["bic", "bic-forward"] {
+        let text = base.replace(
+            "identify: [joints.theta, joints.a]",
+            &format!("identify: [joints.theta, joints.a]\n  select_model: {select}"),
+        );
+        assert_ne!(text, base);
+        let run = run_file(&write_config(dir.path(), &format!("{select}.yaml"), &text));
+        let steps = &run.outcome.fit.steps;
+        assert!(
+            steps[0].added.is_empty() && steps[0].score.is_some(),
+            "{select}"
+        );
+        assert!(run.outcome.fit.model_size > 0, "{select}");
+    }
+    // A robot that is its nominal model: the nominal model explains the
+    // data best, and a calibration that keeps nothing is refused.
+    let perfect = format!(
+        "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a], select_model: bic-forward}}\nmeasurements:\n  type: position\n  point: 50 0 100 mm\n  noise: {{position: 0.01 mm}}\n  source: {{simulate: {{seed: 3, poses: 60}}}}\n",
+        repo().join("robots/puma560.urdf").display()
+    );
+    let path = write_config(dir.path(), "perfect.yaml", &perfect);
+    let e = robocal_pipeline::calibrate(&path, &robocal_pipeline::Silent).unwrap_err();
+    assert!(!e.is_bad_input());
+    assert!(e.to_string().contains("kept none of the parameters"), "{e}");
 }

@@ -40,6 +40,21 @@ fn with_extra_column(csv: &str) -> String {
         .collect()
 }
 
+/// The CSV with a second marker beside the first (its copy).
+fn two_markers(csv: &str) -> String {
+    csv.lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                "j1,j2,x1,y1,z1,x2,y2,z2\n".to_string()
+            } else {
+                let xyz: Vec<&str> = l.split(',').skip(2).collect();
+                format!("{l},{}\n", xyz.join(","))
+            }
+        })
+        .collect()
+}
+
 /// GOOD_CSV's joint values with positions the robot reaches, written in mm.
 fn mm_csv() -> String {
     let mut out = String::from("j1,j2,x,y,z\n");
@@ -217,6 +232,7 @@ fn cases() -> Vec<Case> {
         case("unknown joint_limits policy", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, joint_limits: maybe"), ""), Some(GOOD_CSV), 2, &["c.yaml", "joint_limits", "unknown variant `maybe`"]),
         case("empty marker list", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, markers: []"), ""), Some(GOOD_CSV), 2, &["m.csv", "markers to use"]),
         case("marker listed twice", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, markers: [1, 1]"), ""), Some(GOOD_CSV), 2, &["m.csv", "[1, 1]"]),
+        case("known frames with two markers", g, config("robot.urdf", &FILE.replace("type: position", "type: position\n  frames: known"), ""), Some(&two_markers(GOOD_CSV)), 2, &["c.yaml", "measurements.frames", "markers [1, 2]", "frames: estimate"]),
         case("holdout fraction of 1.5", g, config("robot.urdf", SIM, "validation: {holdout: 1.5}\n"), None, 2, &["validation.holdout", "1.5"]),
         case("validation file with a simulation", g, config("robot.urdf", SIM, "validation: {file: m.csv}\n"), Some(GOOD_CSV), 2, &["validation.file", "file source"]),
         case("metres read as millimetres", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, units: {length: mm}"), ""), Some(&mm_csv_as_m()), 2, &["m.csv", "length unit is probably not mm (m?)", "units.length"]),
@@ -227,6 +243,7 @@ fn cases() -> Vec<Case> {
         case("diverging solve: data of another robot", g, config("robot.urdf", FILE, ""), Some(&random_csv()), 3, &["c.yaml", "poor calibration", "does not reach the declared noise", "--allow-poor"]),
         case("not converged within the iteration cap", g, config("robot.urdf", &SIM.replace("seed: 1,", "seed: 1, deviations: {j1.theta: 20 mrad, j2.theta: -30 mrad},"), "solver: {max_iterations: 1}\n"), None, 3, &["poor calibration", "`max_iterations`, not `converged`"]),
         case("unmodelled error above the noise", g, config("robot.urdf", &SIM.replace("seed: 1,", "seed: 1, deviations: {j2.a: 2 mm},"), ""), None, 3, &["poor calibration", "does not reach the declared noise", "measurements.noise"]),
+        case("model selection keeps nothing", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known").replace("poses: 10", "poses: 200"), "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], select_model: bic-forward}"), None, 1, &["c.yaml", "calibration failed", "kept none of the parameters"]),
         case("strict with redundancy", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "solver: {select: strict}\n").replace("[joints.theta]", "[joints.theta, base.rz]"), None, 1, &["select: strict", "base.rz"]),
     ]
 }

@@ -254,6 +254,25 @@ fn every_validation_kind_runs_on_files() {
         let run = run_file(&cfg);
         let v = run.outcome.validation.as_ref().unwrap();
         assert_eq!(serde_json::to_value(v.kind).unwrap(), kind);
+        // A validation file is an input: the report says which, and its hash.
+        let source = &run.report.validation.as_ref().unwrap().source;
+        match source {
+            Some(robocal_pipeline::report::SourceReport::File {
+                path, sha256, rows, ..
+            }) => {
+                assert_eq!(kind, "file");
+                assert!(path.ends_with("check.csv"), "{path}");
+                assert_eq!(*rows, 8);
+                assert_eq!(
+                    *sha256,
+                    robocal_pipeline::inputs::sha256_hex(
+                        &std::fs::read(dir.path().join("check.csv")).unwrap()
+                    )
+                );
+            }
+            None => assert_ne!(kind, "file"),
+            s => panic!("{s:?}"),
+        }
         assert_eq!(v.held_out.readings.len(), poses, "{kind}");
         // Millimetre motion capture: held-out errors of a few millimetres.
         let (b, a) = (

@@ -48,13 +48,14 @@ fn simulated_configs_report_equivalent_truth_and_combined_groups() {
         within_4_sigma(&run);
         let r = &run.report;
         for p in &r.parameters {
-            assert!(p.truth.is_some(), "{config}: {} has no truth", p.id);
-            assert_eq!(
-                p.equivalent_truth.is_some(),
-                p.status != Status::Unidentifiable,
-                "{config}: {}",
+            assert!(
+                p.truth.is_some() && p.raw_truth.is_some(),
+                "{config}: {} has no truth",
                 p.id
             );
+            if p.status == Status::Unidentifiable {
+                assert_eq!(p.truth, p.raw_truth, "{config}: {}", p.id);
+            }
             if !p.absorbs.is_empty() {
                 assert_eq!(p.status, Status::Combined, "{config}: {}", p.id);
             }
@@ -91,8 +92,10 @@ fn simulated_configs_report_equivalent_truth_and_combined_groups() {
     assert_eq!(base_y.status, Status::Combined);
     assert!(base_y.absorbs.iter().any(|a| a.id == "frame.y"));
     // Its raw truth is far from the estimate; the equivalent truth is not.
-    let z_raw = (base_y.estimate - base_y.truth.unwrap()) / base_y.std.unwrap();
+    let z_raw = (base_y.estimate - base_y.raw_truth.unwrap()) / base_y.std.unwrap();
     assert!(z_raw.abs() > 10.0, "{z_raw}");
+    let z = (base_y.estimate - base_y.truth.unwrap()) / base_y.std.unwrap();
+    assert!(z.abs() < 4.0, "{z}");
 }
 
 /// A measurement file: provenance of the file, no truth anywhere, and a
@@ -137,8 +140,11 @@ fn file_runs_say_what_they_read_and_claim_no_truth() {
     assert!(r
         .parameters
         .iter()
-        .all(|p| p.truth.is_none() && p.equivalent_truth.is_none()));
-    assert_eq!(r.model_selection.method, "bic-forward");
+        .all(|p| p.truth.is_none() && p.raw_truth.is_none()));
+    assert_eq!(
+        serde_json::to_value(r.model_selection.method).unwrap(),
+        "bic-forward"
+    );
     let c = r.compensation.as_ref().unwrap();
     assert_eq!(c.frame, TargetFrame::Measurement, "frames estimated");
     let t = &c.targets[0];
@@ -147,8 +153,8 @@ fn file_runs_say_what_they_read_and_claim_no_truth() {
     // Millimetre motion capture: the corrected point is uncertain by
     // millimetres, not the 0 mm the identified model claims of itself.
     assert!(
-        (0.2e-3..10e-3).contains(&t.uncertainty_m),
-        "{}",
+        (0.2e-3..10e-3).contains(&t.uncertainty_m.unwrap()),
+        "{:?}",
         t.uncertainty_m
     );
     let summary = robocal_pipeline::summary::render(r);
@@ -180,7 +186,7 @@ fn compensation_uncertainty_matches_the_true_spread() {
         let run = robocal_pipeline::run_plan(plan.clone(), &robocal_pipeline::Silent).unwrap();
         let c = &run.outcome.compensation[0];
         true_sq += c.true_after.unwrap().0.powi(2) / draws as f64;
-        predicted_sq += c.uncertainty_m.powi(2) / draws as f64;
+        predicted_sq += c.uncertainty_m.unwrap().powi(2) / draws as f64;
     }
     let ratio = (true_sq / predicted_sq).sqrt();
     eprintln!(
@@ -212,8 +218,8 @@ fn estimated_frames_compensate_in_the_measurement_frame() {
     let (before, after) = (c.true_before.unwrap().0, c.true_after.unwrap().0);
     assert!(before > 0.2e-3, "before {before}");
     assert!(
-        after < 0.05e-3 && after < 4.0 * c.uncertainty_m,
-        "after {after}, ±{}",
+        after < 0.05e-3 && after < 4.0 * c.uncertainty_m.unwrap(),
+        "after {after}, ±{:?}",
         c.uncertainty_m
     );
     assert!(run.problems.is_empty(), "{:?}", run.problems);
@@ -269,8 +275,8 @@ fn report_json_reads_back_unchanged() {
 fn model_selection_speaks_the_configuration_words() {
     let run = run_config("ur10-mocap.yaml");
     let m = &run.report.model_selection;
-    assert_eq!(m.method, "bic-forward");
-    assert_eq!(m.criterion.as_deref(), Some("bic"));
+    assert_eq!(serde_json::to_value(m.method).unwrap(), "bic-forward");
+    assert_eq!(serde_json::to_value(m.criterion).unwrap(), "bic");
     assert!(m.steps[0].added.is_empty() && m.steps[0].in_model);
     let kept: Vec<&str> = m
         .steps
@@ -297,7 +303,10 @@ fn model_selection_speaks_the_configuration_words() {
         }
     }
     let r = run_config("puma.yaml").report;
-    assert_eq!(r.model_selection.method, "none");
+    assert_eq!(
+        serde_json::to_value(r.model_selection.method).unwrap(),
+        "none"
+    );
     assert!(r.model_selection.steps.is_empty());
     // Nested candidates (`bic`): frames only, + θ, + θ d a β, all; each
     // step names what it adds, and the chosen one and all before it are in.
@@ -309,7 +318,7 @@ fn model_selection_speaks_the_configuration_words() {
     let m = run_file(&write(dir.path(), "bic.yaml", &text))
         .report
         .model_selection;
-    assert_eq!(m.method, "bic");
+    assert_eq!(serde_json::to_value(m.method).unwrap(), "bic");
     assert_eq!(m.steps.len(), 4);
     assert!(m.steps[0].added.is_empty());
     assert_eq!(m.steps[1].added.len(), 6);
@@ -333,11 +342,17 @@ fn unitless_angles_above_a_turn_are_noted() {
     let note = plan
         .notes
         .iter()
-        .find(|n| n.contains("frame.rpy"))
+        .find_map(|n| match n {
+            robocal_pipeline::notes::Note::UnitlessAngle { key, values } => Some((key, values, n)),
+            _ => None,
+        })
         .unwrap_or_else(|| panic!("{:?}", plan.notes));
+    assert_eq!(note.0, "measurements.source.simulate.frame.rpy");
+    assert_eq!(note.1, &[90.0]);
+    let message = note.2.to_string();
     assert!(
-        note.contains("90") && note.contains("rad") && note.contains("deg"),
-        "{note}"
+        message.contains("90") && message.contains("rad") && message.contains("90 deg"),
+        "{message}"
     );
     // With the unit, or below a turn, no note.
     let fine = support::plan_of(&write(
@@ -345,15 +360,11 @@ fn unitless_angles_above_a_turn_are_noted() {
         "ok.yaml",
         &text.replace("rpy: 0 0 90", "rpy: 0 0 90 deg"),
     ));
-    assert!(
-        fine.notes.iter().all(|n| !n.contains("rpy")),
-        "{:?}",
-        fine.notes
-    );
+    assert!(fine.notes.is_empty(), "{:?}", fine.notes);
 }
 
 /// The example program prints, through the library alone, the report
-/// robocal writes (tests/cli.rs compares that with the executable's).
+/// robocal writes (tests/run_outputs.rs compares that with the executable's).
 #[test]
 fn the_example_prints_the_library_report() {
     let exe = std::env::current_exe().unwrap();

@@ -129,6 +129,21 @@ fn quiet_and_json_serve_scripts() {
     let printed: serde_json::Value = serde_json::from_slice(&j.stdout).unwrap();
     assert_eq!(printed, json(&out.join("report.json")));
     assert!(stderr(&j).is_empty(), "{}", stderr(&j));
+    // Without the summary, its notes go to stderr.
+    let noted = run_into(
+        "configs/tiago-mocap.yaml",
+        &dir.path().join("t"),
+        &["--quiet"],
+    );
+    assert!(noted.status.success(), "{}", stderr(&noted));
+    assert!(noted.stdout.is_empty());
+    assert!(
+        stderr(&noted).contains(
+            "note: tests/data/mocap/tiago_measurements.csv line 4: joint 'torso_lift_joint'"
+        ),
+        "{}",
+        stderr(&noted)
+    );
 }
 
 /// Runs `robocal ARGS` under a pseudo-terminal (util-linux `script`, as

@@ -34,7 +34,7 @@ pub fn run_config(name: &str) -> Run {
 pub fn within_4_sigma(run: &Run) {
     for p in &run.report.parameters {
         let Some(std) = p.std else { continue };
-        let equivalent = p.equivalent_truth.unwrap();
+        let equivalent = p.truth.unwrap();
         assert!(
             (p.estimate - equivalent).abs() < 4.0 * std,
             "{}: estimate {} equivalent truth {} std {std}",
@@ -43,7 +43,7 @@ pub fn within_4_sigma(run: &Run) {
             equivalent
         );
         if p.status == robocal_solver::Status::Identifiable {
-            let truth = p.truth.unwrap();
+            let truth = p.raw_truth.unwrap();
             assert!(
                 (p.estimate - truth).abs() < 4.0 * std,
                 "{} is identifiable, but its estimate {} is off its truth {truth} by more than 4σ = {}",

@@ -28,7 +28,7 @@ pub struct RunArgs {
     /// the true robot worse): write its URDF and exit 0.
     #[arg(long)]
     allow_poor: bool,
-    /// Print nothing on stdout (errors and warnings still go to stderr).
+    /// Print nothing on stdout (errors, warnings and notes still go to stderr; no progress bars).
     #[arg(long, short, conflicts_with = "json")]
     quiet: bool,
     /// Print the report (report.json's contents) on stdout instead of the summary.
@@ -105,7 +105,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let plan = RunPlan::new(ConfigFile::read(&args.config)?)?;
     let paths = OutputPaths::new(args, &plan);
     paths.check(&plan, args.force)?;
-    let bars = Bars::on_stderr(args.quiet || args.json);
+    let bars = Bars::on_stderr(args.quiet);
     let run = robocal_pipeline::run_plan(plan, &bars)?;
     let accepted = run.problems.is_empty() || args.allow_poor;
     let mut report = run.report.clone();
@@ -137,6 +137,12 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         vec![paths.urdf.clone()]
     };
     let removed = files::write_outputs(&outputs, &withdraw, args.force).input()?;
+    if args.json || args.quiet {
+        // The summary carries the notes; without it they go to stderr.
+        for note in &report.notes {
+            eprintln!("note: {}", note.message);
+        }
+    }
     if args.json {
         print!("{}", report.to_json());
     } else if !args.quiet {

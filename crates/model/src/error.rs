@@ -158,7 +158,7 @@ pub enum ModelError {
         tip: String,
     },
     /// No tip was given and the tree below the base has several leaves.
-    #[error("no tip link given and the tree below '{base}' has {count} leaves; choose one with --tip: {leaves}")]
+    #[error("no tip link given and the tree below '{base}' has {count} leaves; choose the tip link: {leaves}")]
     AmbiguousTip {
         /// The base link.
         base: String,

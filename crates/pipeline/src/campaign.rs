@@ -1,4 +1,7 @@
-//! A simulated campaign written as a measurement file, and its truth.
+//! A simulated campaign written as a measurement file, and its truth. The
+//! file has the layout `measurements.source.file` reads, so a simulated
+//! campaign can be replayed as a file-based run: the way to test the file
+//! path (unknown frames, marker offsets) against a known truth.
 
 use robocal_solver::simulate::simulate;
 use robocal_solver::MeasurementKind;

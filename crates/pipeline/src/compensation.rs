@@ -36,8 +36,9 @@ pub struct Compensated {
     /// Position (m) and orientation (rad) error the identified model
     /// predicts at the corrected joints.
     pub predicted_error: (f64, f64),
-    /// 1σ position uncertainty (m, 3-D RMS) of the compensated point.
-    pub uncertainty_m: f64,
+    /// 1σ position uncertainty (m, 3-D RMS) of the compensated point
+    /// (`None` without a covariance: a fit with no redundancy).
+    pub uncertainty_m: Option<f64>,
     /// Simulations: the true robot's error (m, rad) at the nominal solution.
     pub true_before: Option<(f64, f64)>,
     /// Simulations: the true robot's error (m, rad) at the corrected joints.
@@ -104,13 +105,11 @@ pub fn compensate_all(
             }],
             line: None,
         };
-        let variance = position_variances(cal, std::slice::from_ref(&probe))
-            .first()
-            .copied()
-            .unwrap_or(0.0);
+        let variance =
+            position_variances(cal, std::slice::from_ref(&probe)).and_then(|v| v.first().copied());
         out.push(Compensated {
             predicted_error: target_error(&calibrated, target, &done.q_corrected),
-            uncertainty_m: variance.max(0.0).sqrt(),
+            uncertainty_m: variance.map(|v| v.max(0.0).sqrt()),
             true_before: true_robot.map(|t| target_error(&t, target, &done.q_nominal)),
             true_after: true_robot.map(|t| target_error(&t, target, &done.q_corrected)),
             solved: done,

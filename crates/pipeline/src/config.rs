@@ -55,8 +55,9 @@ pub struct ValidationConfig {
     pub file: Option<PathBuf>,
 }
 
-/// Model selection among nested parameter sets.
-#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+/// Model selection among nested parameter sets (the report repeats the
+/// configuration's word).
+#[derive(Debug, Deserialize, serde::Serialize, Clone, Copy, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum SelectModelConfig {
     /// Identify the whole configured set.
@@ -68,6 +69,18 @@ pub enum SelectModelConfig {
     BicForward,
     /// Nested sets by 5-fold cross-validation.
     Cv,
+}
+
+impl SelectModelConfig {
+    /// The configuration's word: `none`, `bic`, `bic-forward` or `cv`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SelectModelConfig::None => "none",
+            SelectModelConfig::Bic => "bic",
+            SelectModelConfig::BicForward => "bic-forward",
+            SelectModelConfig::Cv => "cv",
+        }
+    }
 }
 
 /// `robot:`
@@ -397,7 +410,8 @@ pub struct CompensationConfig {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TargetConfig {
-    /// Target position of the measured point, base link frame.
+    /// Target position of marker 1: base link frame with known frames,
+    /// measurement frame when they are estimated.
     pub position: Vector3Q,
     /// Target orientation (roll, pitch, yaw), for a pose target.
     #[serde(default)]

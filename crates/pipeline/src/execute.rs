@@ -1,4 +1,9 @@
 //! Executing a plan: measure (or read), fit, validate, compensate, export.
+//!
+//! One function, [`execute`], in the order the results depend on each
+//! other; each step is a function of its own module, so a front end or a
+//! test can also run one alone. Nothing here writes a file or prints: the
+//! outcome is returned whole, and a front end decides what to keep.
 
 use std::time::Instant;
 
@@ -22,13 +27,14 @@ pub struct Outcome {
     pub fit: Fit,
     /// Nominal geometry with the frames fitted (or known): the "before".
     pub baseline: Estimate,
-    /// Simulations: each parameter's equivalent truth (`None` when not
-    /// estimated), see [`crate::truth`].
-    pub equivalent_truth: Option<Vec<Option<f64>>>,
+    /// Simulations: the equivalent truth of each estimated parameter, see
+    /// [`crate::truth`].
+    pub equivalent_truth: Option<std::collections::BTreeMap<robocal_solver::Unknown, f64>>,
     /// The configured validation, or a simulation's fresh poses.
     pub validation: Option<Validated>,
-    /// The validation RMS (m) the covariance predicts ([`crate::stats::predicted_validation_rms`]).
-    pub predicted_validation_rms_m: f64,
+    /// The validation RMS (m) the covariance predicts
+    /// ([`crate::stats::predicted_validation_rms`]; `None` without validation).
+    pub predicted_validation_rms_m: Option<f64>,
     /// The compensated targets.
     pub compensation: Vec<Compensated>,
     /// The calibrated URDF text.

@@ -28,6 +28,7 @@ pub mod error;
 pub mod execute;
 pub mod inputs;
 pub mod measured;
+pub mod notes;
 pub mod params;
 pub mod plan;
 pub mod quality;

@@ -1,5 +1,7 @@
 //! The measurements of a run: a simulated campaign (with its true robot)
-//! or a measurement file's rows.
+//! or a measurement file's rows. The true robot is kept beside the data,
+//! not inside it, so that everything downstream works the same on real
+//! data and the truth can only be used where a simulation has one.
 
 use robocal_model::KinematicModel;
 use robocal_solver::simulate::simulate;

@@ -23,6 +23,7 @@ use robocal_solver::{
 use crate::config::{self, Config, KindConfig};
 use crate::error::Error;
 use crate::inputs::{read_text, sha256_hex, tidy, InputText};
+use crate::notes::Note;
 use crate::params::{is_shorthand, param_set};
 use crate::resolve::Resolver;
 use crate::sources::{self, MeasuredFile, Simulated, Source};
@@ -151,8 +152,8 @@ pub struct RunPlan {
     /// The identification plan: nominal model, measurement setup, frames,
     /// candidate parameter sets, selection and solver options.
     pub identification: calibrate::Plan,
-    /// The configuration's word for model selection (`none`, `bic`, ...).
-    pub selection_word: &'static str,
+    /// Model selection, as the configuration says it.
+    pub select_model: config::SelectModelConfig,
     /// Where the measurements come from.
     pub source: Source,
     /// How to validate.
@@ -166,7 +167,7 @@ pub struct RunPlan {
     /// The folder of the configuration file.
     pub config_dir: PathBuf,
     /// Notes for the user (parameters left out, suspicious values, ...).
-    pub notes: Vec<String>,
+    pub notes: Vec<Note>,
 }
 
 impl RunPlan {
@@ -196,7 +197,7 @@ impl RunPlan {
             && matches!(source, Source::File(_))
             && config.measurements.point.is_some()
         {
-            r.notes.push("measurements.point is not used: with frames: estimate the marker offsets on the tip link are estimated from the data".into());
+            r.notes.push(Note::PointUnused);
         }
         let frame_guess = match &config.measurements.frame_guess {
             Some(g) => Some(sources::pose(&mut r, g, "measurements.frame_guess")?),
@@ -233,7 +234,7 @@ impl RunPlan {
             config_sha256: sha256,
             robot,
             identification,
-            selection_word: selection_word(config.parameters.select_model),
+            select_model: config.parameters.select_model,
             source,
             validation,
             compensation,
@@ -313,15 +314,6 @@ impl RunPlan {
     }
 }
 
-fn selection_word(s: config::SelectModelConfig) -> &'static str {
-    match s {
-        config::SelectModelConfig::None => "none",
-        config::SelectModelConfig::Bic => "bic",
-        config::SelectModelConfig::BicForward => "bic-forward",
-        config::SelectModelConfig::Cv => "cv",
-    }
-}
-
 /// Reads the URDF and extracts the chain.
 fn load_robot(r: &mut Resolver, config: &Config, dir: &Path) -> Result<Robot, Error> {
     let path = dir.join(&config.robot.urdf);
@@ -346,13 +338,16 @@ fn load_robot(r: &mut Resolver, config: &Config, dir: &Path) -> Result<Robot, Er
         config.robot.base.as_deref(),
         config.robot.tip.as_deref(),
     )
-    .map_err(urdf_error)?;
+    .map_err(|e| match e {
+        ModelError::AmbiguousTip { .. } => r.error("robot.tip", format!("{}: {e}", path.display())),
+        e => urdf_error(e),
+    })?;
     let reach = chain.reach();
     if reach > SerialChain::PLAUSIBLE_REACH_M {
-        r.notes.push(format!(
-            "{}: the chain's links add up to {reach:.1} m, implausible for an arm: URDF lengths are metres; is this file written in millimetres?",
-            path.display()
-        ));
+        r.notes.push(Note::ImplausibleReach {
+            urdf: tidy(&path).display().to_string(),
+            reach_m: reach,
+        });
     }
     Ok(Robot {
         urdf: InputText {
@@ -395,12 +390,10 @@ fn select_parameters(
         }
     }
     if !left_out.is_empty() {
-        let ids: Vec<String> = left_out.iter().map(|&p| nominal.param_id(p)).collect();
-        r.notes.push(format!(
-            "left out {}: the tip link '{}' is the child of the last moving joint, so the calibrated URDF could not hold them",
-            ids.join(", "),
-            chain.tip_link
-        ));
+        r.notes.push(Note::LeftOut {
+            ids: left_out.iter().map(|&p| nominal.param_id(p)).collect(),
+            tip_link: chain.tip_link.clone(),
+        });
     }
     for word in &config.parameters.exclude {
         for p in param_set(nominal, word).map_err(|e| r.error("parameters.exclude", e))? {
@@ -750,14 +743,17 @@ fn validation(
         identification.setup.kind,
         "validation.file",
     )?;
-    if data.data.markers.len() != identification.markers {
+    let measured = match source {
+        Source::File(f) => f.data.markers.as_slice(),
+        Source::Simulated(_) => &[],
+    };
+    if data.data.markers != measured {
         return Err(r.error(
             "validation.file",
             format!(
-                "{} has markers {:?}, the measurements {} marker(s): they must be the same",
+                "{} has markers {:?}, the measurements {measured:?}: they must be the same markers",
                 data.path.display(),
                 data.data.markers,
-                identification.markers
             ),
         ));
     }

@@ -16,11 +16,18 @@
 //!   before, in a simulation) can only gain estimation noise, within the
 //!   prediction;
 //! - a compensated target that the true robot (simulations) misses by more
-//!   after compensation than before, judged in the compensation frame.
+//!   after compensation than before (in position, or in orientation for a
+//!   pose target), judged in the compensation frame. Unlike the validation
+//!   rule there is no allowance for estimation noise: the targets are the
+//!   very places the robot will be driven to, and a correction that moves it
+//!   away from one, however slightly, should not be applied there (a robot
+//!   that already matches its nominal model is such a case: its
+//!   compensation can only add the estimate's noise).
 
 use std::fmt;
 
 use robocal_solver::calibrate::rms;
+use robocal_solver::compensate::Target;
 use robocal_solver::Termination;
 
 use crate::execute::Outcome;
@@ -89,6 +96,10 @@ pub enum Problem {
         before_m: f64,
         /// And after, m.
         after_m: f64,
+        /// Pose targets: the true robot's orientation error before, rad.
+        before_rad: Option<f64>,
+        /// And after, rad.
+        after_rad: Option<f64>,
     },
 }
 
@@ -131,10 +142,12 @@ impl fmt::Display for Problem {
                 frame,
                 before_m,
                 after_m,
+                before_rad,
+                after_rad,
             } => write!(
                 f,
                 "compensation makes the true robot worse at target {} ({:.3}, {:.3}, {:.3}) mm \
-                 ({} frame): {:.4} mm before, {:.4} mm after; the calibration does not hold \
+                 ({} frame): {:.4} mm before, {:.4} mm after{}; the calibration does not hold \
                  there (too few or poorly spread poses, or parameters it cannot see)",
                 target + 1,
                 target_m[0] * 1e3,
@@ -142,7 +155,11 @@ impl fmt::Display for Problem {
                 target_m[2] * 1e3,
                 frame_word(*frame),
                 before_m * 1e3,
-                after_m * 1e3
+                after_m * 1e3,
+                match (before_rad, after_rad) {
+                    (Some(b), Some(a)) => format!(" ({:.4} mrad → {:.4} mrad)", b * 1e3, a * 1e3),
+                    _ => String::new(),
+                }
             ),
         }
     }
@@ -219,7 +236,6 @@ pub fn overfitting(outcome: &Outcome) -> Vec<Overfitting> {
         rms(&v.held_out.before_errors()),
         rms(&v.held_out.after_errors()),
     );
-    let predicted = outcome.predicted_validation_rms_m;
     let mut out = Vec::new();
     if after > before {
         out.push(Overfitting::WorseThanBefore {
@@ -227,11 +243,13 @@ pub fn overfitting(outcome: &Outcome) -> Vec<Overfitting> {
             after_rms_m: after,
         });
     }
-    if after > PREDICTION_FACTOR * predicted {
-        out.push(Overfitting::AbovePrediction {
-            validation_rms_m: after,
-            predicted_rms_m: predicted,
-        });
+    if let Some(predicted) = outcome.predicted_validation_rms_m {
+        if after > PREDICTION_FACTOR * predicted {
+            out.push(Overfitting::AbovePrediction {
+                validation_rms_m: after,
+                predicted_rms_m: predicted,
+            });
+        }
     }
     out
 }
@@ -275,16 +293,20 @@ pub fn judge(plan: &RunPlan, outcome: &Outcome) -> Vec<Problem> {
         }
     }
     for (target, c) in outcome.compensation.iter().enumerate() {
-        if let (Some(before), Some(after)) = (c.true_before, c.true_after) {
-            if after.0 > before.0 {
-                out.push(Problem::CompensationWorse {
-                    target,
-                    target_m: c.solved.target.position().into(),
-                    frame,
-                    before_m: before.0,
-                    after_m: after.0,
-                });
-            }
+        let (Some(before), Some(after)) = (c.true_before, c.true_after) else {
+            continue;
+        };
+        let pose = matches!(c.solved.target, Target::Pose(_));
+        if after.0 > before.0 || (pose && after.1 > before.1) {
+            out.push(Problem::CompensationWorse {
+                target,
+                target_m: c.solved.target.position().into(),
+                frame,
+                before_m: before.0,
+                after_m: after.0,
+                before_rad: pose.then_some(before.1),
+                after_rad: pose.then_some(after.1),
+            });
         }
     }
     out

@@ -7,15 +7,17 @@
 use std::collections::BTreeMap;
 
 use robocal_model::XyzRpy;
-use robocal_solver::calibrate::rms;
+use robocal_solver::calibrate::{rms, ModelSelection};
 use robocal_solver::compensate::Target;
 use robocal_solver::measurement::{orientation_errors, position_errors, rms_max};
 use robocal_solver::{
-    Calibration, Dependence, MeasurementKind, Scheme, Status, Termination, Unknown,
+    Calibration, Dependence, Loss, MeasurementKind, Scheme, Status, Termination, Unknown,
 };
 use serde::{Deserialize, Serialize};
 
+use crate::config::SelectModelConfig;
 use crate::execute::Outcome;
+use crate::notes::Note;
 use crate::plan::{RunPlan, TargetFrame};
 use crate::quality::{overfitting, Overfitting, Problem};
 use crate::sources::Source;
@@ -85,7 +87,7 @@ pub enum SourceReport {
         /// Poses per batch.
         poses_per_batch: usize,
         /// `cumulative` or `newest`.
-        fit: String,
+        fit: Scheme,
         /// Noise-free validation poses.
         validation_poses: usize,
     },
@@ -107,7 +109,7 @@ pub enum SourceReport {
 pub struct MeasurementReport {
     /// `position` or `pose`.
     #[serde(rename = "type")]
-    pub kind: String,
+    pub kind: MeasurementKind,
     /// The measured point on the tip link (known frames), m.
     pub point_m: Option<[f64; 3]>,
     /// Declared instrument σ per position axis, m.
@@ -139,12 +141,16 @@ impl Unit {
     }
 }
 
-/// One term of a dependence: another parameter and its factor.
+/// One term of a dependence: another parameter and its factor. In a
+/// parameter's `absorbs` list the factor is in units of that parameter per
+/// unit of the other (its estimate carries factor × the other's deviation);
+/// in `trades_with` it is in units of the other per unit of this one (a
+/// change of this one looks like factor × that change of the other).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Term {
     /// The other parameter.
     pub id: String,
-    /// Units of this parameter's estimate per unit of the other.
+    /// k of J_absorbed ≈ k·J_estimated (see the type's documentation).
     pub factor: f64,
 }
 
@@ -178,12 +184,15 @@ pub struct ParameterReport {
     pub trades_with: Vec<Term>,
     /// An unidentifiable parameter with no effect at all.
     pub no_effect: bool,
-    /// Simulations: the value on the true robot.
+    /// Simulations: what the estimate should equal up to its σ. For an
+    /// estimated parameter its *equivalent truth*: the value the same
+    /// identified set takes when fitted to noise-free readings of the true
+    /// robot at the same poses (for a `combined` one this carries what it
+    /// absorbs). For an unidentifiable one, its true value.
     pub truth: Option<f64>,
-    /// Simulations, estimated parameters: the same set fitted to noise-free
-    /// readings of the true robot at the same poses (what the estimate
-    /// should equal up to its σ).
-    pub equivalent_truth: Option<f64>,
+    /// Simulations: the parameter's value on the true robot (frames and
+    /// markers relative to the start frames, like the estimates).
+    pub raw_truth: Option<f64>,
 }
 
 /// Expected deviation sizes.
@@ -246,8 +255,38 @@ pub struct IterationReport {
     pub lambda: Option<f64>,
     /// Every parameter's value after the step (m, rad), by id.
     pub estimates: BTreeMap<String, f64>,
-    /// Position error of every pose of the campaign after the step, m.
-    pub pose_errors_m: Vec<f64>,
+    /// Position error of every marker reading of the campaign after the
+    /// step, pose by pose (one a pose with one marker), m.
+    pub reading_errors_m: Vec<f64>,
+}
+
+/// The uncalibrated reference that "before" errors are of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Baseline {
+    /// The nominal model through the known frames.
+    Nominal,
+    /// The nominal geometry with the frames fitted to the data.
+    NominalFramesFitted,
+}
+
+impl std::fmt::Display for Baseline {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Baseline::Nominal => "nominal",
+            Baseline::NominalFramesFitted => "nominal geometry, frames fitted",
+        })
+    }
+}
+
+/// What a model-selection score is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Criterion {
+    /// The Bayesian information criterion (dimensionless; lower is better).
+    Bic,
+    /// Cross-validated marker position RMS, m (lower is better).
+    CvRmsM,
 }
 
 /// Errors of the fitted poses before and after calibration.
@@ -257,8 +296,8 @@ pub struct FitReport {
     pub poses: usize,
     /// Marker readings fitted.
     pub readings: usize,
-    /// What "before" is: `nominal`, or `nominal geometry, frames fitted`.
-    pub before: String,
+    /// What "before" is.
+    pub before: Baseline,
     /// Position RMS before, m.
     pub rms_before_m: f64,
     /// Position RMS after, m.
@@ -292,6 +331,8 @@ pub struct ValidationReport {
     pub max_after_m: f64,
     /// Cross-validation: the robot parameters each fold's selection kept.
     pub parameters_per_fold: Vec<usize>,
+    /// A validation file: its path, sha256, rows and markers.
+    pub source: Option<SourceReport>,
 }
 
 /// A pose in the report: xyz (m) and rpy (rad).
@@ -354,9 +395,9 @@ pub struct StepReport {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelSelectionReport {
     /// The configuration's word: `none`, `bic`, `bic-forward` or `cv`.
-    pub method: String,
-    /// What a score is: `bic` (dimensionless) or `cv_rms_m`; none without selection.
-    pub criterion: Option<String>,
+    pub method: SelectModelConfig,
+    /// What a score is; none without selection.
+    pub criterion: Option<Criterion>,
     /// The steps, in order.
     pub steps: Vec<StepReport>,
     /// Robot parameters in the chosen model.
@@ -368,8 +409,9 @@ pub struct ModelSelectionReport {
 pub struct UncertaintyReport {
     /// Pairs of estimates correlated with |ρ| > 0.95.
     pub correlations_above_0_95: Vec<Correlation>,
-    /// The validation RMS the covariance predicts, m.
-    pub predicted_validation_rms_m: f64,
+    /// The validation RMS the covariance predicts, m (none without a
+    /// validation or a covariance).
+    pub predicted_validation_rms_m: Option<f64>,
 }
 
 /// A pose the robust loss down-weighted.
@@ -387,7 +429,7 @@ pub struct DownWeighted {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobustReport {
     /// `huber` or `cauchy`; none for plain least squares.
-    pub loss: Option<String>,
+    pub loss: Option<Loss>,
     /// Poses with a weight below 0.99.
     pub down_weighted: Vec<DownWeighted>,
 }
@@ -418,8 +460,9 @@ pub struct TargetReport {
     pub predicted_error_m: f64,
     /// Orientation error the identified model predicts, rad (pose targets).
     pub predicted_orientation_error_rad: Option<f64>,
-    /// 1σ position uncertainty of the compensated point, √trace(J·C·Jᵀ), m.
-    pub uncertainty_m: f64,
+    /// 1σ position uncertainty of the compensated point, √trace(J·C·Jᵀ), m
+    /// (none without a covariance: a fit with no redundancy).
+    pub uncertainty_m: Option<f64>,
     /// Simulations: the true robot's position error at the nominal joints, m.
     pub true_error_before_m: Option<f64>,
     /// Simulations: the true robot's position error at the corrected joints, m.
@@ -482,14 +525,14 @@ pub struct Report {
     pub chain: ChainReport,
     /// What was measured, and where it came from.
     pub measurement: MeasurementReport,
-    /// Notes.
-    pub notes: Vec<String>,
+    /// Notes: legal but suspicious settings and data.
+    pub notes: Vec<Said<Note>>,
     /// Every parameter.
     pub parameters: Vec<ParameterReport>,
     /// The rank analysis.
     pub identifiability: IdentifiabilityReport,
-    /// Covariance of the estimated parameters.
-    pub covariance: CovarianceReport,
+    /// Covariance of the estimated parameters (none without redundancy).
+    pub covariance: Option<CovarianceReport>,
     /// σ̂: the residuals' RMS in units of the declared noise (none without redundancy).
     pub sigma_hat: Option<f64>,
     /// The residual's degrees of freedom: equations − estimated parameters.
@@ -545,7 +588,7 @@ impl Report {
                 joints: chain.joint_names().iter().map(|s| s.to_string()).collect(),
             },
             measurement: measurement(plan),
-            notes: plan.notes.clone(),
+            notes: plan.notes.iter().cloned().map(Said::new).collect(),
             parameters: parameters(outcome),
             identifiability: identifiability(plan, cal),
             covariance: covariance(cal),
@@ -564,7 +607,7 @@ impl Report {
                 .simulation()
                 .and_then(|s| paper_check(cal, s.spec.batches, plan.paper_tolerance)),
             fit: fit(plan, outcome),
-            validation: validation(outcome),
+            validation: validation(plan, outcome),
             frames: frames(plan, cal),
             model_selection: model_selection(plan, outcome),
             uncertainty: UncertaintyReport {
@@ -616,21 +659,13 @@ fn measurement(plan: &RunPlan) -> MeasurementReport {
             seed: s.spec.seed,
             batches: s.spec.batches,
             poses_per_batch: s.spec.poses_per_batch,
-            fit: match plan.identification.options.scheme {
-                Scheme::Cumulative => "cumulative".into(),
-                Scheme::Newest => "newest".into(),
-            },
+            fit: plan.identification.options.scheme,
             validation_poses: s.spec.validation_poses,
         },
-        Source::File(f) => SourceReport::File {
-            path: f.path.display().to_string(),
-            sha256: f.sha256.clone(),
-            rows: f.data.observations.len(),
-            markers: f.data.markers.clone(),
-        },
+        Source::File(f) => file_source(f),
     };
     MeasurementReport {
-        kind: if pose { "pose" } else { "position" }.into(),
+        kind: setup.kind,
         point_m: plan
             .identification
             .known_frames
@@ -643,13 +678,21 @@ fn measurement(plan: &RunPlan) -> MeasurementReport {
     }
 }
 
+fn file_source(f: &crate::sources::MeasuredFile) -> SourceReport {
+    SourceReport::File {
+        path: f.path.display().to_string(),
+        sha256: f.sha256.clone(),
+        rows: f.data.observations.len(),
+        markers: f.data.markers.clone(),
+    }
+}
+
 fn parameters(outcome: &Outcome) -> Vec<ParameterReport> {
     let cal = &outcome.fit.calibration;
     let truth = outcome.measured.truth.as_ref();
     cal.parameters
         .iter()
-        .enumerate()
-        .map(|(j, p)| ParameterReport {
+        .map(|p| ParameterReport {
             id: p.id.clone(),
             unit: Unit::of(p.unknown),
             nominal: p.nominal,
@@ -659,11 +702,14 @@ fn parameters(outcome: &Outcome) -> Vec<ParameterReport> {
             absorbs: p.absorbs.iter().map(Term::from).collect(),
             trades_with: p.trades_with.iter().map(Term::from).collect(),
             no_effect: p.no_effect,
-            truth: truth.map(|t| crate::truth::raw_truth(t, &outcome.fit, p.unknown)),
-            equivalent_truth: outcome
-                .equivalent_truth
-                .as_ref()
-                .and_then(|e| e.get(j).copied().flatten()),
+            raw_truth: truth.map(|t| crate::truth::raw_truth(t, &outcome.fit, p.unknown)),
+            truth: truth.map(|t| {
+                outcome
+                    .equivalent_truth
+                    .as_ref()
+                    .and_then(|e| e.get(&p.unknown).copied())
+                    .unwrap_or_else(|| crate::truth::raw_truth(t, &outcome.fit, p.unknown))
+            }),
         })
         .collect()
 }
@@ -687,8 +733,8 @@ fn identifiability(plan: &RunPlan, cal: &Calibration) -> IdentifiabilityReport {
     }
 }
 
-fn covariance(cal: &Calibration) -> CovarianceReport {
-    let c = &cal.covariance;
+fn covariance(cal: &Calibration) -> Option<CovarianceReport> {
+    let c = cal.covariance.as_ref()?;
     let id = |u: &Unknown| {
         cal.parameters
             .iter()
@@ -696,13 +742,13 @@ fn covariance(cal: &Calibration) -> CovarianceReport {
             .map(|p| p.id.clone())
             .unwrap_or_default()
     };
-    CovarianceReport {
+    Some(CovarianceReport {
         ids: c.unknowns.iter().map(id).collect(),
         units: c.unknowns.iter().map(|&u| Unit::of(u)).collect(),
         matrix: (0..c.matrix.nrows())
             .map(|i| c.matrix.row(i).iter().copied().collect())
             .collect(),
-    }
+    })
 }
 
 fn iterations(cal: &Calibration) -> Vec<IterationReport> {
@@ -721,7 +767,7 @@ fn iterations(cal: &Calibration) -> Vec<IterationReport> {
                 .zip(&it.estimates)
                 .map(|(p, &v)| (p.id.clone(), v))
                 .collect(),
-            pose_errors_m: it.pose_errors_m.clone(),
+            reading_errors_m: it.reading_errors_m.clone(),
         })
         .collect()
 }
@@ -741,11 +787,10 @@ fn fit(plan: &RunPlan, outcome: &Outcome) -> FitReport {
         poses: fitted.len(),
         readings: fitted.iter().map(|o| o.readings.len()).sum(),
         before: if plan.frames_estimated() {
-            "nominal geometry, frames fitted"
+            Baseline::NominalFramesFitted
         } else {
-            "nominal"
-        }
-        .into(),
+            Baseline::Nominal
+        },
         rms_before_m: rb,
         rms_after_m: ra,
         max_before_m: mb,
@@ -755,7 +800,7 @@ fn fit(plan: &RunPlan, outcome: &Outcome) -> FitReport {
     }
 }
 
-fn validation(outcome: &Outcome) -> Option<ValidationReport> {
+fn validation(plan: &RunPlan, outcome: &Outcome) -> Option<ValidationReport> {
     let v = outcome.validation.as_ref()?;
     let (rb, mb) = rms_max(&v.held_out.before_errors());
     let (ra, ma) = rms_max(&v.held_out.after_errors());
@@ -770,6 +815,10 @@ fn validation(outcome: &Outcome) -> Option<ValidationReport> {
         max_before_m: mb,
         max_after_m: ma,
         parameters_per_fold: v.held_out.model_sizes.clone(),
+        source: match &plan.validation {
+            Some(crate::plan::Validation::File(f)) => Some(file_source(f)),
+            _ => None,
+        },
     })
 }
 
@@ -807,12 +856,12 @@ fn model_selection(plan: &RunPlan, outcome: &Outcome) -> ModelSelectionReport {
         })
         .collect();
     let criterion = match plan.identification.selection {
-        robocal_solver::calibrate::ModelSelection::None => None,
-        robocal_solver::calibrate::ModelSelection::Cv(_) => Some("cv_rms_m".to_string()),
-        _ => Some("bic".to_string()),
+        ModelSelection::None => None,
+        ModelSelection::Cv(_) => Some(Criterion::CvRmsM),
+        ModelSelection::Bic | ModelSelection::Forward => Some(Criterion::Bic),
     };
     ModelSelectionReport {
-        method: plan.selection_word.to_string(),
+        method: plan.select_model,
         criterion,
         steps,
         chosen_parameters: outcome.fit.model_size,
@@ -822,11 +871,7 @@ fn model_selection(plan: &RunPlan, outcome: &Outcome) -> ModelSelectionReport {
 fn robust(plan: &RunPlan, outcome: &Outcome) -> RobustReport {
     let fitted = outcome.fitted(plan.identification.options.scheme);
     RobustReport {
-        loss: plan
-            .identification
-            .options
-            .robust
-            .map(|r| r.loss.as_str().to_string()),
+        loss: plan.identification.options.robust.map(|r| r.loss),
         down_weighted: outcome
             .fit
             .calibration

@@ -19,12 +19,33 @@ use crate::sources::Source;
 /// The residuals.csv header.
 pub const HEADER: &str = "set,pose,line,marker,measured_x_m,measured_y_m,measured_z_m,before_x_m,before_y_m,before_z_m,after_x_m,after_y_m,after_z_m,error_before_m,error_after_m,weight";
 
+/// The set a reading belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Set {
+    /// The fitted poses.
+    Fit,
+    /// The validation's poses (held out, fresh, or from a validation file).
+    Validation,
+}
+
+impl Set {
+    /// `fit` or `validation`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Set::Fit => "fit",
+            Set::Validation => "validation",
+        }
+    }
+}
+
 /// One reading.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Residual {
-    /// `fit` or `validation`.
-    pub set: &'static str,
-    /// 1-based pose within its set (fitted poses for cross-validation).
+    /// Fit or validation.
+    pub set: Set,
+    /// 1-based pose within its set: the fitted poses; the validation
+    /// poses (simulated or file), or for cross-validation every pose of the
+    /// campaign (with `fit: newest` the fit rows are the newest batch only).
     pub pose: usize,
     /// Its line in the measurement file, if it came from one.
     pub line: Option<usize>,
@@ -78,7 +99,7 @@ pub fn rows(plan: &RunPlan, outcome: &Outcome) -> Vec<Residual> {
         .flat_map(|(i, o)| o.readings.iter().map(move |r| (i, o, r)));
     for ((i, o, r), (b, a)) in readings.zip(before.iter().zip(&after)) {
         out.push(Residual {
-            set: "fit",
+            set: Set::Fit,
             pose: i + 1,
             line: o.line,
             marker: number(r.marker),
@@ -96,7 +117,7 @@ pub fn rows(plan: &RunPlan, outcome: &Outcome) -> Vec<Residual> {
         };
         for h in &v.held_out.readings {
             out.push(Residual {
-                set: "validation",
+                set: Set::Validation,
                 pose: h.pose + 1,
                 line: source.get(h.pose).and_then(|o| o.line),
                 marker: number(h.marker),
@@ -121,7 +142,7 @@ pub fn csv(rows: &[Residual]) -> String {
         let _ = write!(
             s,
             "{},{},{},{}",
-            r.set,
+            r.set.as_str(),
             r.pose,
             opt(r.line.map(|l| l.to_string())),
             r.marker

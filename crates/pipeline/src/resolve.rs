@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::Error;
+use crate::notes::Note;
 use crate::units::{Dimension, Quantity, Vector3Q};
 
 /// One full turn: an angle written without a unit above this is almost
@@ -15,7 +16,7 @@ pub(crate) struct Resolver {
     /// The configuration file, for messages.
     pub path: PathBuf,
     /// Notes for the user, in the order they arose.
-    pub notes: Vec<String>,
+    pub notes: Vec<Note>,
 }
 
 impl Resolver {
@@ -32,17 +33,16 @@ impl Resolver {
     }
 
     fn unitless_angle_note(&mut self, key: &str, values: &[Quantity]) {
-        let big: Vec<String> = values
+        let big: Vec<f64> = values
             .iter()
             .filter(|q| q.unitless() && q.si.abs() > TURN)
-            .map(|q| q.written.to_string())
+            .map(|q| q.written)
             .collect();
         if !big.is_empty() {
-            self.notes.push(format!(
-                "{key}: {} written without a unit, read as rad (more than a full turn); write e.g. `{} deg` if degrees were meant",
-                big.join(", "),
-                big[0]
-            ));
+            self.notes.push(Note::UnitlessAngle {
+                key: key.to_string(),
+                values: big,
+            });
         }
     }
 

@@ -1,5 +1,9 @@
 //! Where the measurements come from: a simulated campaign or a measurement
 //! file, resolved from the configuration and checked against the robot.
+//! A file is checked here, before any fit, for what would otherwise only
+//! show as a bad calibration much later: joint values outside the URDF
+//! limits, and a length unit mix-up (the measured points spread ~1000×
+//! more or less than the robot's tip moves).
 
 use std::path::{Path, PathBuf};
 
@@ -12,6 +16,7 @@ use robocal_solver::{Frames, MeasurementKind};
 use crate::config::{FileConfig, JointLimitsConfig, PoseConfig, SimulateConfig};
 use crate::error::Error;
 use crate::inputs::{read_text, MAX_MEASUREMENT_BYTES};
+use crate::notes::{outside_limits, Note};
 use crate::params::param_set;
 use crate::resolve::Resolver;
 use crate::units::Dimension;
@@ -317,42 +322,37 @@ fn check_joint_limits(
             let below = j.lower.is_some_and(|l| q < l - SLACK);
             let above = j.upper.is_some_and(|u| q > u + SLACK);
             if below || above {
-                let unit = match j.kind {
-                    JointKind::Revolute => "rad",
-                    JointKind::Prismatic => "m",
-                };
-                let bound = |b: Option<f64>| b.map_or("-".to_string(), |v| format!("{v:.4}"));
-                outside.push((
-                    obs.line.unwrap_or(row + 2),
-                    format!(
-                        "joint '{}' = {q:.4} {unit} is outside its URDF limits [{}, {}] {unit}",
-                        j.name,
-                        bound(j.lower),
-                        bound(j.upper)
-                    ),
-                ));
+                outside.push((obs.line.unwrap_or(row + 2), j, q));
             }
         }
     }
-    let Some((line, first)) = outside.first().cloned() else {
+    let Some(&(line, joint, value)) = outside.first() else {
         return Ok(());
+    };
+    let unit = match joint.kind {
+        JointKind::Revolute => "rad",
+        JointKind::Prismatic => "m",
     };
     if policy == JointLimitsConfig::Error {
         return Err(Error::Data {
             path: path.to_path_buf(),
             line: Some(line),
             message: format!(
-                "{first} (measurements.source.file.joint_limits: error; `warn` keeps such rows)"
+                "{} (measurements.source.file.joint_limits: error; `warn` keeps such rows)",
+                outside_limits(&joint.name, value, unit, joint.lower, joint.upper)
             ),
         });
     }
-    let more = match outside.len() {
-        1 => String::new(),
-        n => format!(" (and {} more)", n - 1),
+    let note = Note::OutsideLimits {
+        file: path.display().to_string(),
+        line,
+        joint: joint.name.clone(),
+        value,
+        unit: unit.into(),
+        lower: joint.lower,
+        upper: joint.upper,
+        more: outside.len() - 1,
     };
-    r.notes.push(format!(
-        "{} line {line}: {first}{more}; the rows are used (measurements.source.file.joint_limits: warn)",
-        path.display()
-    ));
+    r.notes.push(note);
     Ok(())
 }

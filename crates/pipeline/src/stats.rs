@@ -17,15 +17,16 @@ pub const STRONG_CORRELATION: f64 = 0.95;
 /// coordinate estimated from the residuals; none for a simulation's
 /// noise-free validation poses) plus trace(J·C·Jᵀ) (the estimate's
 /// uncertainty propagated to the predicted position), averaged over the
-/// validation readings (the fitted ones for cross-validation).
+/// validation readings (the fitted ones for cross-validation). `None`
+/// without a validation to predict, or without a covariance.
 pub fn predicted_validation_rms(
     plan: &RunPlan,
     cal: &Calibration,
     measured: &Measured,
     validation: Option<&Validated>,
-) -> f64 {
-    let (data, new_noise): (Vec<Observation>, bool) = match (validation, &plan.validation) {
-        (Some(v), _) if v.kind == ValidationKind::Simulated => (
+) -> Option<f64> {
+    let (data, new_noise): (Vec<Observation>, bool) = match (validation?, &plan.validation) {
+        (v, _) if v.kind == ValidationKind::Simulated => (
             measured
                 .truth
                 .as_ref()
@@ -36,14 +37,14 @@ pub fn predicted_validation_rms(
         (_, Some(crate::plan::Validation::File(f))) => (f.data.observations.clone(), true),
         _ => (measured.all(), true),
     };
-    let variances = position_variances(cal, &data);
+    let variances = position_variances(cal, &data)?;
     if variances.is_empty() {
-        return 0.0;
+        return None;
     }
     let propagated = variances.iter().sum::<f64>() / variances.len() as f64;
-    let sigma = cal.sigma_hat.unwrap_or(0.0) * plan.setup().noise.position_m;
+    let sigma = cal.sigma_hat? * plan.setup().noise.position_m;
     let noise = if new_noise { 3.0 * sigma * sigma } else { 0.0 };
-    (noise + propagated).sqrt()
+    Some((noise + propagated).sqrt())
 }
 
 /// A pair of estimates correlated with |ρ| above [`STRONG_CORRELATION`].
@@ -59,9 +60,11 @@ pub struct Correlation {
 
 /// Pairs of estimated parameters whose estimates correlate strongly.
 pub fn strong_correlations(cal: &Calibration) -> Vec<Correlation> {
-    let c = &cal.covariance.matrix;
-    let ids: Vec<String> = cal
-        .covariance
+    let Some(covariance) = &cal.covariance else {
+        return Vec::new();
+    };
+    let c = &covariance.matrix;
+    let ids: Vec<String> = covariance
         .unknowns
         .iter()
         .map(|u| {

@@ -7,7 +7,7 @@ use std::fmt::Write;
 use robocal_solver::Status;
 
 use crate::plan::TargetFrame;
-use crate::report::{ParameterReport, Report, SourceReport, Term, Unit};
+use crate::report::{Criterion, ParameterReport, Report, SourceReport, Term, Unit};
 use crate::validation::ValidationKind;
 
 fn mm(v: f64) -> String {
@@ -64,7 +64,8 @@ fn header(s: &mut String, r: &Report) {
         } => {
             let _ = writeln!(
                 s,
-                "simulated: {batches} batch(es) of {poses_per_batch} poses (seed {seed}), fit {fit}; {validation_poses} noise-free validation poses"
+                "simulated: {batches} batch(es) of {poses_per_batch} poses (seed {seed}), fit {}; {validation_poses} noise-free validation poses",
+                fit.as_str()
             );
         }
         SourceReport::File {
@@ -89,7 +90,7 @@ fn header(s: &mut String, r: &Report) {
     let what = match m.point_m {
         Some(p) => format!(
             "{} of ({}, {}, {}) mm on {}, frames known",
-            m.kind,
+            m.kind.as_str(),
             mm(p[0]),
             mm(p[1]),
             mm(p[2]),
@@ -97,7 +98,8 @@ fn header(s: &mut String, r: &Report) {
         ),
         None => format!(
             "{} of the markers on {}, measurement frame and marker offsets estimated",
-            m.kind, r.chain.tip_link
+            m.kind.as_str(),
+            r.chain.tip_link
         ),
     };
     let orientation = m
@@ -109,7 +111,7 @@ fn header(s: &mut String, r: &Report) {
         mm(m.noise_position_m)
     );
     for note in &r.notes {
-        let _ = writeln!(s, "note: {note}");
+        let _ = writeln!(s, "note: {}", note.message);
     }
 }
 
@@ -151,9 +153,10 @@ fn iterations(s: &mut String, r: &Report) {
 
 /// The truth column's value and error/std of one parameter.
 fn truth_cells(p: &ParameterReport) -> (String, String) {
-    let truth = p.equivalent_truth.or(p.truth);
-    let t = truth.map_or(format!("{:>15}", "-"), |t| dev(p.unit, t - p.nominal));
-    let z = match (p.std, p.equivalent_truth) {
+    let t = p
+        .truth
+        .map_or(format!("{:>15}", "-"), |t| dev(p.unit, t - p.nominal));
+    let z = match (p.std, p.truth) {
         (Some(sd), Some(t)) => format!("{:.2}", (p.estimate - t) / sd),
         _ => "-".to_string(),
     };
@@ -259,29 +262,31 @@ fn selection(s: &mut String, r: &Report) {
         .steps
         .iter()
         .map(|st| {
-            let what = if st.added.is_empty() {
+            let what = if st.added.is_empty() && r.frames.estimated {
                 "frames only".to_string()
+            } else if st.added.is_empty() {
+                "nominal".to_string()
             } else {
                 format!("+ {}", st.added.join(", "))
             };
             let score = st
                 .score
-                .map_or("failed".to_string(), |v| match m.criterion.as_deref() {
-                    Some("cv_rms_m") => format!("{} mm", mm(v)),
+                .map_or("failed".to_string(), |v| match m.criterion {
+                    Some(Criterion::CvRmsM) => format!("{} mm", mm(v)),
                     _ => format!("{v:.2}"),
                 });
             let kept = if st.in_model { "" } else { " (not kept)" };
             format!("  {what}: {score}{kept}\n")
         })
         .collect();
-    let criterion = match m.criterion.as_deref() {
-        Some("cv_rms_m") => "cross-validated RMS",
+    let criterion = match m.criterion {
+        Some(Criterion::CvRmsM) => "cross-validated RMS",
         _ => "BIC",
     };
     let _ = write!(
         s,
         "\nmodel selection ({}, scores: {criterion}, lower is better): {} robot parameter(s) kept\n{}",
-        m.method,
+        m.method.as_str(),
         m.chosen_parameters,
         list.concat()
     );
@@ -323,11 +328,9 @@ fn errors(s: &mut String, r: &Report) {
     for c in &r.uncertainty.correlations_above_0_95 {
         let _ = writeln!(s, "correlated: {} and {}, ρ = {:.3}", c.a, c.b, c.rho);
     }
-    let _ = writeln!(
-        s,
-        "validation RMS the covariance predicts: {} mm",
-        mm(r.uncertainty.predicted_validation_rms_m)
-    );
+    if let Some(p) = r.uncertainty.predicted_validation_rms_m {
+        let _ = writeln!(s, "validation RMS the covariance predicts: {} mm", mm(p));
+    }
     for o in &r.overfitting {
         let _ = writeln!(s, "warning: overfitting? {}", o.message);
     }
@@ -384,15 +387,18 @@ fn compensation(s: &mut String, r: &Report) {
             (Some(b), Some(a)) => format!("; true robot {} mm → {} mm", mm(b), mm(a)),
             _ => String::new(),
         };
+        let sigma = t.uncertainty_m.map_or(
+            " (no uncertainty: the fit has no redundancy)".to_string(),
+            |u| format!(" ± {} mm", mm(u)),
+        );
         let _ = writeln!(
             s,
-            "  target ({}, {}, {}) mm: correction [{}]; predicted {} mm ± {} mm{truth}",
+            "  target ({}, {}, {}) mm: correction [{}]; predicted {} mm{sigma}{truth}",
             mm(t.target_m[0]),
             mm(t.target_m[1]),
             mm(t.target_m[2]),
             corr.join(", "),
             mm(t.predicted_error_m),
-            mm(t.uncertainty_m)
         );
     }
 }

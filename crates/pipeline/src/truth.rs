@@ -11,6 +11,8 @@
 //! is then pure estimation noise, so error/std is meaningful for every
 //! estimated parameter.
 
+use std::collections::BTreeMap;
+
 use robocal_solver::calibrate::Fit;
 use robocal_solver::identify::refit;
 use robocal_solver::simulate::measure;
@@ -28,15 +30,15 @@ pub fn raw_truth(truth: &Truth, fit: &Fit, u: Unknown) -> f64 {
     true_estimate.value(u, &fit.start)
 }
 
-/// Each parameter's equivalent truth (`None` for those not estimated):
-/// the fit's identified set refitted to noise-free readings of `truth` at
-/// the poses `fitted`.
+/// The equivalent truth of every estimated parameter: the fit's
+/// identified set refitted to noise-free readings of `truth` at the poses
+/// `fitted`.
 pub fn equivalent_truth(
     plan: &RunPlan,
     fit: &Fit,
     truth: &Truth,
     fitted: &[Observation],
-) -> Vec<Option<f64>> {
+) -> BTreeMap<Unknown, f64> {
     let cal = &fit.calibration;
     let setup = plan.setup();
     let mut ws = robocal_model::Workspace::new(&truth.model);
@@ -66,6 +68,7 @@ pub fn equivalent_truth(
     cal.parameters
         .iter()
         .zip(values)
-        .map(|(p, v)| p.status.is_estimated().then_some(v))
+        .filter(|(p, _)| p.status.is_estimated())
+        .map(|(p, v)| (p.unknown, v))
         .collect()
 }

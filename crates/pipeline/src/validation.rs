@@ -1,6 +1,9 @@
 //! Validation of a calibration: fresh noise-free poses of a simulation's
 //! true robot, a separate measurement file, or cross-validation that
-//! re-makes every choice without the held-out poses.
+//! re-makes every choice without the held-out poses. Cross-validation
+//! refits the whole plan in each fold (starting frames, rank decision,
+//! model selection): a fold that reused the full fit's choices would have
+//! seen its held-out poses, and would flatter the calibration.
 
 use robocal_solver::calibrate::{predicted_positions, CrossValidation, Fit, HeldOut};
 use robocal_solver::progress::Progress;

@@ -22,7 +22,7 @@
 use nalgebra::{Point3, Vector3};
 use robocal_model::{FrameCoord, KinematicModel};
 
-use crate::identify::{identify, Calibration, IdentifyError, IdentifyOptions};
+use crate::identify::{identify, Calibration, IdentifyError, IdentifyOptions, Scheme};
 use crate::measurement::{Frames, MeasurementKind, MeasurementSetup, Observation};
 use crate::problem::{residuals, Estimate, Problem, Unknown};
 use crate::progress::{Progress, Silent};
@@ -168,9 +168,15 @@ impl Plan {
     ) -> Result<Fit, IdentifyError> {
         let all: Vec<Observation> = batches.iter().flatten().cloned().collect();
         let start = self.start_frames(&all);
+        // Candidates are scored on the data their final fit uses (and its
+        // robust weights): all poses, or the newest batch.
+        let scored: Vec<Observation> = match self.options.scheme {
+            Scheme::Cumulative => all.clone(),
+            Scheme::Newest => batches.last().cloned().unwrap_or_default(),
+        };
         let last = self.candidates.len().saturating_sub(1);
         let scores: Vec<Option<f64>> = match self.selection {
-            ModelSelection::Forward => return self.forward(&start, batches, &all, progress),
+            ModelSelection::Forward => return self.forward(&start, batches, &scored, progress),
             ModelSelection::None => {
                 let set = self.candidates.get(last).cloned().unwrap_or_default();
                 return Ok(Fit {
@@ -186,10 +192,10 @@ impl Plan {
                     .candidates
                     .iter()
                     .map(|set| {
-                        let score = self
-                            .fit_set(set, &start, batches)
-                            .ok()
-                            .map(|c| bic(&c, &self.setup, &all));
+                        let score = match self.fitted(set, &start, batches) {
+                            Ok(state) => Some(state.bic(&self.setup, &scored)),
+                            Err(_) => None,
+                        };
                         progress.advance();
                         score
                     })
@@ -222,6 +228,9 @@ impl Plan {
         };
         let chosen = best(&scores).unwrap_or(last);
         let set = self.candidates.get(chosen).cloned().unwrap_or_default();
+        if set.is_empty() && self.frame_unknowns().is_empty() {
+            return Err(IdentifyError::NothingSelected);
+        }
         let steps = scores
             .iter()
             .enumerate()
@@ -246,30 +255,45 @@ impl Plan {
         })
     }
 
+    /// The estimate of robot unknowns `set`: identified, or, for no robot
+    /// unknown with known frames, the nominal model itself.
+    fn fitted(
+        &self,
+        set: &[Unknown],
+        start: &Frames,
+        batches: &[Vec<Observation>],
+    ) -> Result<State, IdentifyError> {
+        if set.is_empty() && self.frame_unknowns().is_empty() {
+            return Ok(State::Nominal(Estimate {
+                model: self.nominal.clone(),
+                frames: start.clone(),
+            }));
+        }
+        self.fit_set(set, start, batches).map(State::Fitted)
+    }
+
     /// The remaining unknown of `remaining` that most lowers the
-    /// linearised residual at `fit`, if any adds a direction of its own.
+    /// linearised residual at `state`, if any adds a direction of its own.
     fn best_addition(
         &self,
-        fit: &Calibration,
+        state: &State,
         remaining: &[Unknown],
-        all: &[Observation],
+        data: &[Observation],
     ) -> Option<usize> {
-        let current = fit.unknowns();
+        let (estimate, weights, current, ident) = match state {
+            State::Fitted(c) => (
+                &c.estimate,
+                Some(c.weights.as_slice()),
+                c.unknowns(),
+                c.identifiability.identifiable.clone(),
+            ),
+            State::Nominal(e) => (e, None, Vec::new(), Vec::new()),
+        };
         let mut columns = current.clone();
         columns.extend_from_slice(remaining);
-        let lin = crate::problem::linearize(
-            &fit.estimate,
-            &self.setup,
-            all,
-            &columns,
-            Some(&fit.weights),
-        );
-        let sizes: Vec<f64> = columns
-            .iter()
-            .map(|&u| self.options.expected.of(u))
-            .collect();
+        let lin = crate::problem::linearize(estimate, &self.setup, data, &columns, weights);
+        let sizes = self.options.expected.sizes(&columns);
         let scaled = crate::identifiability::scale_columns(&lin.jacobian, &sizes);
-        let ident = &fit.identifiability.identifiable;
         let basis =
             nalgebra::DMatrix::from_fn(scaled.nrows(), ident.len(), |i, k| scaled[(i, ident[k])]);
         let project = |v: &nalgebra::DVector<f64>| {
@@ -297,19 +321,20 @@ impl Plan {
         pick.map(|(k, _)| k)
     }
 
-    /// Forward selection by BIC (see the module documentation).
+    /// Forward selection by BIC (see the module documentation) on the
+    /// final fit's data `scored`.
     fn forward(
         &self,
         start: &Frames,
         batches: &[Vec<Observation>],
-        all: &[Observation],
+        scored: &[Observation],
         progress: &dyn Progress,
     ) -> Result<Fit, IdentifyError> {
         let pool: Vec<Unknown> = self.candidates.last().cloned().unwrap_or_default();
         progress.begin("model selection (BIC forward)", Some(pool.len()));
         let mut set: Vec<Unknown> = Vec::new();
-        let mut best_fit = self.fit_set(&set, start, batches)?;
-        let mut best_bic = bic(&best_fit, &self.setup, all);
+        let mut best = self.fitted(&set, start, batches)?;
+        let mut best_bic = best.bic(&self.setup, scored);
         let mut steps = vec![SelectionStep {
             added: Vec::new(),
             score: Some(best_bic),
@@ -318,14 +343,14 @@ impl Plan {
         loop {
             let remaining: Vec<Unknown> =
                 pool.iter().copied().filter(|u| !set.contains(u)).collect();
-            let Some(k) = self.best_addition(&best_fit, &remaining, all) else {
+            let Some(k) = self.best_addition(&best, &remaining, scored) else {
                 break;
             };
             progress.advance();
             let mut trial_set = set.clone();
             trial_set.push(remaining[k]);
             let trial = self.fit_set(&trial_set, start, batches).ok();
-            let trial_bic = trial.as_ref().map(|t| bic(t, &self.setup, all));
+            let trial_bic = trial.as_ref().map(|t| bic(t, &self.setup, scored));
             let better = trial_bic.is_some_and(|b| b < best_bic);
             steps.push(SelectionStep {
                 added: vec![remaining[k]],
@@ -336,13 +361,16 @@ impl Plan {
                 break;
             };
             set = trial_set;
-            best_fit = trial;
+            best = State::Fitted(trial);
             best_bic = trial_bic;
         }
         progress.end();
+        let State::Fitted(calibration) = best else {
+            return Err(IdentifyError::NothingSelected);
+        };
         Ok(Fit {
             model_size: set.len(),
-            calibration: best_fit,
+            calibration,
             steps,
             start: start.clone(),
         })
@@ -484,12 +512,46 @@ fn best(scores: &[Option<f64>]) -> Option<usize> {
         .map(|(i, _)| i)
 }
 
-/// BIC of a calibration on `data`: m·ln(RSS/m) + k·ln(m).
+/// A candidate of model selection: identified, or the nominal model itself
+/// (no robot unknown, frames known: nothing to identify).
+// One value per model selection, never stored in bulk: its size does not matter.
+#[allow(clippy::large_enum_variant)]
+enum State {
+    Fitted(Calibration),
+    Nominal(Estimate),
+}
+
+impl State {
+    fn bic(&self, setup: &MeasurementSetup, data: &[Observation]) -> f64 {
+        match self {
+            State::Fitted(c) => bic(c, setup, data),
+            State::Nominal(e) => bic_of(e, None, 0, setup, data),
+        }
+    }
+}
+
+/// BIC of a calibration on `data` (the data it was fitted to, whose robust
+/// weights it holds): m·ln(RSS/m) + k·ln(m).
 pub fn bic(c: &Calibration, setup: &MeasurementSetup, data: &[Observation]) -> f64 {
-    let e = residuals(&c.estimate, setup, data, Some(&c.weights));
-    let m = e.len() as f64;
-    let k = c.identifiability.rank as f64;
-    m * (e.norm_squared() / m).ln() + k * m.ln()
+    bic_of(
+        &c.estimate,
+        Some(&c.weights),
+        c.identifiability.rank,
+        setup,
+        data,
+    )
+}
+
+fn bic_of(
+    e: &Estimate,
+    weights: Option<&[f64]>,
+    rank: usize,
+    setup: &MeasurementSetup,
+    data: &[Observation],
+) -> f64 {
+    let r = residuals(e, setup, data, weights);
+    let m = r.len() as f64;
+    m * (r.norm_squared() / m).ln() + rank as f64 * m.ln()
 }
 
 /// Leave-one-out folds.

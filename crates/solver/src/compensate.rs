@@ -28,7 +28,8 @@ use robocal_model::{joint_jacobian, tip_pose, KinematicModel, Workspace};
 
 use crate::simulate::random_configuration;
 
-/// What the controlled frame should reach, in the base link frame.
+/// What the controlled frame should reach, in the frame targets are given in
+/// (the base link frame, or the measurement frame: see [`Placement`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Target {
     /// A position, m.

@@ -69,7 +69,8 @@ pub enum Select {
 }
 
 /// How measurement batches are used over the iterations.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Scheme {
     /// Iteration k fits all batches measured so far (1..k), one step each;
     /// then iterations continue on all poses until converged.
@@ -79,8 +80,19 @@ pub enum Scheme {
     Newest,
 }
 
+impl Scheme {
+    /// `cumulative` or `newest`, as configurations write it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Scheme::Cumulative => "cumulative",
+            Scheme::Newest => "newest",
+        }
+    }
+}
+
 /// A robust loss for iteratively reweighted least squares.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Loss {
     /// w = min(1, c/u).
     Huber,
@@ -240,8 +252,9 @@ pub struct Iteration {
     pub rms_m: f64,
     /// Largest position error (m) of the fitted poses after the step.
     pub max_m: f64,
-    /// Position error (m) of every pose of the campaign after the step.
-    pub pose_errors_m: Vec<f64>,
+    /// Position error (m) of every marker reading of the campaign after the
+    /// step, pose by pose (one a pose with one marker).
+    pub reading_errors_m: Vec<f64>,
 }
 
 /// One term of a linear dependence between parameters.
@@ -306,8 +319,9 @@ pub struct Calibration {
     pub parameters: Vec<ParameterEstimate>,
     /// Rank analysis at the final estimate (indices into `parameters`).
     pub identifiability: Identifiability,
-    /// Covariance of the estimated parameters.
-    pub covariance: Covariance,
+    /// Covariance of the estimated parameters; `None` without redundancy
+    /// (m = p), where the data say nothing of the noise.
+    pub covariance: Option<Covariance>,
     /// σ̂: RMS weighted residual, ‖e‖ / sqrt(m − p); `None` when m = p.
     pub sigma_hat: Option<f64>,
     /// The residual's degrees of freedom m − p: equations minus estimated parameters.
@@ -379,6 +393,10 @@ pub enum IdentifyError {
         /// All parameter ids.
         ids: String,
     },
+    /// Model selection kept no parameter at all (known frames): the nominal
+    /// model explains the data best.
+    #[error("model selection kept none of the parameters: with the frames known, the nominal model explains the data best; identify the parameters without select_model to see what the data say of them")]
+    NothingSelected,
     /// `select: strict` and some parameters are not identifiable.
     #[error("select: strict, but these parameters are not identifiable from the data: {details}")]
     Unidentifiable {
@@ -784,7 +802,7 @@ impl<'a> Solver<'a> {
             lambda,
             rms_m,
             max_m,
-            pose_errors_m: position_errors(&current.model, &current.frames, &self.campaign),
+            reading_errors_m: position_errors(&current.model, &current.frames, &self.campaign),
         });
     }
 
@@ -901,10 +919,10 @@ impl<'a> Solver<'a> {
         }
         Ok(Calibration {
             estimate: self.current,
-            covariance: Covariance {
+            covariance: matrix.map(|matrix| Covariance {
                 unknowns: ident.identifiable.iter().map(|&j| unknowns[j]).collect(),
                 matrix,
-            },
+            }),
             parameters,
             identifiability: ident,
             sigma_hat,
@@ -974,19 +992,19 @@ impl<'a> Solver<'a> {
 }
 
 /// Standard deviations (m, rad; per unknown, `None` when not estimated)
-/// and covariance of the identifiable unknowns, from the R factor of the
-/// scaled identifiable Jacobian.
+/// and covariance of the identifiable unknowns (`None` without σ̂), from
+/// the R factor of the scaled identifiable Jacobian.
 fn covariance(
     jacobian: &DMatrix<f64>,
     residuals: &DVector<f64>,
     sizes: &[f64],
     ident: &Identifiability,
     sigma_hat: Option<f64>,
-) -> (Vec<Option<f64>>, DMatrix<f64>) {
+) -> (Vec<Option<f64>>, Option<DMatrix<f64>>) {
     let p = ident.rank;
     let mut std = vec![None; sizes.len()];
     let Some(sigma) = sigma_hat.filter(|_| p > 0) else {
-        return (std, DMatrix::zeros(p, p));
+        return (std, None);
     };
     let scaled = scale_columns(jacobian, sizes);
     let basis = DMatrix::from_fn(scaled.nrows(), p, |i, k| scaled[(i, ident.identifiable[k])]);
@@ -1000,7 +1018,7 @@ fn covariance(
         let (ja, jb) = (ident.identifiable[a], ident.identifiable[b]);
         sigma * sigma * cov_scaled[(a, b)] * sizes[ja] * sizes[jb]
     });
-    (std, matrix)
+    (std, Some(matrix))
 }
 
 /// Identifies `problem.unknowns` from measurement `batches`.

@@ -12,7 +12,8 @@ use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use robocal_model::{tip_pose, KinematicModel, Workspace};
 
 /// What each marker measurement holds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum MeasurementKind {
     /// Marker positions (3 equations a marker).
     Position,
@@ -21,6 +22,14 @@ pub enum MeasurementKind {
 }
 
 impl MeasurementKind {
+    /// `position` or `pose`, as configurations write it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MeasurementKind::Position => "position",
+            MeasurementKind::Pose => "pose",
+        }
+    }
+
     /// Equations contributed by one marker measurement.
     pub fn equations(self) -> usize {
         match self {

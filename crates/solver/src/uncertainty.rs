@@ -12,12 +12,11 @@ use crate::measurement::{MeasurementKind, MeasurementSetup, Noise, Observation};
 use crate::problem::linearize;
 
 /// trace(J_k·C·J_kᵀ) (m²) for every reading k of `data`, observation by
-/// observation, in the frame the calibration's estimate predicts in.
-pub fn position_variances(cal: &Calibration, data: &[Observation]) -> Vec<f64> {
-    let unknowns = &cal.covariance.unknowns;
-    if unknowns.is_empty() {
-        return vec![0.0; data.iter().map(|o| o.readings.len()).sum()];
-    }
+/// observation, in the frame the calibration's estimate predicts in; `None`
+/// when the calibration has no covariance (no redundancy).
+pub fn position_variances(cal: &Calibration, data: &[Observation]) -> Option<Vec<f64>> {
+    let covariance = cal.covariance.as_ref()?;
+    let unknowns = &covariance.unknowns;
     // Unit noise: the Jacobian rows are then plain ∂p/∂ζ.
     let setup = MeasurementSetup {
         kind: MeasurementKind::Position,
@@ -27,10 +26,12 @@ pub fn position_variances(cal: &Calibration, data: &[Observation]) -> Vec<f64> {
         },
     };
     let j = linearize(&cal.estimate, &setup, data, unknowns, None).jacobian;
-    let jc = &j * &cal.covariance.matrix;
-    (0..j.nrows() / 3)
-        .map(|k| (3 * k..3 * k + 3).map(|r| jc.row(r).dot(&j.row(r))).sum())
-        .collect()
+    let jc = &j * &covariance.matrix;
+    Some(
+        (0..j.nrows() / 3)
+            .map(|k| (3 * k..3 * k + 3).map(|r| jc.row(r).dot(&j.row(r))).sum())
+            .collect(),
+    )
 }
 
 #[cfg(test)]
@@ -79,7 +80,8 @@ mod tests {
             setup,
         };
         let cal = identify(&problem, &sim.batches, &IdentifyOptions::default()).unwrap();
-        let v = position_variances(&cal, &sim.validation);
+        let v = position_variances(&cal, &sim.validation).unwrap();
+        let covariance = cal.covariance.as_ref().unwrap();
         let unit = MeasurementSetup {
             kind: MeasurementKind::Position,
             noise: Noise {
@@ -91,11 +93,11 @@ mod tests {
             &cal.estimate,
             &unit,
             &sim.validation,
-            &cal.covariance.unknowns,
+            &covariance.unknowns,
             None,
         )
         .jacobian;
-        let full = &j * &cal.covariance.matrix * j.transpose();
+        let full = &j * &covariance.matrix * j.transpose();
         assert_eq!(v.len(), 7);
         for (k, vk) in v.iter().enumerate() {
             let t: f64 = (0..3).map(|r| full[(3 * k + r, 3 * k + r)]).sum();
