@@ -1,7 +1,10 @@
 # A reading of the paper's text: each iteration identifies from its own 10
 # new poses only (30 equations for 12 parameters) instead of all poses so
-# far. Much noisier: the step never falls below the paper's 0.01, so the
-# number of batches caps the iterations. Otherwise as configs/puma.yaml.
+# far. Much noisier: the scaled step of all parameters never falls below
+# the solver's tolerance, so the number of batches caps the iterations (the
+# paper's 0.01 mm/mrad rule on the identifiable parameters alone is met by
+# chance at the last batch, iteration 8, step 0.0054). Otherwise as
+# configs/puma.yaml.
 # `robocal run` therefore reports it as poor (termination max_iterations,
 # exit 3, no calibrated URDF) unless --allow-poor is given.
 robot:

@@ -186,11 +186,11 @@ fn simulated_campaign_replays_from_its_file() {
             v[2].as_f64().unwrap(),
         ]
     };
-    let m = get3(&truth["markers_in_tip"][0]);
+    let m = get3(&truth["markers_in_tip_m"][0]);
     let true_frames = Frames {
         measurement_from_base: robocal_model::XyzRpy {
-            xyz: get3(&f["xyz"]),
-            rpy: get3(&f["rpy"]),
+            xyz: get3(&f["xyz_m"]),
+            rpy: get3(&f["rpy_rad"]),
         }
         .to_isometry(),
         markers: vec![Isometry3::translation(m[0], m[1], m[2])],

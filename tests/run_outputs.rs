@@ -128,7 +128,10 @@ fn quiet_and_json_serve_scripts() {
     assert!(j.status.success(), "{}", stderr(&j));
     let printed: serde_json::Value = serde_json::from_slice(&j.stdout).unwrap();
     assert_eq!(printed, json(&out.join("report.json")));
-    assert!(stderr(&j).is_empty(), "{}", stderr(&j));
+    // The summary's warnings still reach the user, on stderr.
+    let err = stderr(&j);
+    assert!(err.contains("warning: weak"), "{err}");
+    assert!(err.lines().all(|l| l.starts_with("warning:")), "{err}");
     // Without the summary, its notes go to stderr.
     let noted = run_into(
         "configs/tiago-mocap.yaml",

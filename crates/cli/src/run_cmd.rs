@@ -138,9 +138,10 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     };
     let removed = files::write_outputs(&outputs, &withdraw, args.force).input()?;
     if args.json || args.quiet {
-        // The summary carries the notes; without it they go to stderr.
-        for note in &report.notes {
-            eprintln!("note: {}", note.message);
+        // The summary carries the notes and warnings; without it they go to stderr.
+        let summary = summary::render(&report);
+        for line in summary.lines().filter(|l| summary::is_warning(l)) {
+            eprintln!("{line}");
         }
     }
     if args.json {

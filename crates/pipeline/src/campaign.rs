@@ -20,7 +20,7 @@ pub struct CampaignTruth {
     /// The base link's pose in the measurement frame.
     pub base_in_measurement_frame: crate::report::PoseReport,
     /// Each marker's position on the tip link, m.
-    pub markers_in_tip: Vec<[f64; 3]>,
+    pub markers_in_tip_m: Vec<[f64; 3]>,
     /// The noise.
     pub noise: Noise,
     /// The seed.
@@ -89,7 +89,7 @@ pub fn campaign(plan: &RunPlan, sim: &Simulated) -> Campaign {
             .map(|p| (run.truth.param_id(p), run.truth.get(p)))
             .collect(),
         base_in_measurement_frame: crate::report::PoseReport::of(&sim.frames.measurement_from_base),
-        markers_in_tip: sim
+        markers_in_tip_m: sim
             .frames
             .markers
             .iter()

@@ -19,8 +19,10 @@
 
 use nalgebra::Isometry3;
 use robocal_solver::calibrate::Fit;
-use robocal_solver::compensate::{compensate, target_error, Compensation, IkOptions, Placement};
-use robocal_solver::uncertainty::position_variances;
+use robocal_solver::compensate::{
+    compensate, target_error, Compensation, IkOptions, Placement, Target,
+};
+use robocal_solver::uncertainty::{orientation_variances, position_variances};
 use robocal_solver::{Estimate, Frames, MarkerReading, Observation};
 
 use crate::error::Error;
@@ -39,6 +41,9 @@ pub struct Compensated {
     /// 1σ position uncertainty (m, 3-D RMS) of the compensated point
     /// (`None` without a covariance: a fit with no redundancy).
     pub uncertainty_m: Option<f64>,
+    /// Pose targets: 1σ orientation uncertainty (rad, 3-D RMS) of the
+    /// compensated frame.
+    pub orientation_uncertainty_rad: Option<f64>,
     /// Simulations: the true robot's error (m, rad) at the nominal solution.
     pub true_before: Option<(f64, f64)>,
     /// Simulations: the true robot's error (m, rad) at the corrected joints.
@@ -105,11 +110,16 @@ pub fn compensate_all(
             }],
             line: None,
         };
-        let variance =
-            position_variances(cal, std::slice::from_ref(&probe)).and_then(|v| v.first().copied());
+        let probe = std::slice::from_ref(&probe);
+        let variance = position_variances(cal, probe).and_then(|v| v.first().copied());
+        let turn = match target {
+            Target::Pose(_) => orientation_variances(cal, probe).and_then(|v| v.first().copied()),
+            Target::Position(_) => None,
+        };
         out.push(Compensated {
             predicted_error: target_error(&calibrated, target, &done.q_corrected),
             uncertainty_m: variance.map(|v| v.max(0.0).sqrt()),
+            orientation_uncertainty_rad: turn.map(|v| v.max(0.0).sqrt()),
             true_before: true_robot.map(|t| target_error(&t, target, &done.q_nominal)),
             true_after: true_robot.map(|t| target_error(&t, target, &done.q_corrected)),
             solved: done,

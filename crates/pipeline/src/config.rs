@@ -437,7 +437,8 @@ pub struct OutputConfig {
 pub const MAX_CONFIG_BYTES: u64 = 4 * 1024 * 1024;
 
 /// Parses the text of a configuration (YAML, or JSON, which is YAML too);
-/// no file is read.
+/// no file is read. The parser's errors name the key (`measurements.point:
+/// ...`), line and column.
 pub fn parse(text: &str) -> Result<Config, serde_yaml::Error> {
     serde_yaml::from_str(text)
 }

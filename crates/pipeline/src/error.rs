@@ -46,7 +46,7 @@ pub enum Error {
     Yaml {
         /// The configuration file.
         path: PathBuf,
-        /// The parser's explanation, with line and column.
+        /// The parser's explanation: key, line and column.
         cause: serde_yaml::Error,
     },
     /// A configuration value that cannot be used.

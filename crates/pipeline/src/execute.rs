@@ -10,11 +10,11 @@ use std::time::Instant;
 use robocal_model::export::calibrated_urdf;
 use robocal_solver::calibrate::{Fit, ModelSelection};
 use robocal_solver::progress::Progress;
-use robocal_solver::{Estimate, IdentifyError, Observation, Scheme};
+use robocal_solver::{Estimate, IdentifyError, Observation};
 
 use crate::compensation::{compensate_all, Compensated};
 use crate::error::Error;
-use crate::measured::{fitted_poses, measure, Measured};
+use crate::measured::{measure, Measured};
 use crate::plan::RunPlan;
 use crate::validation::{validate, Validated};
 
@@ -44,9 +44,10 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    /// The poses of the final fit: all of them, or the newest batch.
-    pub fn fitted(&self, scheme: Scheme) -> Vec<Observation> {
-        fitted_poses(&self.measured, scheme)
+    /// The poses of the final fit (all of them, or the newest batch, unless
+    /// the iterations stopped early): what its statistics describe.
+    pub fn fitted(&self) -> Vec<Observation> {
+        self.fit.calibration.fitted_poses(&self.measured.batches)
     }
 }
 
@@ -87,7 +88,7 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
         .baseline(&measured.all())
         .map_err(identify_error(plan))?;
     let validation = validate(plan, &measured, &fit, &baseline, progress)?;
-    let fitted = fitted_poses(&measured, plan.identification.options.scheme);
+    let fitted = fit.calibration.fitted_poses(&measured.batches);
     let equivalent_truth = measured
         .truth
         .as_ref()

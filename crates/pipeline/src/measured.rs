@@ -5,7 +5,7 @@
 
 use robocal_model::KinematicModel;
 use robocal_solver::simulate::simulate;
-use robocal_solver::{Frames, Observation, Scheme};
+use robocal_solver::{Frames, Observation};
 
 use crate::plan::RunPlan;
 use crate::sources::Source;
@@ -55,13 +55,5 @@ pub fn measure(plan: &RunPlan) -> Measured {
                 }),
             }
         }
-    }
-}
-
-/// The poses of the final fit: all of them, or the newest batch.
-pub fn fitted_poses(measured: &Measured, scheme: Scheme) -> Vec<Observation> {
-    match scheme {
-        Scheme::Cumulative => measured.all(),
-        Scheme::Newest => measured.batches.last().cloned().unwrap_or_default(),
     }
 }

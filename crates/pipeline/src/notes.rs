@@ -44,6 +44,19 @@ pub enum Note {
         /// How many more values lie outside.
         more: usize,
     },
+    /// A pose target while only positions were measured: the orientation
+    /// of the compensated frame rests on the model alone.
+    PoseTargetPositionData {
+        /// 0-based index in `compensation.targets`.
+        target: usize,
+    },
+    /// A setting the run does not use.
+    Unused {
+        /// The configuration key.
+        key: String,
+        /// Why it is not used.
+        why: String,
+    },
     /// An angle above a full turn written without a unit: read as rad.
     UnitlessAngle {
         /// The configuration key.
@@ -100,6 +113,11 @@ impl fmt::Display for Note {
                 outside_limits(joint, *value, unit, *lower, *upper),
                 if *more > 0 { format!(" (and {more} more)") } else { String::new() }
             ),
+            Note::PoseTargetPositionData { target } => write!(
+                f,
+                "compensation.targets[{target}] has an orientation, but only positions were measured: its orientation error rests on the model alone, unchecked by the data"
+            ),
+            Note::Unused { key, why } => write!(f, "{key} is not used: {why}"),
             Note::UnitlessAngle { key, values } => {
                 let list: Vec<String> = values.iter().map(|v| v.to_string()).collect();
                 write!(

@@ -203,6 +203,7 @@ impl RunPlan {
             Some(g) => Some(sources::pose(&mut r, g, "measurements.frame_guess")?),
             None => None,
         };
+        unused_settings(&mut r, &config, estimate_frames);
         let options = solver_options(&mut r, &config, setup.noise.position_m)?;
         check_newest(&r, &options, &source, setup.kind, params.len())?;
         let (candidates, selection) = candidates(config.parameters.select_model, &params);
@@ -228,7 +229,7 @@ impl RunPlan {
                 &source,
             )?),
         };
-        let compensation = compensation(&mut r, &config, &identification.nominal, estimate_frames)?;
+        let compensation = compensation(&mut r, &config, &identification, estimate_frames)?;
         Ok(RunPlan {
             config_path: path,
             config_sha256: sha256,
@@ -241,7 +242,7 @@ impl RunPlan {
             paper_tolerance: config.solver.paper_tolerance.unwrap_or(0.01),
             output: config.output,
             config_dir: dir,
-            notes: r.notes,
+            notes: dedup(r.notes),
         })
     }
 
@@ -312,6 +313,18 @@ impl RunPlan {
             .clone()
             .unwrap_or_else(|| "report.json".into())
     }
+}
+
+/// The notes in the order they arose, each once (a validation file that
+/// is also the fit's would say everything twice).
+fn dedup(notes: Vec<Note>) -> Vec<Note> {
+    let mut out: Vec<Note> = Vec::new();
+    for n in notes {
+        if !out.contains(&n) {
+            out.push(n);
+        }
+    }
+    out
 }
 
 /// Reads the URDF and extracts the chain.
@@ -405,6 +418,13 @@ fn select_parameters(
         .into_iter()
         .filter(|p| chosen.contains(p))
         .collect();
+    if params.is_empty() && !left_out.is_empty() {
+        return Err(r.error("parameters.identify", format!(
+            "no parameter left to identify: the calibrated URDF could not hold {} (the tip link '{}' is the child of the last moving joint; choose a tip link below a fixed joint)",
+            left_out.iter().map(|&p| nominal.param_id(p)).collect::<Vec<_>>().join(", "),
+            chain.tip_link
+        )));
+    }
     if params.is_empty() {
         return Err(r.error("parameters.identify", "no parameter selected"));
     }
@@ -518,6 +538,38 @@ fn known_frames(
             ),
         )),
         Source::File(_) => Ok(Some(Frames::single_point(point.into()))),
+    }
+}
+
+/// Notes for settings the run will not use.
+fn unused_settings(r: &mut Resolver, config: &Config, estimate_frames: bool) {
+    let m = &config.measurements;
+    let mut unused = |key: &str, why: &str| {
+        r.notes.push(Note::Unused {
+            key: key.into(),
+            why: why.into(),
+        })
+    };
+    if m.frame_guess.is_some() && !estimate_frames {
+        unused(
+            "measurements.frame_guess",
+            "the frames are known (measurements.frames: known)",
+        );
+    }
+    let sim = m.source.simulate.as_ref();
+    if m.point.is_some() && sim.is_some_and(|s| s.markers.is_some()) {
+        unused(
+            "measurements.point",
+            "measurements.source.simulate.markers places the markers",
+        );
+    }
+    if let Some(v) = &config.validation {
+        if v.seed.is_some() && (v.loo.is_some() || v.file.is_some()) {
+            unused(
+                "validation.seed",
+                "only kfold and holdout draw their folds at random",
+            );
+        }
     }
 }
 
@@ -764,12 +816,13 @@ fn validation(
 fn compensation(
     r: &mut Resolver,
     config: &Config,
-    nominal: &KinematicModel,
+    identification: &calibrate::Plan,
     estimate_frames: bool,
 ) -> Result<Option<CompensationPlan>, Error> {
     let Some(c) = &config.compensation else {
         return Ok(None);
     };
+    let nominal = &identification.nominal;
     let names = nominal.joint_names();
     let joints = match &c.joints {
         Some(list) => list
@@ -788,6 +841,18 @@ fn compensation(
             .collect::<Result<Vec<_>, Error>>()?,
         None => (0..names.len()).collect(),
     };
+    if joints.is_empty() {
+        return Err(r.error(
+            "compensation.joints",
+            "name at least one joint to move (or leave the key out: all joints)",
+        ));
+    }
+    if let Some(k) = (1..joints.len()).find(|&k| joints[..k].contains(&joints[k])) {
+        return Err(r.error(
+            "compensation.joints",
+            format!("'{}' is named twice", names[joints[k]]),
+        ));
+    }
     let mut targets = Vec::new();
     for (i, t) in c.targets.iter().enumerate() {
         let key = format!("compensation.targets[{i}]");
@@ -796,6 +861,9 @@ fn compensation(
         targets.push(match &t.rpy {
             Some(rpy) => {
                 let a = r.vector(rpy, Dimension::Angle, &format!("{key}.rpy"))?;
+                if identification.setup.kind == MeasurementKind::Position {
+                    r.notes.push(Note::PoseTargetPositionData { target: i });
+                }
                 Target::Pose(Isometry3::from_parts(
                     Translation3::from(p),
                     UnitQuaternion::from_euler_angles(a[0], a[1], a[2]),

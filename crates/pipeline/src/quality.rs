@@ -16,8 +16,11 @@
 //!   before, in a simulation) can only gain estimation noise, within the
 //!   prediction;
 //! - a compensated target that the true robot (simulations) misses by more
-//!   after compensation than before (in position, or in orientation for a
-//!   pose target), judged in the compensation frame. Unlike the validation
+//!   after compensation than before, judged in the compensation frame: in
+//!   position, or for a pose target in the error the compensation itself
+//!   minimises, √(position² + orientation²) with metres and radians
+//!   weighed alike as the inverse kinematics weighs them (a correction
+//!   through fewer joints than the pose needs may trade one for the other). Unlike the validation
 //!   rule there is no allowance for estimation noise: the targets are the
 //!   very places the robot will be driven to, and a correction that moves it
 //!   away from one, however slightly, should not be applied there (a robot
@@ -297,7 +300,12 @@ pub fn judge(plan: &RunPlan, outcome: &Outcome) -> Vec<Problem> {
             continue;
         };
         let pose = matches!(c.solved.target, Target::Pose(_));
-        if after.0 > before.0 || (pose && after.1 > before.1) {
+        let worse = if pose {
+            after.0.hypot(after.1) > before.0.hypot(before.1)
+        } else {
+            after.0 > before.0
+        };
+        if worse {
             out.push(Problem::CompensationWorse {
                 target,
                 target_m: c.solved.target.position().into(),

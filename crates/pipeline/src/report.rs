@@ -11,7 +11,8 @@ use robocal_solver::calibrate::{rms, ModelSelection};
 use robocal_solver::compensate::Target;
 use robocal_solver::measurement::{orientation_errors, position_errors, rms_max};
 use robocal_solver::{
-    Calibration, Dependence, Loss, MeasurementKind, Scheme, Status, Termination, Unknown,
+    Calibration, Dependence, Loss, MeasurementKind, RobustScale, Scheme, Status, Termination,
+    Unknown,
 };
 use serde::{Deserialize, Serialize};
 
@@ -335,21 +336,22 @@ pub struct ValidationReport {
     pub source: Option<SourceReport>,
 }
 
-/// A pose in the report: xyz (m) and rpy (rad).
+/// A pose in the report: translation (m) and roll, pitch, yaw (rad, URDF
+/// convention R = Rz(yaw)·Ry(pitch)·Rx(roll)).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PoseReport {
     /// Translation, m.
-    pub xyz: [f64; 3],
+    pub xyz_m: [f64; 3],
     /// Roll, pitch, yaw, rad.
-    pub rpy: [f64; 3],
+    pub rpy_rad: [f64; 3],
 }
 
 impl PoseReport {
     pub(crate) fn of(t: &nalgebra::Isometry3<f64>) -> PoseReport {
         let f = XyzRpy::from_isometry(t);
         PoseReport {
-            xyz: f.xyz,
-            rpy: f.rpy,
+            xyz_m: f.xyz,
+            rpy_rad: f.rpy,
         }
     }
 }
@@ -387,6 +389,8 @@ pub struct StepReport {
     pub parameters: usize,
     /// Its score (see `criterion`); none when its fit failed.
     pub score: Option<f64>,
+    /// Why its fit failed, if it did.
+    pub failure: Option<String>,
     /// Whether the chosen model contains this step.
     pub in_model: bool,
 }
@@ -425,11 +429,29 @@ pub struct DownWeighted {
     pub weight: f64,
 }
 
+/// The scale of a robust loss.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ScaleReport {
+    /// A multiple of the median pose's RMS residual.
+    MedianMultiple {
+        /// The multiple.
+        factor: f64,
+    },
+    /// An absolute residual size.
+    Absolute {
+        /// Per coordinate, m.
+        scale_m: f64,
+    },
+}
+
 /// The robust loss and what it did.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobustReport {
     /// `huber` or `cauchy`; none for plain least squares.
     pub loss: Option<Loss>,
+    /// Its scale.
+    pub scale: Option<ScaleReport>,
     /// Poses with a weight below 0.99.
     pub down_weighted: Vec<DownWeighted>,
 }
@@ -463,6 +485,8 @@ pub struct TargetReport {
     /// 1σ position uncertainty of the compensated point, √trace(J·C·Jᵀ), m
     /// (none without a covariance: a fit with no redundancy).
     pub uncertainty_m: Option<f64>,
+    /// Pose targets: 1σ orientation uncertainty of the compensated frame, rad.
+    pub orientation_uncertainty_rad: Option<f64>,
     /// Simulations: the true robot's position error at the nominal joints, m.
     pub true_error_before_m: Option<f64>,
     /// Simulations: the true robot's position error at the corrected joints, m.
@@ -773,7 +797,7 @@ fn iterations(cal: &Calibration) -> Vec<IterationReport> {
 }
 
 fn fit(plan: &RunPlan, outcome: &Outcome) -> FitReport {
-    let fitted = outcome.fitted(plan.identification.options.scheme);
+    let fitted = outcome.fitted();
     let (b, a) = (&outcome.baseline, &outcome.fit.calibration.estimate);
     let (rb, mb) = rms_max(&position_errors(&b.model, &b.frames, &fitted));
     let (ra, ma) = rms_max(&position_errors(&a.model, &a.frames, &fitted));
@@ -851,6 +875,7 @@ fn model_selection(plan: &RunPlan, outcome: &Outcome) -> ModelSelectionReport {
                 added: s.added.iter().map(|u| u.id(nominal)).collect(),
                 parameters: count,
                 score: s.score,
+                failure: s.failure.as_ref().map(ToString::to_string),
                 in_model: s.in_model,
             }
         })
@@ -869,9 +894,15 @@ fn model_selection(plan: &RunPlan, outcome: &Outcome) -> ModelSelectionReport {
 }
 
 fn robust(plan: &RunPlan, outcome: &Outcome) -> RobustReport {
-    let fitted = outcome.fitted(plan.identification.options.scheme);
+    let fitted = outcome.fitted();
     RobustReport {
         loss: plan.identification.options.robust.map(|r| r.loss),
+        scale: plan.identification.options.robust.map(|r| match r.scale {
+            RobustScale::Median(factor) => ScaleReport::MedianMultiple { factor },
+            RobustScale::Sigma(k) => ScaleReport::Absolute {
+                scale_m: k * plan.setup().noise.position_m,
+            },
+        }),
         down_weighted: outcome
             .fit
             .calibration
@@ -910,6 +941,7 @@ fn compensation(plan: &RunPlan, outcome: &Outcome) -> Option<CompensationReport>
                 predicted_error_m: t.predicted_error.0,
                 predicted_orientation_error_rad: orientation(t.predicted_error),
                 uncertainty_m: t.uncertainty_m,
+                orientation_uncertainty_rad: t.orientation_uncertainty_rad,
                 true_error_before_m: t.true_before.map(|e| e.0),
                 true_error_after_m: t.true_after.map(|e| e.0),
                 true_orientation_error_before_rad: t.true_before.and_then(orientation),

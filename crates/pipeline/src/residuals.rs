@@ -88,7 +88,7 @@ pub fn rows(plan: &RunPlan, outcome: &Outcome) -> Vec<Residual> {
         Source::Simulated(s) => (1..=s.frames.markers.len()).collect(),
     };
     let number = |k: usize| numbers.get(k).copied().unwrap_or(k + 1);
-    let fitted = outcome.fitted(plan.identification.options.scheme);
+    let fitted = outcome.fitted();
     let before = predicted_positions(&outcome.baseline, &fitted);
     let after = predicted_positions(&outcome.fit.calibration.estimate, &fitted);
     let weights = &outcome.fit.calibration.weights;

@@ -219,6 +219,15 @@ pub(crate) fn read_measurement_file(
     kind: MeasurementKind,
     key: &str,
 ) -> Result<MeasuredFile, Error> {
+    if let Some(list) = &f.markers {
+        let distinct: std::collections::BTreeSet<_> = list.iter().collect();
+        if list.is_empty() || distinct.len() != list.len() {
+            return Err(r.error(
+                "measurements.source.file.markers",
+                format!("{list:?}: name each marker to use once, and at least one"),
+            ));
+        }
+    }
     let units = f.units.as_ref();
     let layout = FileLayout {
         length_unit_m: unit_factor(

@@ -7,11 +7,12 @@ use std::fmt::Write;
 use robocal_solver::Status;
 
 use crate::plan::TargetFrame;
-use crate::report::{Criterion, ParameterReport, Report, SourceReport, Term, Unit};
+use crate::report::{Criterion, ParameterReport, Report, ScaleReport, SourceReport, Term, Unit};
 use crate::validation::ValidationKind;
 
 fn mm(v: f64) -> String {
-    format!("{:.4}", v * 1e3)
+    // + 0.0 turns −0 into 0.
+    format!("{:.4}", v * 1e3 + 0.0)
 }
 
 /// A deviation in display units: mm or mrad.
@@ -29,6 +30,14 @@ fn terms(t: &[Term]) -> String {
         .map(|d| format!("{} ×{:.4}", d.id, d.factor))
         .collect();
     list.join(", ")
+}
+
+/// Whether a summary line is a note or warning (what a front end that
+/// prints no summary should still show, on stderr).
+pub fn is_warning(line: &str) -> bool {
+    ["note:", "warning:", "combined:"]
+        .iter()
+        .any(|p| line.starts_with(p))
 }
 
 /// The whole summary.
@@ -269,12 +278,11 @@ fn selection(s: &mut String, r: &Report) {
             } else {
                 format!("+ {}", st.added.join(", "))
             };
-            let score = st
-                .score
-                .map_or("failed".to_string(), |v| match m.criterion {
-                    Some(Criterion::CvRmsM) => format!("{} mm", mm(v)),
-                    _ => format!("{v:.2}"),
-                });
+            let failed = || format!("failed ({})", st.failure.as_deref().unwrap_or("no score"));
+            let score = st.score.map_or_else(failed, |v| match m.criterion {
+                Some(Criterion::CvRmsM) => format!("{} mm", mm(v)),
+                _ => format!("{v:.2}"),
+            });
             let kept = if st.in_model { "" } else { " (not kept)" };
             format!("  {what}: {score}{kept}\n")
         })
@@ -334,6 +342,7 @@ fn errors(s: &mut String, r: &Report) {
     for o in &r.overfitting {
         let _ = writeln!(s, "warning: overfitting? {}", o.message);
     }
+    robust(s, r);
     if let Some(p) = r.noise_estimate.position_m {
         let _ = writeln!(
             s,
@@ -344,6 +353,39 @@ fn errors(s: &mut String, r: &Report) {
                 .map_or(String::new(), |o| format!(", {} mrad", mm(o)))
         );
     }
+}
+
+fn robust(s: &mut String, r: &Report) {
+    let rb = &r.robust;
+    let Some(loss) = rb.loss else {
+        return;
+    };
+    let scale = match &rb.scale {
+        Some(ScaleReport::MedianMultiple { factor }) => {
+            format!("{factor} × the median pose's RMS residual")
+        }
+        Some(ScaleReport::Absolute { scale_m }) => format!("{} mm", mm(*scale_m)),
+        None => "-".into(),
+    };
+    let poses: Vec<String> = rb
+        .down_weighted
+        .iter()
+        .map(|d| match d.line {
+            Some(l) => format!("{} (line {l}, weight {:.2})", d.pose, d.weight),
+            None => format!("{} (weight {:.2})", d.pose, d.weight),
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "robust loss {} (scale {scale}): {} pose(s) down-weighted{}",
+        loss.as_str(),
+        poses.len(),
+        if poses.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", poses.join(", "))
+        }
+    );
 }
 
 fn compensation(s: &mut String, r: &Report) {
@@ -383,20 +425,40 @@ fn compensation(s: &mut String, r: &Report) {
                 Unit::Metre => format!("{:.4} mm", v * 1e3),
             })
             .collect();
+        let turn = |b: Option<f64>, a: Option<f64>| match (b, a) {
+            (Some(b), Some(a)) => format!(", {} mrad → {} mrad", mm(b), mm(a)),
+            _ => String::new(),
+        };
         let truth = match (t.true_error_before_m, t.true_error_after_m) {
-            (Some(b), Some(a)) => format!("; true robot {} mm → {} mm", mm(b), mm(a)),
+            (Some(b), Some(a)) => format!(
+                "; true robot {} mm → {} mm{}",
+                mm(b),
+                mm(a),
+                turn(
+                    t.true_orientation_error_before_rad,
+                    t.true_orientation_error_after_rad
+                )
+            ),
             _ => String::new(),
         };
         let sigma = t.uncertainty_m.map_or(
             " (no uncertainty: the fit has no redundancy)".to_string(),
             |u| format!(" ± {} mm", mm(u)),
-        );
+        ) + &t
+            .orientation_uncertainty_rad
+            .map_or(String::new(), |u| format!(", ± {} mrad", mm(u)));
         let _ = writeln!(
             s,
-            "  target ({}, {}, {}) mm: correction [{}]; predicted {} mm{sigma}{truth}",
+            "  target ({}, {}, {}) mm{}: correction [{}]; predicted {} mm{sigma}{truth}",
             mm(t.target_m[0]),
             mm(t.target_m[1]),
             mm(t.target_m[2]),
+            t.target_rpy_rad.map_or(String::new(), |r| format!(
+                ", rpy ({:.4}, {:.4}, {:.4}) deg",
+                r[0].to_degrees() + 0.0,
+                r[1].to_degrees() + 0.0,
+                r[2].to_degrees() + 0.0
+            )),
             corr.join(", "),
             mm(t.predicted_error_m),
         );

@@ -7,6 +7,9 @@
 //! plan notes an angle above 2π written that way, which is almost always
 //! degrees meant.
 
+use std::fmt;
+
+use serde::de::{self, SeqAccess, Visitor};
 use serde::Deserialize;
 
 /// What a quantity measures.
@@ -28,15 +31,24 @@ impl Dimension {
     }
 }
 
-fn unit(name: &str) -> Option<(f64, Dimension)> {
+/// How a unit turns a value into SI: a multiplier, or a divisor for the
+/// decimal prefixes (so that `700 mm` is exactly 0.7 m: 700 / 1000 rounds
+/// correctly, 700 × 0.001 does not).
+#[derive(Clone, Copy)]
+enum Scale {
+    Times(f64),
+    Over(f64),
+}
+
+fn unit(name: &str) -> Option<(Scale, Dimension)> {
     Some(match name {
-        "m" => (1.0, Dimension::Length),
-        "mm" => (1e-3, Dimension::Length),
-        "um" | "µm" => (1e-6, Dimension::Length),
-        "rad" => (1.0, Dimension::Angle),
-        "mrad" => (1e-3, Dimension::Angle),
-        "urad" | "µrad" => (1e-6, Dimension::Angle),
-        "deg" => (std::f64::consts::PI / 180.0, Dimension::Angle),
+        "m" => (Scale::Times(1.0), Dimension::Length),
+        "mm" => (Scale::Over(1e3), Dimension::Length),
+        "um" | "µm" => (Scale::Over(1e6), Dimension::Length),
+        "rad" => (Scale::Times(1.0), Dimension::Angle),
+        "mrad" => (Scale::Over(1e3), Dimension::Angle),
+        "urad" | "µrad" => (Scale::Over(1e6), Dimension::Angle),
+        "deg" => (Scale::Times(std::f64::consts::PI / 180.0), Dimension::Angle),
         _ => return None,
     })
 }
@@ -96,11 +108,15 @@ fn parse_scalar(text: &str) -> Result<Quantity, String> {
             written: value,
         }),
         (Some(u), None) => {
-            let (factor, dimension) = unit(u).ok_or_else(|| {
-                format!("unknown unit \"{u}\" (use m, mm, um, rad, mrad, urad, deg)")
+            let (scale, dimension) = unit(u).ok_or_else(|| {
+                format!("unknown unit \"{u}\" in \"{text}\" (use m, mm, um, rad, mrad, urad, deg)")
             })?;
+            let si = match scale {
+                Scale::Times(f) => value * f,
+                Scale::Over(d) => value / d,
+            };
             Ok(Quantity {
-                si: value * factor,
+                si,
                 dimension: Some(dimension),
                 written: value,
             })
@@ -109,23 +125,44 @@ fn parse_scalar(text: &str) -> Result<Quantity, String> {
     }
 }
 
-#[derive(Deserialize)]
-#[serde(untagged)]
-enum RawScalar {
-    Number(f64),
-    Text(String),
+fn plain(v: f64) -> Quantity {
+    Quantity {
+        si: v,
+        dimension: None,
+        written: v,
+    }
+}
+
+/// A scalar: a number, or a "value unit" string.
+struct ScalarVisitor;
+
+impl<'de> Visitor<'de> for ScalarVisitor {
+    type Value = Quantity;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a number (SI: m or rad) or a string \"value unit\" such as \"2 mm\"")
+    }
+
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Quantity, E> {
+        Ok(plain(v))
+    }
+
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Quantity, E> {
+        Ok(plain(v as f64))
+    }
+
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Quantity, E> {
+        Ok(plain(v as f64))
+    }
+
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Quantity, E> {
+        parse_scalar(v).map_err(E::custom)
+    }
 }
 
 impl<'de> Deserialize<'de> for Quantity {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        match RawScalar::deserialize(d)? {
-            RawScalar::Number(v) => Ok(Quantity {
-                si: v,
-                dimension: None,
-                written: v,
-            }),
-            RawScalar::Text(t) => parse_scalar(&t).map_err(serde::de::Error::custom),
-        }
+        d.deserialize_any(ScalarVisitor)
     }
 }
 
@@ -144,34 +181,52 @@ impl Vector3Q {
     }
 }
 
-#[derive(Deserialize)]
-#[serde(untagged)]
-enum RawVector {
-    List(Vec<Quantity>),
-    Text(String),
+/// A 3-vector: a list of scalars, or one string of numbers and a unit.
+struct VectorVisitor;
+
+fn three<E: de::Error>(items: Vec<Quantity>) -> Result<Vector3Q, E> {
+    let n = items.len();
+    let items: [Quantity; 3] = items
+        .try_into()
+        .map_err(|_| E::custom(format!("expected 3 components, found {n}")))?;
+    Ok(Vector3Q(items))
+}
+
+impl<'de> Visitor<'de> for VectorVisitor {
+    type Value = Vector3Q;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(
+            "3 components: a list such as [0.1, 20 mm, 0] or a string such as \"800 300 -300 mm\"",
+        )
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vector3Q, A::Error> {
+        let mut items = Vec::new();
+        while let Some(q) = seq.next_element::<Quantity>()? {
+            items.push(q);
+        }
+        three(items)
+    }
+
+    fn visit_str<E: de::Error>(self, t: &str) -> Result<Vector3Q, E> {
+        let words: Vec<&str> = t.split_whitespace().collect();
+        let (numbers, unit_word) = match words.split_last() {
+            Some((last, rest)) if last.parse::<f64>().is_err() => (rest, Some(*last)),
+            _ => (&words[..], None),
+        };
+        let items = numbers
+            .iter()
+            .map(|n| parse_scalar(&format!("{n} {}", unit_word.unwrap_or(""))))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(E::custom)?;
+        three(items)
+    }
 }
 
 impl<'de> Deserialize<'de> for Vector3Q {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let items: Vec<Quantity> = match RawVector::deserialize(d)? {
-            RawVector::List(v) => v,
-            RawVector::Text(t) => {
-                let words: Vec<&str> = t.split_whitespace().collect();
-                let (numbers, unit_word) = match words.split_last() {
-                    Some((last, rest)) if last.parse::<f64>().is_err() => (rest, Some(*last)),
-                    _ => (&words[..], None),
-                };
-                numbers
-                    .iter()
-                    .map(|n| parse_scalar(&format!("{n} {}", unit_word.unwrap_or(""))))
-                    .collect::<Result<_, _>>()
-                    .map_err(serde::de::Error::custom)?
-            }
-        };
-        let items: [Quantity; 3] = items.try_into().map_err(|v: Vec<Quantity>| {
-            serde::de::Error::custom(format!("expected 3 components, found {}", v.len()))
-        })?;
-        Ok(Vector3Q(items))
+        d.deserialize_any(VectorVisitor)
     }
 }
 
@@ -200,5 +255,19 @@ mod tests {
         let v: Vector3Q = serde_yaml::from_str("[0.1, 50 mm, 0]").unwrap();
         assert!((v.get(Dimension::Length).unwrap()[1] - 0.05).abs() < 1e-15);
         assert!(serde_yaml::from_str::<Vector3Q>("[1, 2]").is_err());
+        // Decimal prefixes divide: 700 mm is the same f64 as 0.7.
+        let q: Quantity = serde_yaml::from_str("700 mm").unwrap();
+        assert_eq!(q.si, 0.7);
+        let q: Quantity = serde_yaml::from_str("3.148 mrad").unwrap();
+        assert_eq!(q.si, 0.003148);
+        // What is wrong, in words.
+        let e = serde_yaml::from_str::<Quantity>("[1, 2]")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("a number") && e.contains("2 mm"), "{e}");
+        let e = serde_yaml::from_str::<Quantity>("1.5 mmm")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("\"mmm\"") && e.contains("1.5 mmm"), "{e}");
     }
 }

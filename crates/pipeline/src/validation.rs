@@ -62,6 +62,34 @@ fn held_out(before: &Estimate, after: &Estimate, data: &[Observation]) -> Vec<He
         .collect()
 }
 
+/// A fold's fit failed: too few training poses is the validation's
+/// setting to change; anything else is the data's.
+fn fold_error(
+    plan: &RunPlan,
+    v: &Validation,
+    poses: usize,
+    folds: usize,
+    cause: robocal_solver::IdentifyError,
+) -> Error {
+    if !cause.is_bad_request() {
+        return Error::Identify {
+            path: plan.config_path.clone(),
+            cause,
+        };
+    }
+    let key = match v {
+        Validation::Loo => "validation.loo",
+        Validation::Kfold { .. } => "validation.kfold",
+        Validation::Holdout { .. } => "validation.holdout",
+        Validation::File(_) => "validation.file",
+    };
+    Error::invalid(
+        &plan.config_path,
+        key,
+        format!("{folds} fold(s) of {poses} poses leave each fit too few: {cause}"),
+    )
+}
+
 /// The configured validation (a simulation's fresh poses when none is
 /// configured); `baseline` is the uncalibrated reference.
 pub fn validate(
@@ -80,6 +108,8 @@ pub fn validate(
         },
     };
     Ok(match (&plan.validation, &measured.truth) {
+        // No validation poses asked for: nothing to report, not a perfect 0.
+        (None, Some(truth)) if truth.validation.is_empty() => None,
         (None, Some(truth)) => Some(direct(ValidationKind::Simulated, &truth.validation)),
         (None, None) => None,
         (Some(Validation::File(f)), _) => Some(direct(ValidationKind::File, &f.data.observations)),
@@ -95,10 +125,7 @@ pub fn validate(
             let held_out = plan
                 .identification
                 .cross_validate(&all, &folds, progress)
-                .map_err(|cause| Error::Identify {
-                    path: plan.config_path.clone(),
-                    cause,
-                })?;
+                .map_err(|cause| fold_error(plan, v, all.len(), folds.len(), cause))?;
             progress.end();
             Some(Validated { kind, held_out })
         }

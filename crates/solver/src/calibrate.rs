@@ -71,6 +71,8 @@ pub struct SelectionStep {
     pub added: Vec<Unknown>,
     /// Its score (BIC, or cross-validated RMS in m); `None` when its fit failed.
     pub score: Option<f64>,
+    /// Why its fit failed, if it did.
+    pub failure: Option<IdentifyError>,
     /// Whether the chosen model contains this step.
     pub in_model: bool,
 }
@@ -169,72 +171,46 @@ impl Plan {
         let all: Vec<Observation> = batches.iter().flatten().cloned().collect();
         let start = self.start_frames(&all);
         // Candidates are scored on the data their final fit uses (and its
-        // robust weights): all poses, or the newest batch.
+        // robust weights): all poses, or the newest batch (fewer if the
+        // iterations stopped early); the nominal model on these.
         let scored: Vec<Observation> = match self.options.scheme {
             Scheme::Cumulative => all.clone(),
             Scheme::Newest => batches.last().cloned().unwrap_or_default(),
         };
         let last = self.candidates.len().saturating_sub(1);
-        let scores: Vec<Option<f64>> = match self.selection {
-            ModelSelection::Forward => return self.forward(&start, batches, &scored, progress),
-            ModelSelection::None => {
-                let set = self.candidates.get(last).cloned().unwrap_or_default();
-                return Ok(Fit {
-                    calibration: self.fit_set(&set, &start, batches)?,
-                    steps: Vec::new(),
-                    model_size: set.len(),
-                    start,
-                });
+        if self.selection == ModelSelection::Forward {
+            return self.forward(&start, batches, &scored, progress);
+        }
+        if self.selection == ModelSelection::None {
+            let set = self.candidates.get(last).cloned().unwrap_or_default();
+            return Ok(Fit {
+                calibration: self.fit_set(&set, &start, batches)?,
+                steps: Vec::new(),
+                model_size: set.len(),
+                start,
+            });
+        }
+        let scores = self.nested_scores(&start, batches, &scored, progress);
+        // `select: strict` is about the parameters asked for: a candidate
+        // that holds unidentifiable ones fails the run, it is not skipped.
+        if self.options.select == crate::identify::Select::Strict {
+            if let Some(Err(e)) = scores
+                .iter()
+                .find(|s| matches!(s, Err(IdentifyError::Unidentifiable { .. })))
+            {
+                return Err(e.clone());
             }
-            ModelSelection::Bic => {
-                progress.begin("model selection (BIC)", Some(self.candidates.len()));
-                let scores = self
-                    .candidates
-                    .iter()
-                    .map(|set| {
-                        let score = match self.fitted(set, &start, batches) {
-                            Ok(state) => Some(state.bic(&self.setup, &scored)),
-                            Err(_) => None,
-                        };
-                        progress.advance();
-                        score
-                    })
-                    .collect();
-                progress.end();
-                scores
-            }
-            ModelSelection::Cv(k) => {
-                progress.begin(
-                    "model selection (cross-validation)",
-                    Some(self.candidates.len()),
-                );
-                let folds = kfold(all.len(), k.max(2), 0x5eed);
-                let scores = (0..self.candidates.len())
-                    .map(|i| {
-                        let mut single = self.clone();
-                        single.candidates = vec![self.candidates[i].clone()];
-                        single.selection = ModelSelection::None;
-                        let score = single
-                            .cross_validate(&all, &folds, &Silent)
-                            .ok()
-                            .map(|cv| rms(&cv.after_errors()));
-                        progress.advance();
-                        score
-                    })
-                    .collect();
-                progress.end();
-                scores
-            }
-        };
-        let chosen = best(&scores).unwrap_or(last);
+        }
+        let finite: Vec<Option<f64>> = scores.iter().map(|s| s.as_ref().ok().copied()).collect();
+        let chosen = best(&finite).unwrap_or(last);
         let set = self.candidates.get(chosen).cloned().unwrap_or_default();
         if set.is_empty() && self.frame_unknowns().is_empty() {
             return Err(IdentifyError::NothingSelected);
         }
         let steps = scores
-            .iter()
+            .into_iter()
             .enumerate()
-            .map(|(i, &score)| SelectionStep {
+            .map(|(i, score)| SelectionStep {
                 added: match i {
                     0 => self.candidates[0].clone(),
                     _ => self.candidates[i]
@@ -243,7 +219,8 @@ impl Plan {
                         .filter(|u| !self.candidates[i - 1].contains(u))
                         .collect(),
                 },
-                score,
+                score: score.as_ref().ok().copied(),
+                failure: score.err(),
                 in_model: i <= chosen,
             })
             .collect();
@@ -255,6 +232,69 @@ impl Plan {
         })
     }
 
+    /// The score of every nested candidate (BIC, or K-fold cross-validated
+    /// RMS), or why its fit failed.
+    fn nested_scores(
+        &self,
+        start: &Frames,
+        batches: &[Vec<Observation>],
+        scored: &[Observation],
+        progress: &dyn Progress,
+    ) -> Vec<Result<f64, IdentifyError>> {
+        let all: Vec<Observation> = batches.iter().flatten().cloned().collect();
+        let task = match self.selection {
+            ModelSelection::Cv(_) => "model selection (cross-validation)",
+            _ => "model selection (BIC)",
+        };
+        progress.begin(task, Some(self.candidates.len()));
+        let scores = self
+            .candidates
+            .iter()
+            .map(|set| {
+                let score = match self.selection {
+                    ModelSelection::Cv(k) => self.cv_score(set, start, &all, k),
+                    _ => self
+                        .fitted(set, start, batches, scored)
+                        .map(|state| state.bic(&self.setup)),
+                };
+                progress.advance();
+                score
+            })
+            .collect();
+        progress.end();
+        scores
+    }
+
+    /// The K-fold cross-validated marker position RMS (m) of candidate `set`.
+    fn cv_score(
+        &self,
+        set: &[Unknown],
+        start: &Frames,
+        all: &[Observation],
+        k: usize,
+    ) -> Result<f64, IdentifyError> {
+        if set.is_empty() && self.frame_unknowns().is_empty() {
+            // The nominal model: nothing is fitted, so its held-out errors
+            // are its errors.
+            let nominal = Estimate {
+                model: self.nominal.clone(),
+                frames: start.clone(),
+            };
+            return Ok(rms(&crate::measurement::position_errors(
+                &nominal.model,
+                &nominal.frames,
+                all,
+            )));
+        }
+        let mut single = self.clone();
+        single.candidates = vec![set.to_vec()];
+        single.selection = ModelSelection::None;
+        let folds = kfold(all.len(), k.max(2), 0x5eed);
+        single
+            .cross_validate(all, &folds, &Silent)
+            .map(|cv| rms(&cv.after_errors()))
+    }
+
     /// The estimate of robot unknowns `set`: identified, or, for no robot
     /// unknown with known frames, the nominal model itself.
     fn fitted(
@@ -262,32 +302,32 @@ impl Plan {
         set: &[Unknown],
         start: &Frames,
         batches: &[Vec<Observation>],
+        scored: &[Observation],
     ) -> Result<State, IdentifyError> {
         if set.is_empty() && self.frame_unknowns().is_empty() {
-            return Ok(State::Nominal(Estimate {
+            let nominal = Estimate {
                 model: self.nominal.clone(),
                 frames: start.clone(),
-            }));
+            };
+            return Ok(State::Nominal(nominal, scored.to_vec()));
         }
-        self.fit_set(set, start, batches).map(State::Fitted)
+        let c = self.fit_set(set, start, batches)?;
+        let data = c.fitted_poses(batches);
+        Ok(State::Fitted(c, data))
     }
 
     /// The remaining unknown of `remaining` that most lowers the
     /// linearised residual at `state`, if any adds a direction of its own.
-    fn best_addition(
-        &self,
-        state: &State,
-        remaining: &[Unknown],
-        data: &[Observation],
-    ) -> Option<usize> {
-        let (estimate, weights, current, ident) = match state {
-            State::Fitted(c) => (
+    fn best_addition(&self, state: &State, remaining: &[Unknown]) -> Option<usize> {
+        let (estimate, weights, current, ident, data) = match state {
+            State::Fitted(c, data) => (
                 &c.estimate,
                 Some(c.weights.as_slice()),
                 c.unknowns(),
                 c.identifiability.identifiable.clone(),
+                data,
             ),
-            State::Nominal(e) => (e, None, Vec::new(), Vec::new()),
+            State::Nominal(e, data) => (e, None, Vec::new(), Vec::new(), data),
         };
         let mut columns = current.clone();
         columns.extend_from_slice(remaining);
@@ -321,8 +361,8 @@ impl Plan {
         pick.map(|(k, _)| k)
     }
 
-    /// Forward selection by BIC (see the module documentation) on the
-    /// final fit's data `scored`.
+    /// Forward selection by BIC (see the module documentation); `scored`
+    /// is the data the nominal model is scored on.
     fn forward(
         &self,
         start: &Frames,
@@ -333,39 +373,48 @@ impl Plan {
         let pool: Vec<Unknown> = self.candidates.last().cloned().unwrap_or_default();
         progress.begin("model selection (BIC forward)", Some(pool.len()));
         let mut set: Vec<Unknown> = Vec::new();
-        let mut best = self.fitted(&set, start, batches)?;
-        let mut best_bic = best.bic(&self.setup, scored);
+        let mut best = self.fitted(&set, start, batches, scored)?;
+        let mut best_bic = best.bic(&self.setup);
         let mut steps = vec![SelectionStep {
             added: Vec::new(),
             score: Some(best_bic),
+            failure: None,
             in_model: true,
         }];
         loop {
             let remaining: Vec<Unknown> =
                 pool.iter().copied().filter(|u| !set.contains(u)).collect();
-            let Some(k) = self.best_addition(&best, &remaining, scored) else {
+            let Some(k) = self.best_addition(&best, &remaining) else {
                 break;
             };
             progress.advance();
             let mut trial_set = set.clone();
             trial_set.push(remaining[k]);
-            let trial = self.fit_set(&trial_set, start, batches).ok();
-            let trial_bic = trial.as_ref().map(|t| bic(t, &self.setup, scored));
+            let trial = self.fit_set(&trial_set, start, batches).map(|c| {
+                let data = c.fitted_poses(batches);
+                State::Fitted(c, data)
+            });
+            let trial_bic = trial.as_ref().ok().map(|t| t.bic(&self.setup));
             let better = trial_bic.is_some_and(|b| b < best_bic);
+            let (trial, failure) = match trial {
+                Ok(t) => (Some(t), None),
+                Err(e) => (None, Some(e)),
+            };
             steps.push(SelectionStep {
                 added: vec![remaining[k]],
                 score: trial_bic,
+                failure,
                 in_model: better,
             });
             let (Some(trial), Some(trial_bic), true) = (trial, trial_bic, better) else {
                 break;
             };
             set = trial_set;
-            best = State::Fitted(trial);
+            best = trial;
             best_bic = trial_bic;
         }
         progress.end();
-        let State::Fitted(calibration) = best else {
+        let State::Fitted(calibration, _) = best else {
             return Err(IdentifyError::NothingSelected);
         };
         Ok(Fit {
@@ -516,16 +565,17 @@ fn best(scores: &[Option<f64>]) -> Option<usize> {
 /// (no robot unknown, frames known: nothing to identify).
 // One value per model selection, never stored in bulk: its size does not matter.
 #[allow(clippy::large_enum_variant)]
+/// Each with the data it is scored on.
 enum State {
-    Fitted(Calibration),
-    Nominal(Estimate),
+    Fitted(Calibration, Vec<Observation>),
+    Nominal(Estimate, Vec<Observation>),
 }
 
 impl State {
-    fn bic(&self, setup: &MeasurementSetup, data: &[Observation]) -> f64 {
+    fn bic(&self, setup: &MeasurementSetup) -> f64 {
         match self {
-            State::Fitted(c) => bic(c, setup, data),
-            State::Nominal(e) => bic_of(e, None, 0, setup, data),
+            State::Fitted(c, data) => bic(c, setup, data),
+            State::Nominal(e, data) => bic_of(e, None, 0, setup, data),
         }
     }
 }

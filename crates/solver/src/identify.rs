@@ -42,6 +42,8 @@
 //! redundant pair whose pivot order flipped), and `finish` computes the
 //! statistics.
 
+use std::ops::Range;
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::identifiability::ExpectedSize;
@@ -332,6 +334,23 @@ pub struct Calibration {
     pub termination: Termination,
     /// Robust weight of each observation of the final fit (1 without a robust loss).
     pub weights: Vec<f64>,
+    /// The batches (indices into the batches given) of the final fit: the
+    /// poses `weights`, σ̂ and the covariance describe. All batches, or the
+    /// newest with `Scheme::Newest`, unless the iterations stopped early.
+    pub fitted: Range<usize>,
+}
+
+impl Calibration {
+    /// The poses of the final fit, out of the `batches` it was identified from.
+    pub fn fitted_poses(&self, batches: &[Vec<Observation>]) -> Vec<Observation> {
+        batches
+            .get(self.fitted.clone())
+            .unwrap_or_default()
+            .iter()
+            .flatten()
+            .cloned()
+            .collect()
+    }
 }
 
 impl Calibration {
@@ -438,6 +457,23 @@ pub fn describe_terms(terms: &[Dependence]) -> String {
 
 fn cost(e: &DVector<f64>) -> f64 {
     e.norm_squared()
+}
+
+/// Σ ψ(u)² of the robust loss: with the residuals r = √w·e weighted by each
+/// pose's robust weight w, ψ = w·e = √w·r. Plain least squares (w = 1) gives
+/// ‖r‖². A gross outlier then counts with its bounded influence, not with
+/// its full size, in σ̂: the noise it reports is that of the poses the fit
+/// believes (Huber's M-estimate of scale, up to its consistency factor).
+fn psi_cost(r: &DVector<f64>, data: &[Observation], w: &[f64], setup: &MeasurementSetup) -> f64 {
+    let d = setup.kind.equations();
+    let mut row = 0;
+    let mut sum = 0.0;
+    for (o, &wi) in data.iter().zip(w) {
+        let n = o.readings.len() * d;
+        sum += wi * r.rows(row, n).norm_squared();
+        row += n;
+    }
+    sum
 }
 
 struct Step {
@@ -644,6 +680,9 @@ struct Solver<'a> {
     campaign: Vec<Observation>,
     /// The poses of the final fit (all, or the newest batch).
     final_data: Vec<Observation>,
+    /// The batches of the last step taken: what the final statistics
+    /// describe (fewer than `final_data` when the iterations stopped early).
+    fitted: Range<usize>,
     current: Estimate,
     iterations: Vec<Iteration>,
     lambda: f64,
@@ -671,6 +710,11 @@ impl<'a> Solver<'a> {
         };
         check_request(problem, batches, &campaign, &final_data, opts)?;
         let n = problem.unknowns.len();
+        let fitted = if batches.len() > 1 {
+            0..1
+        } else {
+            0..batches.len()
+        };
         Ok(Solver {
             problem,
             batches,
@@ -678,6 +722,7 @@ impl<'a> Solver<'a> {
             sizes: opts.expected.sizes(&problem.unknowns),
             campaign,
             final_data,
+            fitted,
             current: problem.start.clone(),
             iterations: Vec::new(),
             lambda: 0.0,
@@ -707,6 +752,27 @@ impl<'a> Solver<'a> {
         } else {
             Some((self.final_data.clone(), None))
         }
+    }
+
+    /// The batches an iteration fitting `batch` (1-based; `None`: the final
+    /// data) uses.
+    fn batch_range(&self, batch: Option<usize>) -> Range<usize> {
+        let n = self.batches.len();
+        match (batch, self.opts.scheme) {
+            (Some(b), Scheme::Cumulative) => 0..b,
+            (Some(b), Scheme::Newest) => b - 1..b,
+            (None, Scheme::Cumulative) => 0..n,
+            (None, Scheme::Newest) => n.saturating_sub(1)..n,
+        }
+    }
+
+    /// The poses the final statistics describe: those of the last step.
+    fn fitted_data(&self) -> Vec<Observation> {
+        self.batches[self.fitted.clone()]
+            .iter()
+            .flatten()
+            .cloned()
+            .collect()
     }
 
     /// One iteration; `Ok(false)` when the iterations are over.
@@ -766,6 +832,7 @@ impl<'a> Solver<'a> {
             return Ok(false);
         };
         self.current = step.estimate;
+        self.fitted = self.batch_range(batch);
         self.record(&data, batch, step.step, step.scaled_norm, step.lambda);
         self.k += 1;
         let batches_done = batch.is_none_or(|b| b == self.batches.len());
@@ -824,12 +891,12 @@ impl<'a> Solver<'a> {
         Ok(())
     }
 
-    /// The final data's robust weights at the current estimate.
-    fn final_weights(&self) -> Vec<f64> {
+    /// The fitted poses' robust weights at the current estimate.
+    fn final_weights(&self, data: &[Observation]) -> Vec<f64> {
         robust_weights(
             &self.current,
             &self.problem.setup,
-            &self.final_data,
+            data,
             self.opts.robust.as_ref(),
         )
     }
@@ -839,12 +906,13 @@ impl<'a> Solver<'a> {
     /// asks for another round of iterations; otherwise the final analysis.
     fn refreeze(&mut self) -> Option<Identifiability> {
         let problem = self.problem;
+        let data = self.fitted_data();
         let lin = linearize(
             &self.current,
             &problem.setup,
-            &self.final_data,
+            &data,
             &problem.unknowns,
-            Some(&self.final_weights()),
+            Some(&self.final_weights(&data)),
         );
         let ident = analyze_with(
             &lin.jacobian,
@@ -883,19 +951,21 @@ impl<'a> Solver<'a> {
     fn finish(mut self, ident: Identifiability) -> Result<Calibration, IdentifyError> {
         let problem = self.problem;
         let (unknowns, start) = (&problem.unknowns, &problem.start);
-        let weights = self.final_weights();
+        let data = self.fitted_data();
+        let weights = self.final_weights(&data);
         let lin = linearize(
             &self.current,
             &problem.setup,
-            &self.final_data,
+            &data,
             unknowns,
             Some(&weights),
         );
         let m = lin.residuals.len();
         let p = ident.rank;
         let residual_dof = m.saturating_sub(p);
-        let sigma_hat =
-            (residual_dof > 0).then(|| (cost(&lin.residuals) / residual_dof as f64).sqrt());
+        let sigma_hat = (residual_dof > 0).then(|| {
+            (psi_cost(&lin.residuals, &data, &weights, &problem.setup) / residual_dof as f64).sqrt()
+        });
         let (std, matrix) = covariance(
             &lin.jacobian,
             &lin.residuals,
@@ -930,6 +1000,7 @@ impl<'a> Solver<'a> {
             iterations: self.iterations,
             termination: self.termination,
             weights,
+            fitted: self.fitted,
         })
     }
 

@@ -15,11 +15,28 @@ use crate::problem::linearize;
 /// observation, in the frame the calibration's estimate predicts in; `None`
 /// when the calibration has no covariance (no redundancy).
 pub fn position_variances(cal: &Calibration, data: &[Observation]) -> Option<Vec<f64>> {
+    traces(cal, data, MeasurementKind::Position, 0)
+}
+
+/// The same for the orientation of each reading's marker frame (rad²): the
+/// trace of the covariance of its small rotation.
+pub fn orientation_variances(cal: &Calibration, data: &[Observation]) -> Option<Vec<f64>> {
+    traces(cal, data, MeasurementKind::Pose, 3)
+}
+
+/// trace of the 3 × 3 block of J·C·Jᵀ at rows `offset..offset + 3` of each
+/// reading (of 3 rows for position, 6 for pose).
+fn traces(
+    cal: &Calibration,
+    data: &[Observation],
+    kind: MeasurementKind,
+    offset: usize,
+) -> Option<Vec<f64>> {
     let covariance = cal.covariance.as_ref()?;
     let unknowns = &covariance.unknowns;
-    // Unit noise: the Jacobian rows are then plain ∂p/∂ζ.
+    // Unit noise: the Jacobian rows are then plain ∂p/∂ζ and ∂r/∂ζ.
     let setup = MeasurementSetup {
-        kind: MeasurementKind::Position,
+        kind,
         noise: Noise {
             position_m: 1.0,
             orientation_rad: 1.0,
@@ -27,9 +44,13 @@ pub fn position_variances(cal: &Calibration, data: &[Observation]) -> Option<Vec
     };
     let j = linearize(&cal.estimate, &setup, data, unknowns, None).jacobian;
     let jc = &j * &covariance.matrix;
+    let d = kind.equations();
     Some(
-        (0..j.nrows() / 3)
-            .map(|k| (3 * k..3 * k + 3).map(|r| jc.row(r).dot(&j.row(r))).sum())
+        (0..j.nrows() / d)
+            .map(|k| {
+                let rows = d * k + offset..d * k + offset + 3;
+                rows.map(|r| jc.row(r).dot(&j.row(r))).sum()
+            })
             .collect(),
     )
 }
