@@ -440,13 +440,14 @@ fn run_writes_report_and_calibrated_urdf() {
     assert_eq!(
         names,
         [
+            ".robocal-lock",
             ".robocal-manifest.json",
             "puma560_calibrated.urdf",
             "report.json",
             "residuals.csv",
             "timing.json"
         ],
-        "no temporary files left"
+        "no temporary files or journal left"
     );
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("report.json")).unwrap())

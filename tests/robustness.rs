@@ -106,7 +106,7 @@ fn reruns_replace_own_outputs_but_never_a_strangers_file() {
     );
     assert_eq!(std::fs::read_to_string(&report).unwrap(), "my notes\n");
     assert_eq!(std::fs::read(&urdf).unwrap(), urdf_before);
-    assert!(names(&out).iter().all(|n| !n.contains(".tmp-")));
+    assert!(names(&out).iter().all(|n| !n.starts_with(".robocal-tmp.")));
 
     // --force overwrites it; a hand-edited calibrated URDF is protected too.
     assert!(run_into("configs/puma.yaml", &out, &["--force"], &[])
@@ -186,7 +186,7 @@ fn ctrl_c_while_writing_leaves_the_previous_outputs_whole() {
         &[("ROBOCAL_TEST_WRITE_DELAY_MS", "2000")],
     );
     let t0 = Instant::now();
-    while !names(&out).iter().any(|n| n.contains(".tmp-")) {
+    while !names(&out).iter().any(|n| n.starts_with(".robocal-tmp.")) {
         assert!(
             t0.elapsed() < Duration::from_secs(60),
             "no temporary file appeared"
@@ -215,6 +215,7 @@ fn ctrl_c_while_writing_leaves_the_previous_outputs_whole() {
 fn ctrl_c_at_any_moment_leaves_all_outputs_or_none() {
     let dir = tempfile::tempdir().unwrap();
     let complete = [
+        ".robocal-lock",
         ".robocal-manifest.json",
         "report.json",
         "residuals.csv",

@@ -142,7 +142,7 @@ fn quiet_and_json_serve_scripts() {
     assert!(noted.stdout.is_empty());
     assert!(
         stderr(&noted).contains(
-            "note: tests/data/mocap/tiago_measurements.csv line 4: joint 'torso_lift_joint'"
+            "note: ../tests/data/mocap/tiago_measurements.csv line 4: joint 'torso_lift_joint'"
         ),
         "{}",
         stderr(&noted)

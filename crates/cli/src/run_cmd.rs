@@ -5,8 +5,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::anyhow;
+use robocal_pipeline::plan::{RESIDUALS_FILE, TIMING_FILE};
 use robocal_pipeline::report::Outputs;
 use robocal_pipeline::{summary, ConfigFile, RunPlan};
+
+use robocal_outputs::Folder;
 
 use crate::failure::{FailExt, Failure, POOR};
 use crate::files;
@@ -36,22 +39,14 @@ pub struct RunArgs {
     json: bool,
 }
 
-/// Where a run's files go.
+/// Where a run's files go: one folder, plain names inside it.
 struct OutputPaths {
-    dir: PathBuf,
-    report: PathBuf,
-    urdf: PathBuf,
-    residuals: PathBuf,
-    timing: PathBuf,
+    folder: Folder,
+    report: String,
+    urdf: String,
+    residuals: String,
+    timing: String,
 }
-
-/// Name of the residuals file written beside the report.
-const RESIDUALS_FILE: &str = "residuals.csv";
-
-/// Name of the timing file written beside the report. Timings live outside
-/// report.json so that the same configuration and seed give a byte-identical
-/// report on every run and machine.
-const TIMING_FILE: &str = "timing.json";
 
 impl OutputPaths {
     fn new(args: &RunArgs, plan: &RunPlan) -> OutputPaths {
@@ -65,37 +60,45 @@ impl OutputPaths {
                     .unwrap_or_else(|| "run".into()),
             ),
         };
-        let report = dir.join(plan.report_name());
         OutputPaths {
-            urdf: dir.join(plan.urdf_name()),
-            residuals: report.with_file_name(RESIDUALS_FILE),
-            timing: report.with_file_name(TIMING_FILE),
-            report,
-            dir,
+            folder: Folder::new(&dir),
+            report: plan.report_name(),
+            urdf: plan.urdf_name(),
+            residuals: RESIDUALS_FILE.into(),
+            timing: TIMING_FILE.into(),
         }
     }
 
-    fn all(&self) -> [&Path; 4] {
+    fn names(&self) -> [&str; 4] {
         [&self.urdf, &self.report, &self.residuals, &self.timing]
     }
 
-    /// Fails before any computation if an output is in the way.
+    fn path(&self, name: &str) -> PathBuf {
+        self.folder.dir().join(name)
+    }
+
+    /// Fails before any computation if an output is in the way; first
+    /// completes a write that a killed run left in the folder.
     fn check(&self, plan: &RunPlan, force: bool) -> Result<(), Failure> {
+        let dir = self.folder.dir();
         let inputs = plan.input_paths();
-        if self.dir.exists() && !self.dir.is_dir() {
-            let what = if inputs.iter().any(|i| files::same_file(i, &self.dir)) {
+        if dir.exists() && !dir.is_dir() {
+            let what = if inputs.iter().any(|i| files::same_file(i, dir)) {
                 "an input file"
             } else {
                 "a file"
             };
             return Err(Failure::input(anyhow!(
                 "the output folder {} is {what}, not a folder; choose another --out",
-                self.dir.display()
+                dir.display()
             )));
         }
+        let outputs: Vec<PathBuf> = self.names().iter().map(|n| self.path(n)).collect();
+        let outputs: Vec<&Path> = outputs.iter().map(PathBuf::as_path).collect();
         let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-        files::check_not_inputs(&self.all(), &inputs).input()?;
-        files::check_writable(&self.all(), force).input()
+        files::check_not_inputs(&outputs, &inputs).input()?;
+        self.folder.recover().input()?;
+        self.folder.check(&self.names(), force).input()
     }
 }
 
@@ -109,11 +112,12 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let run = robocal_pipeline::run_plan(plan, &bars)?;
     let accepted = run.problems.is_empty() || args.allow_poor;
     let mut report = run.report.clone();
+    // Names, not paths: the report is the same from any working folder.
     report.outputs = Some(Outputs {
-        report: paths.report.display().to_string(),
-        calibrated_urdf: accepted.then(|| paths.urdf.display().to_string()),
-        residuals: paths.residuals.display().to_string(),
-        timing: paths.timing.display().to_string(),
+        report: paths.report.clone(),
+        calibrated_urdf: accepted.then(|| paths.urdf.clone()),
+        residuals: paths.residuals.clone(),
+        timing: paths.timing.clone(),
     });
     let timing = serde_json::json!({
         "identify_s": run.outcome.identify_s,
@@ -136,7 +140,10 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     } else {
         vec![paths.urdf.clone()]
     };
-    let removed = files::write_outputs(&outputs, &withdraw, args.force).input()?;
+    let removed = paths
+        .folder
+        .write(&outputs, &withdraw, args.force)
+        .input()?;
     if args.json || args.quiet {
         // The summary carries the notes and warnings; without it they go to stderr.
         let summary = summary::render(&report);
@@ -149,13 +156,13 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     } else if !args.quiet {
         print!("{}", summary::render(&report));
         println!("\ntiming: identification {:.3} s", run.outcome.identify_s);
-        for (p, _) in &outputs {
-            println!("wrote {}", p.display());
+        for (name, _) in &outputs {
+            println!("wrote {}", paths.path(name).display());
         }
-        for r in &removed {
+        for name in &removed {
             println!(
                 "removed {} (the previous run's, superseded by this poor one)",
-                r.display()
+                paths.path(name).display()
             );
         }
     }
@@ -173,8 +180,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             "{}: poor calibration, so {} was not written:{list}\n\
              {} says more; --allow-poor accepts the calibration and writes the URDF",
             args.config.display(),
-            paths.urdf.display(),
-            paths.report.display()
+            paths.path(&paths.urdf).display(),
+            paths.path(&paths.report).display()
         ),
     })
 }

@@ -6,6 +6,8 @@ use anyhow::anyhow;
 use robocal_pipeline::campaign::campaign;
 use robocal_pipeline::{ConfigFile, RunPlan};
 
+use robocal_outputs::Folder;
+
 use crate::failure::{FailExt, Failure};
 use crate::files;
 
@@ -37,6 +39,21 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
     let inputs = plan.input_paths();
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     files::check_not_inputs(&[&args.out, &truth_path], &inputs).input()?;
+    let name = |p: &Path| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let (csv_name, truth_name) = (name(&args.out), name(&truth_path));
+    let dir = match args.out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let folder = Folder::new(&dir);
+    folder.recover().input()?;
+    folder
+        .check(&[&csv_name, &truth_name], args.force)
+        .input()?;
     let c = campaign(&plan, sim);
     if c.poses == 0 {
         return Err(Failure::input(anyhow!(
@@ -46,15 +63,16 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
     }
     let truth =
         serde_json::to_string_pretty(&c.truth).map_err(|e| Failure::input(e.into()))? + "\n";
-    files::write_outputs(
-        &[
-            (args.out.clone(), c.csv.into_bytes()),
-            (truth_path.clone(), truth.into_bytes()),
-        ],
-        &[],
-        args.force,
-    )
-    .input()?;
+    folder
+        .write(
+            &[
+                (csv_name, c.csv.into_bytes()),
+                (truth_name, truth.into_bytes()),
+            ],
+            &[],
+            args.force,
+        )
+        .input()?;
     println!(
         "wrote {} ({} poses, {} marker(s), lengths in m, angles in rad) and {}",
         args.out.display(),

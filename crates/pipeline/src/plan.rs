@@ -29,6 +29,13 @@ use crate::resolve::Resolver;
 use crate::sources::{self, MeasuredFile, Simulated, Source};
 use crate::units::Dimension;
 
+/// The per-reading residuals written beside the report.
+pub const RESIDUALS_FILE: &str = "residuals.csv";
+
+/// The wall-clock timings written beside the report (kept out of it so
+/// that the same configuration and seed give byte-identical reports).
+pub const TIMING_FILE: &str = "timing.json";
+
 /// Most iterations `solver.max_iterations` may ask for.
 pub const MAX_ITERATIONS: usize = 10_000;
 
@@ -75,6 +82,8 @@ impl ConfigFile {
 /// The robot: its URDF, the tree and the chain calibrated.
 #[derive(Clone, Debug)]
 pub struct Robot {
+    /// The URDF as the configuration names it (relative to its folder).
+    pub urdf_named: String,
     /// The URDF file, its text and hash.
     pub urdf: InputText,
     /// The parsed tree.
@@ -180,6 +189,7 @@ impl RunPlan {
             config,
         } = file;
         let mut r = Resolver::new(&path);
+        check_output_names(&r, &config.output)?;
         let robot = load_robot(&mut r, &config, &dir)?;
         let nominal = KinematicModel::from_chain(&robot.chain);
         let params = select_parameters(&mut r, &config, &robot.chain, &nominal)?;
@@ -298,12 +308,29 @@ impl RunPlan {
         paths
     }
 
-    /// The calibrated URDF's file name: `output.urdf`, else `<robot>_calibrated.urdf`.
+    /// The calibrated URDF's file name: `output.urdf`, else
+    /// `<robot>_calibrated.urdf` (the robot's name with anything but
+    /// letters, digits, `-`, `_` and `.` replaced by `_`, so that a URDF
+    /// cannot name a path).
     pub fn urdf_name(&self) -> String {
-        self.output
-            .urdf
-            .clone()
-            .unwrap_or_else(|| format!("{}_calibrated.urdf", self.robot.chain.robot))
+        self.output.urdf.clone().unwrap_or_else(|| {
+            let robot: String = self
+                .robot
+                .chain
+                .robot
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            let robot = robot.trim_start_matches('.');
+            let robot = if robot.is_empty() { "robot" } else { robot };
+            format!("{robot}_calibrated.urdf")
+        })
     }
 
     /// The report's file name: `output.report`, else `report.json`.
@@ -313,6 +340,29 @@ impl RunPlan {
             .clone()
             .unwrap_or_else(|| "report.json".into())
     }
+}
+
+/// `output.report` and `output.urdf` are plain file names inside the
+/// output folder: a configuration cannot make robocal write elsewhere.
+fn check_output_names(r: &Resolver, output: &config::OutputConfig) -> Result<(), Error> {
+    let mut taken = vec![
+        ("residuals", RESIDUALS_FILE.to_string()),
+        ("timing", TIMING_FILE.to_string()),
+    ];
+    for (key, name) in [
+        ("output.report", &output.report),
+        ("output.urdf", &output.urdf),
+    ] {
+        let Some(name) = name else { continue };
+        robocal_outputs::check_name(name).map_err(|e| r.error(key, e.to_string()))?;
+        if let Some((other, _)) = taken.iter().find(|(_, n)| n == name) {
+            return Err(r.error(key, format!(
+                "'{name}' is also the {other} file's name: two outputs would both be written to it; give them different names"
+            )));
+        }
+        taken.push((key, name.clone()));
+    }
+    Ok(())
 }
 
 /// The notes in the order they arose, each once (a validation file that
@@ -358,11 +408,12 @@ fn load_robot(r: &mut Resolver, config: &Config, dir: &Path) -> Result<Robot, Er
     let reach = chain.reach();
     if reach > SerialChain::PLAUSIBLE_REACH_M {
         r.notes.push(Note::ImplausibleReach {
-            urdf: tidy(&path).display().to_string(),
+            urdf: tidy(&config.robot.urdf).display().to_string(),
             reach_m: reach,
         });
     }
     Ok(Robot {
+        urdf_named: tidy(&config.robot.urdf).display().to_string(),
         urdf: InputText {
             path: tidy(&path),
             sha256: sha256_hex(&bytes),
@@ -503,7 +554,8 @@ fn measurement_source(
         })),
         (None, Some(f)) => Ok(Source::File(sources::read_measurement_file(
             r,
-            &dir.join(&f.path),
+            dir,
+            &f.path,
             f,
             &robot.chain,
             setup.kind,
@@ -789,7 +841,8 @@ fn validation(
     })?;
     let data = sources::read_measurement_file(
         r,
-        &dir.join(file),
+        dir,
+        file,
         f,
         chain,
         identification.setup.kind,

@@ -49,7 +49,8 @@ impl<T: std::fmt::Display> Said<T> {
 /// A file the run read.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct InputFile {
-    /// Its path, as the run named it.
+    /// Its path: the configuration by its file name, other files as the
+    /// configuration names them (relative to its folder).
     pub path: String,
     /// sha256 of its bytes.
     pub sha256: String,
@@ -662,14 +663,21 @@ impl Report {
     }
 }
 
+/// The files read, named so that the report does not depend on the
+/// working folder: the configuration by its file name, the others as the
+/// configuration names them (relative to its folder).
 fn inputs(plan: &RunPlan) -> Inputs {
     Inputs {
         config: InputFile {
-            path: crate::inputs::tidy(&plan.config_path).display().to_string(),
+            path: plan
+                .config_path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
             sha256: plan.config_sha256.clone(),
         },
         urdf: InputFile {
-            path: plan.robot.urdf.path.display().to_string(),
+            path: plan.robot.urdf_named.clone(),
             sha256: plan.robot.urdf.sha256.clone(),
         },
     }
@@ -704,7 +712,7 @@ fn measurement(plan: &RunPlan) -> MeasurementReport {
 
 fn file_source(f: &crate::sources::MeasuredFile) -> SourceReport {
     SourceReport::File {
-        path: f.path.display().to_string(),
+        path: f.named.clone(),
         sha256: f.sha256.clone(),
         rows: f.data.observations.len(),
         markers: f.data.markers.clone(),

@@ -15,7 +15,7 @@ use robocal_solver::{Frames, MeasurementKind};
 
 use crate::config::{FileConfig, JointLimitsConfig, PoseConfig, SimulateConfig};
 use crate::error::Error;
-use crate::inputs::{read_text, MAX_MEASUREMENT_BYTES};
+use crate::inputs::{read_text, tidy, MAX_MEASUREMENT_BYTES};
 use crate::notes::{outside_limits, Note};
 use crate::params::param_set;
 use crate::resolve::Resolver;
@@ -36,6 +36,8 @@ pub struct Simulated {
 /// Measurements read from a file.
 #[derive(Clone, Debug)]
 pub struct MeasuredFile {
+    /// The file as the configuration names it (relative to its folder).
+    pub named: String,
     /// The file (joined to the configuration's folder, `..` folded).
     pub path: PathBuf,
     /// sha256 of its bytes.
@@ -213,7 +215,8 @@ fn unit_factor(
 /// measurements of `kind`; notes go to the resolver.
 pub(crate) fn read_measurement_file(
     r: &mut Resolver,
-    path: &Path,
+    dir: &Path,
+    named: &Path,
     f: &FileConfig,
     chain: &SerialChain,
     kind: MeasurementKind,
@@ -249,9 +252,12 @@ pub(crate) fn read_measurement_file(
         orientation: kind == MeasurementKind::Pose,
     };
     let by = Some(format!("{}: {key}", r.path.display()));
-    let input = read_text(path, MAX_MEASUREMENT_BYTES, by)?;
-    // Messages name the file as the report does, `..` folded.
+    let input = read_text(&dir.join(named), MAX_MEASUREMENT_BYTES, by)?;
+    // Messages name the file from here, `..` folded; the report and the
+    // notes as the configuration does, so that they do not depend on the
+    // working folder.
     let path = input.path.as_path();
+    let named = tidy(named);
     let joints: Vec<(&str, bool)> = chain
         .joints
         .iter()
@@ -271,9 +277,10 @@ pub(crate) fn read_measurement_file(
     if data.observations.is_empty() {
         return Err(data_error(None, "no measurements".into()));
     }
-    check_joint_limits(r, path, &data, chain, f.joint_limits)?;
+    check_joint_limits(r, path, &named, &data, chain, f.joint_limits)?;
     check_length_unit(path, &data, chain, layout.length_unit_m)?;
     Ok(MeasuredFile {
+        named: named.display().to_string(),
         path: input.path,
         sha256: input.sha256,
         data,
@@ -316,6 +323,7 @@ fn check_length_unit(
 fn check_joint_limits(
     r: &mut Resolver,
     path: &Path,
+    named: &Path,
     data: &MeasurementFile,
     chain: &SerialChain,
     policy: JointLimitsConfig,
@@ -353,7 +361,7 @@ fn check_joint_limits(
         });
     }
     let note = Note::OutsideLimits {
-        file: path.display().to_string(),
+        file: named.display().to_string(),
         line,
         joint: joint.name.clone(),
         value,

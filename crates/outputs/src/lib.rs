@@ -1,0 +1,790 @@
+//! robocal-outputs: output folders that survive anything.
+//!
+//! A run writes a set of files into one folder as a transaction, the way a
+//! database commits:
+//!
+//! 1. take the folder's lock, [`LOCK`] (an advisory `flock`; a second writer
+//!    waits [`LOCK_WAIT`], then is refused);
+//! 2. finish any transaction a killed process left ([`JOURNAL`] present:
+//!    redo its renames), and remove stale temporaries ([`TEMP_PREFIX`]);
+//! 3. check that every output may be replaced: a file is replaced only if
+//!    the manifest, [`MANIFEST`], says robocal wrote exactly these bytes
+//!    (a rerun replaces its own outputs), unless forced;
+//! 4. write every file, and the new manifest, to a temporary beside it,
+//!    flushed to disk;
+//! 5. write the journal, naming every rename, flushed: the commit point;
+//! 6. rename every temporary over its file (the manifest last), remove the
+//!    withdrawn files, flush the folder;
+//! 7. remove the journal.
+//!
+//! A kill before step 5 leaves only temporaries, which the next writer
+//! removes: the folder is as it was. A kill after step 5 leaves a journal,
+//! and the next writer (or [`Folder::recover`]) completes the renames before
+//! anything else: the folder then holds the killed run's complete set.
+//! Each file on its own is always either its old or its new complete
+//! version, since a rename replaces it in one step.
+//!
+//! Names are confined to the folder ([`check_name`]): a configuration
+//! cannot make robocal write anywhere else.
+//!
+//! For tests only: `ROBOCAL_TEST_PAUSE_AT=N` makes the writer stop at step
+//! N of [`STEPS`] and wait to be killed (it says so on stderr), and
+//! `ROBOCAL_TEST_WRITE_DELAY_MS` makes it wait after each temporary.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// The manifest kept in every output folder: file name → content hash.
+pub const MANIFEST: &str = ".robocal-manifest.json";
+/// The lock file of an output folder.
+pub const LOCK: &str = ".robocal-lock";
+/// The journal of a transaction in progress.
+pub const JOURNAL: &str = ".robocal-journal.json";
+/// The start of every temporary file's name.
+pub const TEMP_PREFIX: &str = ".robocal-tmp.";
+/// How long a writer waits for another one's lock before it gives up.
+pub const LOCK_WAIT: Duration = Duration::from_secs(5);
+
+/// The numbered steps of [`Folder::write`] for n files (with the manifest),
+/// as `ROBOCAL_TEST_PAUSE_AT` counts them: 1 locked; 2 recovered and
+/// cleaned; 3 … n+2 temporaries created; n+3 … 2n+2 temporaries written
+/// and flushed; 2n+3 journal written (committed); 2n+4 … 3n+3 renames;
+/// 3n+4 withdrawn files removed; 3n+5 journal removed.
+pub const STEPS: &str =
+    "locked, recovered, created×n, written×n, committed, renamed×n, withdrawn, done";
+
+/// What went wrong, and where.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// An output name that is not a plain file name inside the folder.
+    #[error("'{name}' {why}: an output name is a plain file name inside the output folder")]
+    BadName {
+        /// The name.
+        name: String,
+        /// What is wrong with it.
+        why: &'static str,
+    },
+    /// Two outputs with one name.
+    #[error("two outputs would both be written to {}: give them different names", path.display())]
+    Duplicate {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The output folder is a file.
+    #[error("the output folder {} is a file, not a folder", dir.display())]
+    NotAFolder {
+        /// The folder.
+        dir: PathBuf,
+    },
+    /// A folder where an output (or robocal's own file) should be.
+    #[error("cannot write {}: it is a folder", path.display())]
+    IsAFolder {
+        /// The path.
+        path: PathBuf,
+    },
+    /// A file robocal did not write, or changed since, in the way.
+    #[error("{} exists and robocal did not write it (or it was changed since): not overwriting it; move it away, choose another --out, or pass --force", path.display())]
+    InTheWay {
+        /// The file.
+        path: PathBuf,
+    },
+    /// Another robocal process holds the folder.
+    #[error("another robocal run is writing to {} (it holds {}); waited {} s: try again when it is done", dir.display(), LOCK, waited.as_secs())]
+    Locked {
+        /// The folder.
+        dir: PathBuf,
+        /// How long this one waited.
+        waited: Duration,
+    },
+    /// A journal robocal cannot have written.
+    #[error("{}: {why}; robocal leaves this folder alone until the journal is removed", path.display())]
+    BadJournal {
+        /// The journal.
+        path: PathBuf,
+        /// What is wrong with it.
+        why: String,
+    },
+    /// The operating system refused.
+    #[error("cannot {action} {}: {cause}", path.display())]
+    Io {
+        /// What robocal tried.
+        action: &'static str,
+        /// The file or folder.
+        path: PathBuf,
+        /// The reason.
+        cause: std::io::Error,
+    },
+}
+
+fn io(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> Error {
+    let path = path.to_path_buf();
+    move |cause| Error::Io {
+        action,
+        path,
+        cause,
+    }
+}
+
+/// Whether `name` is a plain file name inside a folder: not empty, no path
+/// separator, not `.` or `..`, not one of robocal's own files.
+pub fn check_name(name: &str) -> Result<(), Error> {
+    let bad = |why| {
+        Err(Error::BadName {
+            name: name.to_string(),
+            why,
+        })
+    };
+    if name.is_empty() {
+        return bad("is empty");
+    }
+    if name.contains('/') || name.contains('\\') || Path::new(name).is_absolute() {
+        return bad("is a path, not a file name");
+    }
+    if name == "." || name == ".." {
+        return bad("names a folder");
+    }
+    if name.contains('\0') {
+        return bad("holds a NUL character");
+    }
+    if name.starts_with(".robocal") {
+        return bad("is reserved for robocal's own files");
+    }
+    Ok(())
+}
+
+/// 64-bit FNV-1a of `bytes`, as 16 hex digits (the manifest's content hash:
+/// it detects edits, it is not a security measure).
+pub fn content_hash(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Temporaries of the write in progress, removed by [`abandon`] on Ctrl-C.
+static IN_FLIGHT: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// Set once a transaction's journal is written: it will complete.
+static COMMITTED: AtomicBool = AtomicBool::new(false);
+
+fn in_flight() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    IN_FLIGHT.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// For an interrupt handler: removes the temporaries of a write that has
+/// not committed and returns true (the process may exit: its folder is as
+/// it was). If a write has committed it waits for the renames to finish and
+/// returns false: the run's outputs are complete, let it end normally.
+pub fn abandon() -> bool {
+    let guard = in_flight();
+    if COMMITTED.load(Ordering::SeqCst) {
+        return false;
+    }
+    for tmp in guard.iter() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    true
+}
+
+/// For a panic hook: removes the temporaries of a write in progress
+/// without waiting for any lock.
+pub fn remove_in_flight() {
+    let guard = match IN_FLIGHT.try_lock() {
+        Ok(g) => Some(g),
+        Err(std::sync::TryLockError::Poisoned(p)) => Some(p.into_inner()),
+        Err(std::sync::TryLockError::WouldBlock) => None,
+    };
+    for tmp in guard.iter().flat_map(|g| g.iter()) {
+        let _ = std::fs::remove_file(tmp);
+    }
+}
+
+/// Test hook: stop at step `n` of a write, waiting to be killed.
+fn step(n: usize) {
+    let pause = std::env::var("ROBOCAL_TEST_PAUSE_AT")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok());
+    if pause == Some(n) {
+        eprintln!("robocal-outputs: paused at write step {n}");
+        loop {
+            std::thread::sleep(Duration::from_secs(3600));
+        }
+    }
+}
+
+/// Flushes a folder's entries (renames, removals) to disk.
+fn sync_dir(dir: &Path) -> Result<(), Error> {
+    #[cfg(unix)]
+    File::open(dir)
+        .and_then(|d| d.sync_all())
+        .map_err(io("flush the folder", dir))?;
+    #[cfg(not(unix))]
+    let _ = dir;
+    Ok(())
+}
+
+/// An output folder.
+#[derive(Clone, Debug)]
+pub struct Folder {
+    dir: PathBuf,
+}
+
+/// What the journal of a transaction says.
+#[derive(Debug, Default, PartialEq)]
+struct Journal {
+    /// (temporary, final) names, in order.
+    renames: Vec<(String, String)>,
+    /// Names to remove after the renames.
+    remove: Vec<String>,
+}
+
+impl Journal {
+    fn to_bytes(&self) -> Vec<u8> {
+        let json = serde_json::json!({
+            "about": "a robocal write in progress: these renames complete it (robocal redoes them if the writer was killed)",
+            "renames": self.renames,
+            "remove": self.remove,
+        });
+        let mut text = serde_json::to_string_pretty(&json).unwrap_or_default();
+        text.push('\n');
+        text.into_bytes()
+    }
+
+    fn parse(path: &Path, bytes: &[u8]) -> Result<Journal, Error> {
+        let bad = |why: &str| Error::BadJournal {
+            path: path.to_path_buf(),
+            why: why.to_string(),
+        };
+        let v: serde_json::Value = serde_json::from_slice(bytes)
+            .map_err(|e| bad(&format!("not a robocal journal ({e})")))?;
+        let names = |key: &str| -> Result<Vec<serde_json::Value>, Error> {
+            v.get(key)
+                .and_then(|x| x.as_array())
+                .cloned()
+                .ok_or_else(|| bad(&format!("no `{key}` list")))
+        };
+        let text = |x: &serde_json::Value| -> Result<String, Error> {
+            x.as_str()
+                .map(str::to_string)
+                .ok_or_else(|| bad("a name is not text"))
+        };
+        let mut journal = Journal::default();
+        for pair in names("renames")? {
+            let pair = pair
+                .as_array()
+                .ok_or_else(|| bad("a rename is not a pair"))?;
+            let [tmp, target] = pair.as_slice() else {
+                return Err(bad("a rename is not a pair"));
+            };
+            let (tmp, target) = (text(tmp)?, text(target)?);
+            // Only robocal's temporaries, only names inside the folder.
+            let plain = |n: &str| {
+                !n.is_empty() && !n.contains('/') && !n.contains('\\') && n != "." && n != ".."
+            };
+            if !tmp.starts_with(TEMP_PREFIX) || !plain(&tmp) || !plain(&target) {
+                return Err(bad("a rename leaves the folder or is not robocal's"));
+            }
+            journal.renames.push((tmp, target));
+        }
+        for name in names("remove")? {
+            let name = text(&name)?;
+            check_name(&name).map_err(|e| bad(&e.to_string()))?;
+            journal.remove.push(name);
+        }
+        Ok(journal)
+    }
+}
+
+/// The lock on a folder, released when dropped (or when the process dies).
+pub struct Locked {
+    _file: File,
+}
+
+impl Folder {
+    /// The folder `dir` (not created until a write).
+    pub fn new(dir: &Path) -> Folder {
+        Folder {
+            dir: dir.to_path_buf(),
+        }
+    }
+
+    /// The folder's path.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// Takes the folder's lock, waiting up to [`LOCK_WAIT`]; creates the
+    /// folder if needed.
+    pub fn lock(&self) -> Result<Locked, Error> {
+        if self.dir.exists() && !self.dir.is_dir() {
+            return Err(Error::NotAFolder {
+                dir: self.dir.clone(),
+            });
+        }
+        std::fs::create_dir_all(&self.dir).map_err(io("create folder", &self.dir))?;
+        let path = self.path(LOCK);
+        if path.is_dir() {
+            return Err(Error::IsAFolder { path });
+        }
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(io("open", &path))?;
+        let t0 = Instant::now();
+        loop {
+            match file.try_lock() {
+                Ok(()) => return Ok(Locked { _file: file }),
+                Err(std::fs::TryLockError::WouldBlock) if t0.elapsed() < LOCK_WAIT => {
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    return Err(Error::Locked {
+                        dir: self.dir.clone(),
+                        waited: t0.elapsed(),
+                    })
+                }
+                Err(std::fs::TryLockError::Error(cause)) => {
+                    return Err(Error::Io {
+                        action: "lock",
+                        path,
+                        cause,
+                    })
+                }
+            }
+        }
+    }
+
+    /// Completes a transaction a killed writer left (its journal is there),
+    /// under the lock; returns whether there was one. Does nothing, and
+    /// creates nothing, when the folder has no journal.
+    pub fn recover(&self) -> Result<bool, Error> {
+        if !self.path(JOURNAL).exists() {
+            return Ok(false);
+        }
+        let _lock = self.lock()?;
+        self.recover_locked()
+    }
+
+    fn recover_locked(&self) -> Result<bool, Error> {
+        let path = self.path(JOURNAL);
+        if path.is_dir() {
+            return Err(Error::IsAFolder { path });
+        }
+        let bytes = match std::fs::read(&path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+            Err(cause) => {
+                return Err(Error::Io {
+                    action: "read",
+                    path,
+                    cause,
+                })
+            }
+        };
+        let journal = Journal::parse(&path, &bytes)?;
+        self.apply(&journal)?;
+        std::fs::remove_file(&path).map_err(io("remove", &path))?;
+        sync_dir(&self.dir)?;
+        Ok(true)
+    }
+
+    /// The renames and removals of a committed journal; each is done only
+    /// if it is still to do, so applying a journal twice is harmless.
+    fn apply(&self, journal: &Journal) -> Result<(), Error> {
+        for (k, (tmp, target)) in journal.renames.iter().enumerate() {
+            let from = self.path(tmp);
+            if from.exists() {
+                let to = self.path(target);
+                std::fs::rename(&from, &to).map_err(io("write", &to))?;
+            }
+            step_rename(journal.renames.len(), k);
+        }
+        for name in &journal.remove {
+            let p = self.path(name);
+            if p.is_file() {
+                std::fs::remove_file(&p).map_err(io("remove", &p))?;
+            }
+        }
+        sync_dir(&self.dir)
+    }
+
+    /// Removes every temporary in the folder: under the lock, no live
+    /// writer has one (also those of robocal before journals,
+    /// `.NAME.tmp-PID`).
+    fn remove_stale(&self) -> Result<(), Error> {
+        let Ok(entries) = std::fs::read_dir(&self.dir) else {
+            return Ok(());
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let legacy = name.starts_with('.')
+                && name.rsplit_once(".tmp-").is_some_and(|(_, pid)| {
+                    !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit())
+                });
+            if (name.starts_with(TEMP_PREFIX) || legacy) && e.path().is_file() {
+                let p = e.path();
+                std::fs::remove_file(&p).map_err(io("remove", &p))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The manifest: file name → content hash. A missing or unreadable
+    /// manifest is empty (every existing file then needs `force`).
+    fn manifest(&self) -> BTreeMap<String, String> {
+        std::fs::read(self.path(MANIFEST))
+            .ok()
+            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+            .and_then(|v| {
+                v.get("written")?.as_object().map(|m| {
+                    m.iter()
+                        .filter_map(|(k, v)| Some((k.clone(), v.as_str()?.to_string())))
+                        .collect()
+                })
+            })
+            .unwrap_or_default()
+    }
+
+    /// Whether the file `name` holds what the manifest says robocal wrote.
+    fn is_ours(&self, manifest: &BTreeMap<String, String>, name: &str) -> bool {
+        std::fs::read(self.path(name))
+            .ok()
+            .is_some_and(|b| manifest.get(name) == Some(&content_hash(&b)))
+    }
+
+    /// Checks, changing nothing, that [`Folder::write`] could write
+    /// `names`: plain and distinct names, no folder in the way, and no
+    /// file robocal did not write (unless `force`).
+    pub fn check(&self, names: &[&str], force: bool) -> Result<(), Error> {
+        if self.dir.exists() && !self.dir.is_dir() {
+            return Err(Error::NotAFolder {
+                dir: self.dir.clone(),
+            });
+        }
+        for own in [MANIFEST, LOCK, JOURNAL] {
+            let p = self.path(own);
+            if p.is_dir() {
+                return Err(Error::IsAFolder { path: p });
+            }
+        }
+        let manifest = self.manifest();
+        for (i, name) in names.iter().enumerate() {
+            check_name(name)?;
+            let path = self.path(name);
+            if names[..i].contains(name) {
+                return Err(Error::Duplicate { path });
+            }
+            if path.is_dir() {
+                return Err(Error::IsAFolder { path });
+            }
+            if path.exists() && !force && !self.is_ours(&manifest, name) {
+                return Err(Error::InTheWay { path });
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes `files` (name, contents) all-or-nothing as a transaction (see
+    /// the crate documentation), replacing only robocal's own files unless
+    /// `force`, and records them in the manifest. Each name of `withdraw`
+    /// that holds an earlier output of robocal's, unchanged, is removed in
+    /// the same transaction (a poor run withdraws the previous run's
+    /// calibrated URDF); the names removed are returned.
+    pub fn write(
+        &self,
+        files: &[(String, Vec<u8>)],
+        withdraw: &[String],
+        force: bool,
+    ) -> Result<Vec<String>, Error> {
+        let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+        self.check(&names, force)?;
+        let _lock = self.lock()?;
+        step(1);
+        self.recover_locked()?;
+        self.remove_stale()?;
+        step(2);
+        // Under the lock the folder cannot change under us: check again.
+        self.check(&names, force)?;
+        let mut manifest = self.manifest();
+        let removed: Vec<String> = withdraw
+            .iter()
+            .filter(|n| !names.contains(&n.as_str()) && self.is_ours(&manifest, n))
+            .cloned()
+            .collect();
+        for n in &removed {
+            manifest.remove(n);
+        }
+        for (name, bytes) in files {
+            manifest.insert(name.clone(), content_hash(bytes));
+        }
+        let mut all: Vec<(&str, Vec<u8>)> =
+            files.iter().map(|(n, b)| (n.as_str(), b.clone())).collect();
+        all.push((MANIFEST, manifest_text(&manifest)));
+        let journal = self.prepare(&all, removed.clone())?;
+        self.commit(&journal)?;
+        Ok(removed)
+    }
+
+    /// Steps 4 and 5: every temporary written and flushed, then the journal.
+    fn prepare(&self, files: &[(&str, Vec<u8>)], remove: Vec<String>) -> Result<Journal, Error> {
+        let delay = std::env::var("ROBOCAL_TEST_WRITE_DELAY_MS")
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+            .map(Duration::from_millis);
+        let pid = std::process::id();
+        let mut journal = Journal {
+            renames: Vec::new(),
+            remove,
+        };
+        let mut handles = Vec::new();
+        let result = (|| -> Result<(), Error> {
+            for (k, (name, _)) in files.iter().enumerate() {
+                let tmp = format!("{TEMP_PREFIX}{pid}.{name}");
+                let path = self.path(&tmp);
+                // Created and registered together, so Ctrl-C removes it.
+                let mut guard = in_flight();
+                let f = File::create(&path).map_err(io("write", &path))?;
+                guard.push(path.clone());
+                drop(guard);
+                handles.push((f, path));
+                journal.renames.push((tmp, name.to_string()));
+                step(3 + k);
+            }
+            for (k, ((f, path), (_, bytes))) in handles.iter_mut().zip(files).enumerate() {
+                f.write_all(bytes)
+                    .and_then(|()| f.sync_all())
+                    .map_err(io("write", path))?;
+                if let Some(d) = delay {
+                    std::thread::sleep(d);
+                }
+                step(3 + files.len() + k);
+            }
+            Ok(())
+        })();
+        if let Err(e) = result {
+            let mut guard = in_flight();
+            for (_, path) in &handles {
+                let _ = std::fs::remove_file(path);
+            }
+            guard.retain(|t| !handles.iter().any(|(_, p)| p == t));
+            return Err(e);
+        }
+        Ok(journal)
+    }
+
+    /// Steps 5 to 7: journal (the commit point), renames, removals, done.
+    fn commit(&self, journal: &Journal) -> Result<(), Error> {
+        let n = journal.renames.len();
+        let mut guard = in_flight();
+        let path = self.path(JOURNAL);
+        let tmp = self.path(&format!("{TEMP_PREFIX}{}.journal", std::process::id()));
+        let written = File::create(&tmp)
+            .and_then(|mut f| {
+                f.write_all(&journal.to_bytes())?;
+                f.sync_all()
+            })
+            .and_then(|()| std::fs::rename(&tmp, &path));
+        if let Err(cause) = written {
+            let _ = std::fs::remove_file(&tmp);
+            for t in guard.iter() {
+                let _ = std::fs::remove_file(t);
+            }
+            guard.clear();
+            return Err(Error::Io {
+                action: "write",
+                path,
+                cause,
+            });
+        }
+        sync_dir(&self.dir)?;
+        COMMITTED.store(true, Ordering::SeqCst);
+        step(2 * n + 3);
+        // From here on the transaction completes, now or at the next write.
+        self.apply(journal)?;
+        step(3 * n + 4);
+        std::fs::remove_file(&path).map_err(io("remove", &path))?;
+        sync_dir(&self.dir)?;
+        guard.clear();
+        step(3 * n + 5);
+        Ok(())
+    }
+}
+
+/// Test hook of the renames: step 2n+4+k after rename k of n.
+fn step_rename(n: usize, k: usize) {
+    step(2 * n + 4 + k);
+}
+
+fn manifest_text(entries: &BTreeMap<String, String>) -> Vec<u8> {
+    let json = serde_json::json!({
+        "about": "files robocal wrote in this folder and the hash (FNV-1a 64) of their contents; robocal replaces only these, unless --force",
+        "written": entries,
+    });
+    let mut text = serde_json::to_string_pretty(&json).unwrap_or_default();
+    text.push('\n');
+    text.into_bytes()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    fn file(name: &str, bytes: &[u8]) -> (String, Vec<u8>) {
+        (name.to_string(), bytes.to_vec())
+    }
+
+    #[test]
+    fn fnv1a_known_values() {
+        // Published FNV-1a 64 test vectors.
+        assert_eq!(content_hash(b""), "cbf29ce484222325");
+        assert_eq!(content_hash(b"a"), "af63dc4c8601ec8c");
+        assert_eq!(content_hash(b"foobar"), "85944171f73967e8");
+    }
+
+    #[test]
+    fn names_stay_inside_the_folder() {
+        for bad in [
+            "",
+            "..",
+            ".",
+            "../x.json",
+            "a/b.json",
+            "/tmp/x",
+            "a\\b",
+            ".robocal-lock",
+        ] {
+            assert!(check_name(bad).is_err(), "{bad:?}");
+        }
+        for good in ["report.json", "puma_calibrated.urdf", ".hidden", "x..y"] {
+            assert!(check_name(good).is_ok(), "{good:?}");
+        }
+    }
+
+    #[test]
+    fn replaces_own_outputs_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = Folder::new(dir.path());
+        let a = dir.path().join("a.txt");
+        f.write(&[file("a.txt", b"one")], &[], false).unwrap();
+        f.write(&[file("a.txt", b"two")], &[], false).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"two");
+        // Edited by hand: refused, untouched, until forced.
+        std::fs::write(&a, b"mine").unwrap();
+        let e = f.write(&[file("a.txt", b"three")], &[], false).unwrap_err();
+        assert!(e.to_string().contains("--force"), "{e}");
+        assert_eq!(std::fs::read(&a).unwrap(), b"mine");
+        f.write(&[file("a.txt", b"three")], &[], true).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"three");
+        // A stranger's file next to ours: nothing written.
+        std::fs::write(dir.path().join("b.txt"), b"theirs").unwrap();
+        let e = f
+            .write(&[file("a.txt", b"x"), file("b.txt", b"y")], &[], false)
+            .unwrap_err();
+        assert!(e.to_string().contains("b.txt"), "{e}");
+        assert_eq!(std::fs::read(&a).unwrap(), b"three", "all or nothing");
+        assert_eq!(names(dir.path()), [LOCK, MANIFEST, "a.txt", "b.txt"]);
+        // Withdrawing: our unchanged file goes, a stranger's stays.
+        f.write(&[file("c.txt", b"ours")], &[], false).unwrap();
+        let removed = f
+            .write(&[], &["c.txt".into(), "b.txt".into()], false)
+            .unwrap();
+        assert_eq!(removed, ["c.txt"]);
+        assert!(!dir.path().join("c.txt").exists());
+        assert_eq!(std::fs::read(dir.path().join("b.txt")).unwrap(), b"theirs");
+    }
+
+    /// A journal left by a killed writer: the next write completes it
+    /// first, and removes the stale temporaries of others.
+    #[test]
+    fn a_left_journal_is_completed_before_anything_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = Folder::new(dir.path());
+        f.write(
+            &[file("a.txt", b"old a"), file("b.txt", b"old b")],
+            &[],
+            false,
+        )
+        .unwrap();
+        // What a writer killed after its first rename leaves behind.
+        let mut manifest = f.manifest();
+        manifest.insert("a.txt".into(), content_hash(b"new a"));
+        manifest.insert("b.txt".into(), content_hash(b"new b"));
+        std::fs::write(dir.path().join("a.txt"), b"new a").unwrap();
+        std::fs::write(dir.path().join(".robocal-tmp.9.b.txt"), b"new b").unwrap();
+        std::fs::write(
+            dir.path().join(".robocal-tmp.9.manifest"),
+            manifest_text(&manifest),
+        )
+        .unwrap();
+        std::fs::write(dir.path().join(".robocal-tmp.7.stale"), b"junk").unwrap();
+        std::fs::write(dir.path().join(".a.txt.tmp-12345"), b"junk").unwrap();
+        let journal = Journal {
+            renames: vec![
+                (".robocal-tmp.9.a.txt".into(), "a.txt".into()),
+                (".robocal-tmp.9.b.txt".into(), "b.txt".into()),
+                (".robocal-tmp.9.manifest".into(), MANIFEST.into()),
+            ],
+            remove: Vec::new(),
+        };
+        std::fs::write(dir.path().join(JOURNAL), journal.to_bytes()).unwrap();
+        assert!(f.recover().unwrap());
+        assert_eq!(std::fs::read(dir.path().join("b.txt")).unwrap(), b"new b");
+        // Complete and recorded: a rerun replaces it without force.
+        f.write(&[file("b.txt", b"newer b")], &[], false).unwrap();
+        assert_eq!(names(dir.path()), [LOCK, MANIFEST, "a.txt", "b.txt"]);
+        assert!(!f.recover().unwrap());
+    }
+
+    #[test]
+    fn a_journal_that_leaves_the_folder_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = Folder::new(dir.path());
+        for journal in [
+            r#"{"renames": [[".robocal-tmp.1.x", "../x"]], "remove": []}"#,
+            r#"{"renames": [["notes.txt", "report.json"]], "remove": []}"#,
+            r#"{"renames": [], "remove": ["/etc/passwd"]}"#,
+            "not json",
+        ] {
+            std::fs::write(dir.path().join(JOURNAL), journal).unwrap();
+            let e = f.recover().unwrap_err();
+            assert!(matches!(e, Error::BadJournal { .. }), "{journal}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_second_writer_is_refused_while_the_lock_is_held() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = Folder::new(dir.path());
+        let held = f.lock().unwrap();
+        // A second handle in the same process: flock locks are per open file.
+        let t0 = Instant::now();
+        let e = f.write(&[file("a.txt", b"x")], &[], false).unwrap_err();
+        assert!(matches!(e, Error::Locked { .. }), "{e}");
+        assert!(t0.elapsed() >= LOCK_WAIT);
+        assert!(!dir.path().join("a.txt").exists());
+        drop(held);
+        f.write(&[file("a.txt", b"x")], &[], false).unwrap();
+    }
+}
