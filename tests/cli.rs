@@ -814,3 +814,51 @@ fn measurement_file_errors_name_file_and_column() {
     assert!(out.status.success(), "{}", stderr(&out));
     assert_has(&stdout(&out), &["frames fitted", "noise estimated"]);
 }
+
+/// A configuration saved with a byte-order mark, and a measurement file
+/// with a timestamp column that `ignore_extra_columns` skips unparsed.
+#[test]
+fn a_bom_and_skipped_timestamp_columns_are_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    let data =
+        std::fs::read_to_string(repo().join("tests/data/mocap/ur10_measurements.csv")).unwrap();
+    let stamped: String = data
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                format!("time,\"label\",{l}\n")
+            } else {
+                format!("2026-12-15T06:{i:02}:00Z,\"pose {i}, arm\",{l}\n")
+            }
+        })
+        .collect();
+    std::fs::write(dir.path().join("m.csv"), stamped).unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/ur10-mocap.yaml"))
+        .unwrap()
+        .replace(
+            "../tests/data/mocap/ur10_robot.urdf",
+            repo()
+                .join("tests/data/mocap/ur10_robot.urdf")
+                .to_str()
+                .unwrap(),
+        )
+        .replace("../tests/data/mocap/ur10_measurements.csv", "m.csv")
+        .replace(
+            "units: {length: m, angle: rad}",
+            "units: {length: m, angle: rad}\n      ignore_extra_columns: true",
+        )
+        .replace("validation:\n  loo: true\n", "");
+    std::fs::write(dir.path().join("c.yaml"), format!("\u{feff}{text}")).unwrap();
+    let out = dir.path().join("o");
+    let o = robocal(&[
+        "run",
+        dir.path().join("c.yaml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["measurement"]["source"]["rows"], 23);
+}

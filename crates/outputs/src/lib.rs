@@ -371,8 +371,12 @@ impl Folder {
     /// under the lock; returns whether there was one. Does nothing, and
     /// creates nothing, when the folder has no journal.
     pub fn recover(&self) -> Result<bool, Error> {
-        if !self.path(JOURNAL).exists() {
+        let journal = self.path(JOURNAL);
+        if !journal.exists() {
             return Ok(false);
+        }
+        if journal.is_dir() {
+            return Err(Error::IsAFolder { path: journal });
         }
         let _lock = self.lock()?;
         self.recover_locked()

@@ -436,9 +436,90 @@ pub struct OutputConfig {
 /// Largest configuration file accepted (no real one comes near it).
 pub const MAX_CONFIG_BYTES: u64 = 4 * 1024 * 1024;
 
+/// Deepest nesting a configuration may have (its schema needs 5).
+pub const MAX_DEPTH: usize = 64;
+
+/// The first line where `text` nests deeper than [`MAX_DEPTH`], and how
+/// deep, found in one linear pass before the YAML parser (whose cost grows
+/// with the square of the depth) sees it. Block nesting counts indentation
+/// levels and sequence dashes; flow nesting counts open brackets and
+/// braces outside quotes and comments.
+pub fn too_deep(text: &str) -> Option<(usize, usize)> {
+    let mut indents: Vec<usize> = Vec::new();
+    let mut flow = 0usize;
+    for (i, line) in text.lines().enumerate() {
+        let body = line.trim_start_matches(' ');
+        if flow == 0 && !body.is_empty() && !body.starts_with('#') {
+            let indent = line.len() - body.len();
+            while indents.last().is_some_and(|&top| top >= indent) {
+                indents.pop();
+            }
+            indents.push(indent);
+        }
+        let dashes = body
+            .split_inclusive(' ')
+            .take_while(|w| w.trim() == "-")
+            .count();
+        let (mut quote, mut deepest) = (None, flow);
+        for c in body.chars() {
+            match (quote, c) {
+                (None, '#') => break,
+                (None, '"' | '\'') => quote = Some(c),
+                (Some(q), c) if c == q => quote = None,
+                (None, '[' | '{') => {
+                    flow += 1;
+                    deepest = deepest.max(flow);
+                }
+                (None, ']' | '}') => flow = flow.saturating_sub(1),
+                _ => {}
+            }
+        }
+        let depth = indents.len() + dashes + deepest;
+        if depth > MAX_DEPTH {
+            return Some((i + 1, depth));
+        }
+    }
+    None
+}
+
 /// Parses the text of a configuration (YAML, or JSON, which is YAML too);
 /// no file is read. The parser's errors name the key (`measurements.point:
 /// ...`), line and column.
 pub fn parse(text: &str) -> Result<Config, serde_yaml::Error> {
     serde_yaml::from_str(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nesting_depth_is_measured_before_parsing() {
+        // Every shipped configuration is shallow.
+        for entry in
+            std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs")).unwrap()
+        {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "yaml") {
+                let text = std::fs::read_to_string(&path).unwrap();
+                assert_eq!(too_deep(&text), None, "{}", path.display());
+            }
+        }
+        // Flow and block nesting, each just past the limit.
+        let flow = format!(
+            "a: {}{}",
+            "[".repeat(MAX_DEPTH + 1),
+            "]".repeat(MAX_DEPTH + 1)
+        );
+        assert_eq!(too_deep(&flow).map(|(l, _)| l), Some(1));
+        let block: String = (0..=MAX_DEPTH)
+            .map(|k| format!("{}k{k}:\n", " ".repeat(k)))
+            .collect();
+        assert_eq!(too_deep(&block).map(|(l, _)| l), Some(MAX_DEPTH + 1));
+        // Brackets in quotes and comments do not count.
+        let quoted = format!("a: \"{}\" # {}", "[".repeat(100), "{".repeat(100));
+        assert_eq!(too_deep(&quoted), None);
+        let dashes = format!("a:\n{}x\n", "- ".repeat(MAX_DEPTH + 1));
+        assert!(too_deep(&dashes).is_some());
+    }
 }

@@ -49,6 +49,30 @@ pub enum Error {
         /// The parser's explanation: key, line and column.
         cause: serde_yaml::Error,
     },
+    /// A configuration nested deeper than any real one.
+    #[error("{} line {line}: nested {depth} levels deep, deeper than the {} a configuration may be", path.display(), crate::config::MAX_DEPTH)]
+    TooDeep {
+        /// The configuration file.
+        path: PathBuf,
+        /// Where the limit was passed.
+        line: usize,
+        /// How deep it was there.
+        depth: usize,
+    },
+    /// A run that would need more memory or time than robocal allows.
+    #[error("{}: {what}: {estimate}, more than the {limit} robocal allows; {advice}", path.display())]
+    Resources {
+        /// The configuration file.
+        path: PathBuf,
+        /// What is too large.
+        what: String,
+        /// The estimate, with its unit.
+        estimate: String,
+        /// The limit, with its unit.
+        limit: String,
+        /// What to do instead.
+        advice: String,
+    },
     /// A configuration value that cannot be used.
     #[error("{}: {key}: {message}", path.display())]
     Invalid {

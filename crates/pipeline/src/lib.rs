@@ -27,6 +27,7 @@ pub mod config;
 pub mod error;
 pub mod execute;
 pub mod inputs;
+pub mod limits;
 pub mod measured;
 pub mod notes;
 pub mod params;
@@ -50,6 +51,11 @@ pub use plan::{ConfigFile, RunPlan};
 pub use quality::{judge, Problem};
 pub use report::Report;
 pub use robocal_solver::progress::{Progress, Silent};
+
+/// The column names of a CSV text (for estimates made before the rows are read).
+fn csv_header(text: &str) -> Result<Vec<String>, robocal_solver::TableError> {
+    robocal_solver::csv::Table::new(text).map(|t| t.header().to_vec())
+}
 
 /// A finished run: the plan, what it computed, the verdict and the report.
 #[derive(Clone, Debug)]

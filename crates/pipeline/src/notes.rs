@@ -50,6 +50,13 @@ pub enum Note {
         /// 0-based index in `compensation.targets`.
         target: usize,
     },
+    /// Per-iteration details left out of the report to bound its size.
+    Summarised {
+        /// What was left out.
+        what: String,
+        /// The limit, in numbers written.
+        limit: usize,
+    },
     /// A setting the run does not use.
     Unused {
         /// The configuration key.
@@ -118,6 +125,10 @@ impl fmt::Display for Note {
                 "compensation.targets[{target}] has an orientation, but only positions were measured: its orientation error rests on the model alone, unchecked by the data"
             ),
             Note::Unused { key, why } => write!(f, "{key} is not used: {why}"),
+            Note::Summarised { what, limit } => write!(
+                f,
+                "{what} are given for the last iteration only: all of them would pass the report's {limit} numbers (residuals.csv has every reading)"
+            ),
             Note::UnitlessAngle { key, values } => {
                 let list: Vec<String> = values.iter().map(|v| v.to_string()).collect();
                 write!(

@@ -29,6 +29,9 @@ use crate::resolve::Resolver;
 use crate::sources::{self, MeasuredFile, Simulated, Source};
 use crate::units::Dimension;
 
+/// Smallest instrument noise accepted, m or rad (1 nm, 1 nrad).
+pub const MIN_NOISE: f64 = 1e-9;
+
 /// The per-reading residuals written beside the report.
 pub const RESIDUALS_FILE: &str = "residuals.csv";
 
@@ -66,7 +69,16 @@ impl ConfigFile {
     /// Parses configuration text; `path` names it in messages, `dir` is the
     /// folder its paths are relative to.
     pub fn parse(text: &str, path: &Path, dir: &Path) -> Result<ConfigFile, Error> {
-        let config = config::parse(text).map_err(|cause| Error::Yaml {
+        // A byte-order mark is not YAML's; editors on some systems add one.
+        let yaml = text.strip_prefix('\u{feff}').unwrap_or(text);
+        if let Some((line, depth)) = config::too_deep(yaml) {
+            return Err(Error::TooDeep {
+                path: path.to_path_buf(),
+                line,
+                depth,
+            });
+        }
+        let config = config::parse(yaml).map_err(|cause| Error::Yaml {
             path: path.to_path_buf(),
             cause,
         })?;
@@ -213,7 +225,13 @@ impl RunPlan {
             Some(g) => Some(sources::pose(&mut r, g, "measurements.frame_guess")?),
             None => None,
         };
-        unused_settings(&mut r, &config, estimate_frames);
+        if config.measurements.frame_guess.is_some() && !estimate_frames {
+            return Err(r.error(
+                "measurements.frame_guess",
+                "the frames are known (measurements.frames: known, the default for simulations): a guess would not be used; set frames: estimate or remove the guess",
+            ));
+        }
+        unused_settings(&mut r, &config);
         let options = solver_options(&mut r, &config, setup.noise.position_m)?;
         check_newest(&r, &options, &source, setup.kind, params.len())?;
         let (candidates, selection) = candidates(config.parameters.select_model, &params);
@@ -239,6 +257,7 @@ impl RunPlan {
                 &source,
             )?),
         };
+        crate::limits::check(&r, &identification, &source, validation.as_ref())?;
         let compensation = compensation(&mut r, &config, &identification, estimate_frames)?;
         Ok(RunPlan {
             config_path: path,
@@ -249,7 +268,7 @@ impl RunPlan {
             source,
             validation,
             compensation,
-            paper_tolerance: config.solver.paper_tolerance.unwrap_or(0.01),
+            paper_tolerance: paper_tolerance(&r, &config)?,
             output: config.output,
             config_dir: dir,
             notes: dedup(r.notes),
@@ -524,6 +543,19 @@ fn measurement_setup(
         }
         (None, MeasurementKind::Position) => 1.0,
     };
+    // Instruments resolve micrometres and microradians at best; a noise far
+    // below is a unit slip, and would make every column look enormous.
+    for (key, v, unit) in [
+        ("measurements.noise.position", position_m, "m"),
+        ("measurements.noise.orientation", orientation_rad, "rad"),
+    ] {
+        if v < MIN_NOISE {
+            return Err(r.error(
+                key,
+                format!("{v:e} {unit} is implausibly small (below {MIN_NOISE:e} {unit}): no instrument measures that finely; check the unit"),
+            ));
+        }
+    }
     let setup = MeasurementSetup {
         kind,
         noise: Noise {
@@ -554,12 +586,16 @@ fn measurement_source(
         })),
         (None, Some(f)) => Ok(Source::File(sources::read_measurement_file(
             r,
-            dir,
-            &f.path,
-            f,
-            &robot.chain,
-            setup.kind,
-            "measurements.source.file",
+            &sources::FileRequest {
+                dir,
+                named: &f.path,
+                config: f,
+                chain: &robot.chain,
+                kind: setup.kind,
+                key: "measurements.source.file",
+                robot_unknowns: params.len(),
+                estimate_frames: config.measurements.frames != Some(config::FramesMode::Known),
+            },
         )?)),
         _ => Err(r.error(
             "measurements.source",
@@ -593,8 +629,20 @@ fn known_frames(
     }
 }
 
+/// `solver.paper_tolerance`: positive, mm and mrad (default 0.01).
+fn paper_tolerance(r: &Resolver, config: &Config) -> Result<f64, Error> {
+    match config.solver.paper_tolerance {
+        None => Ok(0.01),
+        Some(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Some(v) => Err(r.error(
+            "solver.paper_tolerance",
+            format!("must be a positive number (mm and mrad, default 0.01), got {v}"),
+        )),
+    }
+}
+
 /// Notes for settings the run will not use.
-fn unused_settings(r: &mut Resolver, config: &Config, estimate_frames: bool) {
+fn unused_settings(r: &mut Resolver, config: &Config) {
     let m = &config.measurements;
     let mut unused = |key: &str, why: &str| {
         r.notes.push(Note::Unused {
@@ -602,12 +650,6 @@ fn unused_settings(r: &mut Resolver, config: &Config, estimate_frames: bool) {
             why: why.into(),
         })
     };
-    if m.frame_guess.is_some() && !estimate_frames {
-        unused(
-            "measurements.frame_guess",
-            "the frames are known (measurements.frames: known)",
-        );
-    }
     let sim = m.source.simulate.as_ref();
     if m.point.is_some() && sim.is_some_and(|s| s.markers.is_some()) {
         unused(
@@ -839,14 +881,19 @@ fn validation(
             "needs a file source (its layout options are reused)",
         )
     })?;
+    // A validation file is predicted, not fitted: its size does not count.
     let data = sources::read_measurement_file(
         r,
-        dir,
-        file,
-        f,
-        chain,
-        identification.setup.kind,
-        "validation.file",
+        &sources::FileRequest {
+            dir,
+            named: file,
+            config: f,
+            chain,
+            kind: identification.setup.kind,
+            key: "validation.file",
+            robot_unknowns: 0,
+            estimate_frames: false,
+        },
     )?;
     let measured = match source {
         Source::File(f) => f.data.markers.as_slice(),

@@ -25,6 +25,11 @@ use crate::sources::Source;
 use crate::stats::{paper_check, strong_correlations, Correlation, PaperCheck};
 use crate::validation::ValidationKind;
 
+/// Most per-reading errors of all iterations together that a report holds;
+/// beyond, only the last iteration's (so that the report's size stays in
+/// proportion to the data, not to iterations × data).
+pub const MAX_REPORTED_READINGS: usize = 100_000;
+
 /// The version of robocal that wrote a report.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
@@ -613,7 +618,7 @@ impl Report {
                 joints: chain.joint_names().iter().map(|s| s.to_string()).collect(),
             },
             measurement: measurement(plan),
-            notes: plan.notes.iter().cloned().map(Said::new).collect(),
+            notes: notes(plan, cal),
             parameters: parameters(outcome),
             identifiability: identifiability(plan, cal),
             covariance: covariance(cal),
@@ -783,10 +788,33 @@ fn covariance(cal: &Calibration) -> Option<CovarianceReport> {
     })
 }
 
+fn summarised(cal: &Calibration) -> bool {
+    let total: usize = cal
+        .iterations
+        .iter()
+        .map(|it| it.reading_errors_m.len())
+        .sum();
+    total > MAX_REPORTED_READINGS
+}
+
+fn notes(plan: &RunPlan, cal: &Calibration) -> Vec<Said<Note>> {
+    let mut notes = plan.notes.clone();
+    if summarised(cal) {
+        notes.push(Note::Summarised {
+            what: "iterations[].reading_errors_m".into(),
+            limit: MAX_REPORTED_READINGS,
+        });
+    }
+    notes.into_iter().map(Said::new).collect()
+}
+
 fn iterations(cal: &Calibration) -> Vec<IterationReport> {
+    let last = cal.iterations.len().saturating_sub(1);
+    let short = summarised(cal);
     cal.iterations
         .iter()
-        .map(|it| IterationReport {
+        .enumerate()
+        .map(|(k, it)| IterationReport {
             batch: it.batch,
             poses: it.poses,
             step_norm: it.step_norm,
@@ -799,7 +827,11 @@ fn iterations(cal: &Calibration) -> Vec<IterationReport> {
                 .zip(&it.estimates)
                 .map(|(p, &v)| (p.id.clone(), v))
                 .collect(),
-            reading_errors_m: it.reading_errors_m.clone(),
+            reading_errors_m: if short && k != last {
+                Vec::new()
+            } else {
+                it.reading_errors_m.clone()
+            },
         })
         .collect()
 }

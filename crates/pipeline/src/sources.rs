@@ -211,17 +211,92 @@ fn unit_factor(
         })
 }
 
-/// Reads the measurement file `path` as `f` says, for `chain` and
-/// measurements of `kind`; notes go to the resolver.
+/// What a measurement file is read for.
+pub(crate) struct FileRequest<'a> {
+    /// The folder the configuration's paths are relative to.
+    pub dir: &'a Path,
+    /// The file, as the configuration names it.
+    pub named: &'a Path,
+    /// Its options.
+    pub config: &'a FileConfig,
+    /// The chain measured.
+    pub chain: &'a SerialChain,
+    /// Position or pose.
+    pub kind: MeasurementKind,
+    /// The configuration key that names it.
+    pub key: &'a str,
+    /// Robot parameters identified (for the memory estimate).
+    pub robot_unknowns: usize,
+    /// Whether the frames and marker offsets are unknowns too.
+    pub estimate_frames: bool,
+}
+
+/// Refuses, before the rows are parsed, a file whose poses (its lines, at
+/// most) would need more working memory than [`crate::limits`] allows.
+fn check_size(
+    r: &Resolver,
+    req: &FileRequest<'_>,
+    text: &str,
+    layout: &FileLayout,
+) -> Result<(), Error> {
+    // Every line after the header is a pose at most.
+    let lines = text.bytes().filter(|&b| b == b'\n').count() + usize::from(!text.ends_with('\n'));
+    let rows = lines.saturating_sub(1);
+    let Ok(table) = crate::csv_header(text) else {
+        return Ok(()); // the full read says what is wrong
+    };
+    let markers = match &layout.markers {
+        Some(list) => list.len(),
+        None => table
+            .iter()
+            .filter(|h| {
+                *h == "x"
+                    || (h.starts_with('x')
+                        && h[1..].bytes().all(|b| b.is_ascii_digit())
+                        && h.len() > 1)
+            })
+            .count()
+            .max(1),
+    };
+    let frame = if req.estimate_frames {
+        6 + markers
+            * if req.kind == MeasurementKind::Pose {
+                6
+            } else {
+                3
+            }
+    } else {
+        0
+    };
+    let bytes = crate::limits::working_bytes(
+        rows as u64,
+        markers as u64,
+        req.kind.equations() as u64,
+        (req.robot_unknowns + frame) as u64,
+    );
+    if bytes > crate::limits::MAX_WORKING_BYTES {
+        return Err(Error::Resources {
+            path: r.path.clone(),
+            what: format!(
+                "{}: identifying {} unknowns from up to {rows} poses of {markers} marker(s)",
+                req.key,
+                req.robot_unknowns + frame
+            ),
+            estimate: format!("about {:.2} GiB of working memory", bytes as f64 / f64::from(1u32 << 30)),
+            limit: format!("{:.2} GiB", crate::limits::MAX_WORKING_BYTES as f64 / f64::from(1u32 << 30)),
+            advice: "use fewer poses (a few hundred well spread poses identify every parameter), or fewer parameters".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Reads the measurement file the request names; notes go to the resolver.
 pub(crate) fn read_measurement_file(
     r: &mut Resolver,
-    dir: &Path,
-    named: &Path,
-    f: &FileConfig,
-    chain: &SerialChain,
-    kind: MeasurementKind,
-    key: &str,
+    req: &FileRequest<'_>,
 ) -> Result<MeasuredFile, Error> {
+    let (dir, named, f, chain, kind, key) =
+        (req.dir, req.named, req.config, req.chain, req.kind, req.key);
     if let Some(list) = &f.markers {
         let distinct: std::collections::BTreeSet<_> = list.iter().collect();
         if list.is_empty() || distinct.len() != list.len() {
@@ -253,6 +328,7 @@ pub(crate) fn read_measurement_file(
     };
     let by = Some(format!("{}: {key}", r.path.display()));
     let input = read_text(&dir.join(named), MAX_MEASUREMENT_BYTES, by)?;
+    check_size(r, req, &input.text, &layout)?;
     // Messages name the file from here, `..` folded; the report and the
     // notes as the configuration does, so that they do not depend on the
     // working folder.
@@ -278,7 +354,7 @@ pub(crate) fn read_measurement_file(
         return Err(data_error(None, "no measurements".into()));
     }
     check_joint_limits(r, path, &named, &data, chain, f.joint_limits)?;
-    check_length_unit(path, &data, chain, layout.length_unit_m)?;
+    check_units(path, &data, chain, &layout)?;
     Ok(MeasuredFile {
         named: named.display().to_string(),
         path: input.path,
@@ -287,30 +363,68 @@ pub(crate) fn read_measurement_file(
     })
 }
 
-/// A length unit mix-up scales the measured points by ~1000 against the
-/// robot's own motion; markers sit near the tip, so the two spreads agree
-/// within a small factor for sound data.
-fn check_length_unit(
+/// Measured points spread ~1000× more or less than the robot's tip moves
+/// when the file's length unit is not the one configured; joint angles in
+/// degrees read as radians (or the reverse) scatter the nominal tip or
+/// freeze it. Markers sit near the tip, so for sound data the two spreads
+/// agree within a small factor. When they do not, the units that would make
+/// them agree are named: the length unit, the angle unit, or both.
+fn check_units(
     path: &Path,
     data: &MeasurementFile,
     chain: &SerialChain,
-    length_unit_m: f64,
+    layout: &FileLayout,
 ) -> Result<(), Error> {
+    let plausible = |r: f64| (0.05..=20.0).contains(&r);
     let model = KinematicModel::from_chain(chain);
-    let ratio = robocal_solver::registration::scale_ratio(&model, &data.observations);
-    if (0.05..=20.0).contains(&ratio) {
+    // The spread ratio if the file's angles and lengths were `a` and `l`
+    // times what they were read as.
+    let ratio = |a: f64, l: f64| {
+        let scaled: Vec<robocal_solver::Observation> = data
+            .observations
+            .iter()
+            .map(|o| {
+                let mut o = o.clone();
+                for (q, j) in o.q.iter_mut().zip(&chain.joints) {
+                    *q *= match j.kind {
+                        JointKind::Revolute => a,
+                        JointKind::Prismatic => l,
+                    };
+                }
+                for r in &mut o.readings {
+                    r.position *= l;
+                }
+                o
+            })
+            .collect();
+        robocal_solver::registration::scale_ratio(&model, &scaled)
+    };
+    let read_as = ratio(1.0, 1.0);
+    if plausible(read_as) {
         return Ok(());
     }
-    let reach = chain.reach();
-    let message = if reach > SerialChain::PLAUSIBLE_REACH_M {
-        format!(
-            "the measured points spread {ratio:.3e} times as far as the robot's tip moves, and the URDF's links add up to {reach:.1} m: the URDF is probably written in millimetres (URDF lengths are metres)"
-        )
+    let degrees = std::f64::consts::PI / 180.0;
+    let (other_angle, angle_now, angle_alt) = if layout.angle_unit_rad == 1.0 {
+        (degrees, "rad", "deg")
     } else {
-        format!(
-            "the measured points spread {ratio:.3e} times as far as the robot's tip moves; the file's length unit is probably not {}: set measurements.source.file.units.length",
-            if length_unit_m == 1.0 { "m (mm?)" } else { "mm (m?)" }
-        )
+        (1.0 / degrees, "deg", "rad")
+    };
+    let (other_length, length_now, length_alt) = if layout.length_unit_m == 1.0 {
+        (1e-3, "m", "mm")
+    } else {
+        (1e3, "mm", "m")
+    };
+    let reach = chain.reach();
+    let message = if plausible(ratio(other_angle, 1.0)) {
+        format!("the measured points spread {read_as:.3e} times as far as the robot's tip moves with the joint angles read in {angle_now}; in {angle_alt} they agree: set measurements.source.file.units.angle: {angle_alt}")
+    } else if plausible(ratio(1.0, other_length)) {
+        format!("the measured points spread {read_as:.3e} times as far as the robot's tip moves; the file's length unit is probably not {length_now} ({length_alt}?): set measurements.source.file.units.length")
+    } else if plausible(ratio(other_angle, other_length)) {
+        format!("the measured points spread {read_as:.3e} times as far as the robot's tip moves; in {length_alt} and {angle_alt} they agree: set measurements.source.file.units to {{length: {length_alt}, angle: {angle_alt}}}")
+    } else if reach > SerialChain::PLAUSIBLE_REACH_M {
+        format!("the measured points spread {read_as:.3e} times as far as the robot's tip moves, and the URDF's links add up to {reach:.1} m: the URDF is probably written in millimetres (URDF lengths are metres)")
+    } else {
+        format!("the measured points spread {read_as:.3e} times as far as the robot's tip moves, in any of the file's possible units: are these the measurements of this robot (robot.urdf, robot.base, robot.tip)?")
     };
     Err(Error::Data {
         path: path.to_path_buf(),

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use crate::csv::{parse_csv, TableError};
+use crate::csv::{Row, Table, TableError};
 use crate::measurement::{MarkerReading, Observation};
 
 /// How to read a measurement file.
@@ -259,76 +259,88 @@ fn marker_cols(
 
 /// The orientation of one reading, if the layout reads orientations.
 fn orientation(
-    row: &[f64],
+    row: &Row,
+    header: &[String],
     mc: &MarkerCols,
     layout: &FileLayout,
-    line: usize,
     marker: usize,
 ) -> Result<Option<UnitQuaternion<f64>>, MeasurementFileError> {
     if !layout.orientation {
         return Ok(None);
     }
+    let num = |c: usize| row.number(c, &header[c]);
     if let Some(r) = mc.rpy {
         let a = layout.angle_unit_rad;
         return Ok(Some(UnitQuaternion::from_euler_angles(
-            row[r[0]] * a,
-            row[r[1]] * a,
-            row[r[2]] * a,
+            num(r[0])? * a,
+            num(r[1])? * a,
+            num(r[2])? * a,
         )));
     }
     let Some(qc) = mc.quat else {
         return Ok(None);
     };
-    let q = Quaternion::new(row[qc[0]], row[qc[1]], row[qc[2]], row[qc[3]]);
+    let q = Quaternion::new(num(qc[0])?, num(qc[1])?, num(qc[2])?, num(qc[3])?);
     let norm = q.norm();
     if (norm - 1.0).abs() > 1e-3 {
-        return Err(MeasurementFileError::BadQuaternion { line, marker, norm });
+        return Err(MeasurementFileError::BadQuaternion {
+            line: row.line(),
+            marker,
+            norm,
+        });
     }
     Ok(Some(UnitQuaternion::from_quaternion(q)))
 }
 
-/// Reads a measurement file for a chain with joints `joints` (name, is prismatic).
+/// Reads a measurement file for a chain with joints `joints` (name, is
+/// prismatic). Only the joint and marker columns are parsed as numbers.
 pub fn read(
     text: &str,
     joints: &[(&str, bool)],
     layout: &FileLayout,
 ) -> Result<MeasurementFile, MeasurementFileError> {
-    let table = parse_csv(text)?;
-    let (joint_cols, markers) = columns(&table.header, joints, layout)?;
+    let mut table = Table::new(text)?;
+    let header = table.header().to_vec();
+    let (joint_cols, markers) = columns(&header, joints, layout)?;
     let chosen = chosen_markers(&markers, layout)?;
     let cols = chosen
         .iter()
         .map(|&k| marker_cols(k, &markers[&k], layout.orientation))
         .collect::<Result<Vec<_>, _>>()?;
-    let mut observations = Vec::with_capacity(table.rows.len());
-    for (row, &line) in table.rows.iter().zip(&table.lines) {
+    let mut observations = Vec::new();
+    for row in table.rows() {
+        let row = row?;
+        let num = |c: usize| row.number(c, &header[c]);
         let q = joint_cols
             .iter()
             .zip(joints)
             .map(|(&c, (_, prismatic))| {
-                row[c]
-                    * if *prismatic {
-                        layout.length_unit_m
-                    } else {
-                        layout.angle_unit_rad
-                    }
+                let unit = if *prismatic {
+                    layout.length_unit_m
+                } else {
+                    layout.angle_unit_rad
+                };
+                num(c).map(|v| v * unit)
             })
-            .collect();
+            .collect::<Result<Vec<f64>, _>>()?;
         let mut readings = Vec::with_capacity(cols.len());
         for (i, mc) in cols.iter().enumerate() {
-            let position =
-                Vector3::new(row[mc.xyz[0]], row[mc.xyz[1]], row[mc.xyz[2]]) * layout.length_unit_m;
+            let position = Vector3::new(num(mc.xyz[0])?, num(mc.xyz[1])?, num(mc.xyz[2])?)
+                * layout.length_unit_m;
             readings.push(MarkerReading {
                 marker: i,
                 position,
-                orientation: orientation(row, mc, layout, line, chosen[i])?,
+                orientation: orientation(&row, &header, mc, layout, chosen[i])?,
             });
         }
         observations.push(Observation {
             q,
             readings,
-            line: Some(line),
+            line: Some(row.line()),
         });
+    }
+    if observations.is_empty() {
+        return Err(TableError::NoRows.into());
     }
     Ok(MeasurementFile {
         observations,
@@ -374,6 +386,27 @@ mod tests {
         assert!((f.observations[0].q[0] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
         assert!((f.observations[0].q[1] - 0.5).abs() < 1e-15);
         assert!((f.observations[0].readings[0].position.x - 1.0).abs() < 1e-15);
+    }
+
+    /// Columns that are skipped are not parsed: a capture's timestamps and
+    /// quoted labels may hold anything.
+    #[test]
+    fn skipped_columns_are_not_parsed() {
+        let text = "time,label,j1,x,y,z\n2026-12-15T06:00:00Z,\"pose 1, left\",0.5,1,2,3\n";
+        let skip = FileLayout {
+            ignore_extra_columns: true,
+            ..layout()
+        };
+        let f = read(text, &[("j1", false)], &skip).unwrap();
+        assert_eq!(f.observations[0].q, [0.5]);
+        assert_eq!(
+            f.observations[0].readings[0].position,
+            Vector3::new(1.0, 2.0, 3.0)
+        );
+        let e = read(text, &[("j1", false)], &layout())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("column 'time'"), "{e}");
     }
 
     #[test]
