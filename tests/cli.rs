@@ -815,8 +815,9 @@ fn measurement_file_errors_name_file_and_column() {
     assert_has(&stdout(&out), &["frames fitted", "noise estimated"]);
 }
 
-/// A configuration saved with a byte-order mark, and a measurement file
-/// with a timestamp column that `ignore_extra_columns` skips unparsed.
+/// A configuration and a measurement file saved with a byte-order mark,
+/// the file with a timestamp and a quoted label column that
+/// `ignore_extra_columns` skips unparsed.
 #[test]
 fn a_bom_and_skipped_timestamp_columns_are_accepted() {
     let dir = tempfile::tempdir().unwrap();
@@ -833,7 +834,8 @@ fn a_bom_and_skipped_timestamp_columns_are_accepted() {
             }
         })
         .collect();
-    std::fs::write(dir.path().join("m.csv"), stamped).unwrap();
+    // Spreadsheet exports begin with a BOM too.
+    std::fs::write(dir.path().join("m.csv"), format!("\u{feff}{stamped}")).unwrap();
     let text = std::fs::read_to_string(repo().join("configs/ur10-mocap.yaml"))
         .unwrap()
         .replace(

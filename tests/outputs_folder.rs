@@ -65,16 +65,24 @@ fn run(config: &str, out: &Path, env: &[(&str, &str)]) -> std::process::Output {
     cmd.output().unwrap()
 }
 
-/// Starts a run that stops at write step `step` and returns once it says so.
-fn paused(config: &str, out: &Path, step: usize) -> std::process::Child {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_robocal"))
-        .args(["run", config, "--out", out.to_str().unwrap(), "--quiet"])
+/// Starts a run that stops at write step `step` (for `pause_ms`, or until
+/// killed) and returns once it says so, with the rest of its stderr.
+fn paused_for(
+    config: &str,
+    out: &Path,
+    step: usize,
+    pause_ms: Option<u64>,
+) -> (std::process::Child, BufReader<std::process::ChildStderr>) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_robocal"));
+    cmd.args(["run", config, "--out", out.to_str().unwrap(), "--quiet"])
         .current_dir(repo())
         .env("ROBOCAL_TEST_PAUSE_AT", step.to_string())
         .stderr(Stdio::piped())
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
+        .stdout(Stdio::null());
+    if let Some(ms) = pause_ms {
+        cmd.env("ROBOCAL_TEST_PAUSE_MS", ms.to_string());
+    }
+    let mut child = cmd.spawn().unwrap();
     let mut err = BufReader::new(child.stderr.take().unwrap());
     let mut line = String::new();
     loop {
@@ -87,16 +95,36 @@ fn paused(config: &str, out: &Path, step: usize) -> std::process::Child {
             break;
         }
     }
-    child
+    (child, err)
 }
 
-fn kill9(child: &mut std::process::Child) {
+/// A run stopped at write step `step` until killed.
+fn paused(config: &str, out: &Path, step: usize) -> std::process::Child {
+    paused_for(config, out, step, None).0
+}
+
+/// Sends `signal` (`-KILL`, `-INT`) to a child.
+fn send(child: &std::process::Child, signal: &str) {
     let s = Command::new("kill")
-        .args(["-KILL", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(s.success());
+}
+
+fn kill9(child: &mut std::process::Child) {
+    send(child, "-KILL");
     child.wait().unwrap();
+}
+
+/// The outputs of puma-tool.yaml (the run the tests interrupt), for
+/// comparison; timing.json aside, they are the same on every run.
+fn new_outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let reference = dir.join("reference");
+    assert!(run("configs/puma-tool.yaml", &reference, &[])
+        .status
+        .success());
+    contents(&reference)
 }
 
 /// SIGKILL at each of the 20 steps of the write phase (4 outputs and the
@@ -105,13 +133,7 @@ fn kill9(child: &mut std::process::Child) {
 #[test]
 fn sigkill_at_every_step_of_the_write_phase_loses_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    // The new run's outputs, for comparison (timing.json aside: it differs
-    // from run to run).
-    let reference = dir.path().join("reference");
-    assert!(run("configs/puma-tool.yaml", &reference, &[])
-        .status
-        .success());
-    let new = contents(&reference);
+    let new = new_outputs(dir.path());
     for step in 1..=20 {
         let out = dir.path().join(format!("o{step}"));
         assert!(run("configs/puma.yaml", &out, &[]).status.success());
@@ -168,6 +190,53 @@ fn sigkill_at_every_step_of_the_write_phase_loses_nothing() {
             assert_eq!(after[name], new[name], "step {step}: {name}");
         }
         assert_manifest_matches(&out);
+    }
+}
+
+/// Ctrl-C (SIGINT) before the commit point abandons the write (exit 130,
+/// the folder as it was, no temporary left); after it, the run finishes
+/// with its complete set (exit 0), since its outputs are already decided.
+#[test]
+fn ctrl_c_before_the_commit_abandons_after_it_finishes() {
+    let dir = tempfile::tempdir().unwrap();
+    let new = new_outputs(dir.path());
+    // 4 outputs and the manifest: step 3 is the first temporary created,
+    // 10 the third written, 13 the journal written (the commit), 16 the
+    // third rename.
+    for (step, committed) in [(3, false), (10, false), (13, true), (16, true)] {
+        let out = dir.path().join(format!("o{step}"));
+        assert!(run("configs/puma.yaml", &out, &[]).status.success());
+        let old = contents(&out);
+        let (mut child, mut err) = paused_for("configs/puma-tool.yaml", &out, step, Some(1500));
+        send(&child, "-INT");
+        let mut rest = String::new();
+        std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+        let code = child.wait().unwrap().code();
+        let now = contents(&out);
+        assert!(
+            now.keys().all(|k| !k.starts_with(".robocal-tmp.")),
+            "step {step}: a temporary is left: {:?}",
+            now.keys()
+        );
+        assert!(!now.contains_key(".robocal-journal.json"), "step {step}");
+        if committed {
+            assert_eq!(code, Some(0), "step {step}: {rest}");
+            assert!(
+                rest.contains("after the outputs were committed"),
+                "step {step}: {rest}"
+            );
+            for name in ["puma560_calibrated.urdf", "report.json", "residuals.csv"] {
+                assert_eq!(now[name], new[name], "step {step}: {name}");
+            }
+            assert_manifest_matches(&out);
+        } else {
+            assert_eq!(code, Some(130), "step {step}: {rest}");
+            assert!(
+                rest.contains("no output was written"),
+                "step {step}: {rest}"
+            );
+            assert_eq!(now, old, "step {step}: the folder changed");
+        }
     }
 }
 

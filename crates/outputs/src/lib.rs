@@ -28,7 +28,8 @@
 //! cannot make robocal write anywhere else.
 //!
 //! For tests only: `ROBOCAL_TEST_PAUSE_AT=N` makes the writer stop at step
-//! N of [`STEPS`] and wait to be killed (it says so on stderr), and
+//! N of [`STEPS`] and wait to be killed (it says so on stderr; with
+//! `ROBOCAL_TEST_PAUSE_MS=M` it goes on after M ms), and
 //! `ROBOCAL_TEST_WRITE_DELAY_MS` makes it wait after each temporary.
 
 use std::collections::BTreeMap;
@@ -92,6 +93,12 @@ pub enum Error {
     #[error("{} exists and robocal did not write it (or it was changed since): not overwriting it; move it away, choose another --out, or pass --force", path.display())]
     InTheWay {
         /// The file.
+        path: PathBuf,
+    },
+    /// A link where robocal's lock file should be.
+    #[error("{} is a symbolic link: robocal's lock must be a plain file; remove it", path.display())]
+    Link {
+        /// The path.
         path: PathBuf,
     },
     /// Another robocal process holds the folder.
@@ -180,9 +187,12 @@ fn in_flight() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
 
 /// For an interrupt handler: removes the temporaries of a write that has
 /// not committed and returns true (the process may exit: its folder is as
-/// it was). If a write has committed it waits for the renames to finish and
-/// returns false: the run's outputs are complete, let it end normally.
+/// it was). If a write has committed (or commits while this waits for it)
+/// it returns false: the transaction completes, let the run end normally.
 pub fn abandon() -> bool {
+    if COMMITTED.load(Ordering::SeqCst) {
+        return false;
+    }
     let guard = in_flight();
     if COMMITTED.load(Ordering::SeqCst) {
         return false;
@@ -206,15 +216,22 @@ pub fn remove_in_flight() {
     }
 }
 
-/// Test hook: stop at step `n` of a write, waiting to be killed.
+/// Test hook: stop at step `n` of a write, waiting to be killed (or for
+/// `ROBOCAL_TEST_PAUSE_MS`).
 fn step(n: usize) {
     let pause = std::env::var("ROBOCAL_TEST_PAUSE_AT")
         .ok()
         .and_then(|v| v.parse::<usize>().ok());
     if pause == Some(n) {
         eprintln!("robocal-outputs: paused at write step {n}");
-        loop {
-            std::thread::sleep(Duration::from_secs(3600));
+        match std::env::var("ROBOCAL_TEST_PAUSE_MS")
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+        {
+            Some(ms) => std::thread::sleep(Duration::from_millis(ms)),
+            None => loop {
+                std::thread::sleep(Duration::from_secs(3600));
+            },
         }
     }
 }
@@ -337,6 +354,10 @@ impl Folder {
         if path.is_dir() {
             return Err(Error::IsAFolder { path });
         }
+        // Opening follows links, and could create or lock a file elsewhere.
+        if std::fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_symlink()) {
+            return Err(Error::Link { path });
+        }
         let file = std::fs::OpenOptions::new()
             .create(true)
             .truncate(false)
@@ -438,7 +459,9 @@ impl Folder {
                 && name.rsplit_once(".tmp-").is_some_and(|(_, pid)| {
                     !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit())
                 });
-            if (name.starts_with(TEMP_PREFIX) || legacy) && e.path().is_file() {
+            // A link is removed as itself (never followed), a folder left alone.
+            let removable = e.file_type().is_ok_and(|t| t.is_file() || t.is_symlink());
+            if (name.starts_with(TEMP_PREFIX) || legacy) && removable {
                 let p = e.path();
                 std::fs::remove_file(&p).map_err(io("remove", &p))?;
             }
@@ -560,7 +583,12 @@ impl Folder {
                 let path = self.path(&tmp);
                 // Created and registered together, so Ctrl-C removes it.
                 let mut guard = in_flight();
-                let f = File::create(&path).map_err(io("write", &path))?;
+                // A new file, never an existing one or a link's target.
+                let f = std::fs::OpenOptions::new()
+                    .write(true)
+                    .create_new(true)
+                    .open(&path)
+                    .map_err(io("write", &path))?;
                 guard.push(path.clone());
                 drop(guard);
                 handles.push((f, path));
@@ -595,7 +623,10 @@ impl Folder {
         let mut guard = in_flight();
         let path = self.path(JOURNAL);
         let tmp = self.path(&format!("{TEMP_PREFIX}{}.journal", std::process::id()));
-        let written = File::create(&tmp)
+        let written = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
             .and_then(|mut f| {
                 f.write_all(&journal.to_bytes())?;
                 f.sync_all()
