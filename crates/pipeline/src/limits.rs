@@ -23,8 +23,16 @@ pub const MAX_WORKING_BYTES: u64 = 4 << 30;
 pub const JACOBIAN_COPIES: u64 = 10;
 
 /// Memory per pose besides the Jacobian, bytes: its joint values and
-/// readings, the residuals, and the parsed file (about 1 kB measured).
-pub const BYTES_PER_POSE: u64 = 1024;
+/// readings and their working copies, the residuals, the parsed file.
+pub const BYTES_PER_POSE: u64 = 2048;
+
+/// Memory of any run besides its poses, bytes (256 MiB): the process, and
+/// what the allocator keeps of freed blocks. glibc returns blocks above its
+/// mmap threshold (at most 32 MB) to the system but keeps smaller ones, so
+/// a fit whose Jacobian is a few MB to 32 MB stays resident at up to twice
+/// its heap peak. Measured with `scripts/memory.sh` (README, "Resource
+/// limits"): the estimate bounds the peak resident memory in every case.
+pub const BASE_BYTES: u64 = 256 << 20;
 
 /// Most poses leave-one-out validation refits once each (its time grows
 /// with the square of the poses; k-fold's does not).
@@ -43,6 +51,7 @@ pub fn working_bytes(poses: u64, markers: u64, equations: u64, unknowns: u64) ->
     rows.saturating_mul(unknowns)
         .saturating_mul(8 * JACOBIAN_COPIES)
         .saturating_add(poses.saturating_mul(BYTES_PER_POSE))
+        .saturating_add(BASE_BYTES)
 }
 
 fn gib(bytes: u64) -> String {
@@ -126,7 +135,7 @@ mod tests {
         let b = working_bytes(20_000, 1, 3, 45);
         assert_eq!(
             b,
-            20_000 * 3 * 45 * 8 * JACOBIAN_COPIES + 20_000 * BYTES_PER_POSE
+            20_000 * 3 * 45 * 8 * JACOBIAN_COPIES + 20_000 * BYTES_PER_POSE + BASE_BYTES
         );
         assert!(b > 192_000_000, "the estimate covers the measured peak");
         // Two million pose readings of 42 unknowns: far beyond the limit.
