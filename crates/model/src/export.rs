@@ -30,7 +30,7 @@ use crate::chain::{chain_fk, SerialChain};
 use crate::dh::KinematicModel;
 use crate::error::ModelError;
 use crate::frame::{pose_distance, rot_z, translation, XyzRpy};
-use crate::kinematics::{tip_pose, Workspace};
+use crate::kinematics::{all_frames, tip_pose, Workspace};
 use crate::params::{FrameCoord, Param, RowParam};
 use crate::urdf::{self, RobotTree, UrdfJointType};
 
@@ -81,13 +81,13 @@ pub fn non_exportable(chain: &SerialChain, model: &KinematicModel) -> Vec<Param>
 /// Proximal DH frames P_k (q = 0) of every row, in the base link frame.
 fn proximal_frames(model: &KinematicModel) -> Vec<Isometry3<f64>> {
     let mut ws = Workspace::new(model);
-    tip_pose(model, &vec![0.0; model.dof()], &mut ws);
+    all_frames(model, &vec![0.0; model.dof()], &mut ws);
     model
         .rows
         .iter()
         .enumerate()
         .map(|(i, row)| {
-            let prev = ws.frame(i).copied().unwrap_or_else(Isometry3::identity);
+            let prev = ws.frame(i).unwrap_or_else(Isometry3::identity);
             prev * Isometry3::from_parts(Default::default(), rot_z(row.theta))
                 * translation(0.0, 0.0, row.d)
         })

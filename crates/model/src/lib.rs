@@ -28,13 +28,16 @@ pub mod frame;
 pub mod kinematics;
 pub mod params;
 pub mod reference;
+mod trig;
 pub mod urdf;
 
 pub use chain::{chain_fk, ChainJoint, JointKind, SerialChain};
 pub use dh::{Convention, DhRow, KinematicModel, PARALLEL_SIN_THRESHOLD};
 pub use error::ModelError;
 pub use frame::XyzRpy;
-pub use kinematics::{joint_jacobian, parameter_jacobian, tip_pose, Workspace};
+pub use kinematics::{
+    all_frames, joint_jacobian, parameter_jacobian, point_position, tip_pose, Workspace,
+};
 pub use params::{FrameCoord, Param, RowParam, UnknownParam};
 pub use urdf::RobotTree;
 

@@ -19,7 +19,7 @@
 //! Every choice is recorded as a [`SelectionStep`]: the unknowns it added,
 //! its score, and whether the chosen model contains it.
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::Vector3;
 use robocal_model::{FrameCoord, KinematicModel};
 
 use crate::identify::{identify, Calibration, IdentifyError, IdentifyOptions, Scheme};
@@ -331,9 +331,11 @@ impl Plan {
         };
         let mut columns = current.clone();
         columns.extend_from_slice(remaining);
-        let lin = crate::problem::linearize(estimate, &self.setup, data, &columns, weights);
+        // On the reduced problem: the projections and gains below are inner
+        // products of the columns, which it keeps.
+        let lin = crate::problem::reduce(estimate, &self.setup, data, &columns, weights);
         let sizes = self.options.expected.sizes(&columns);
-        let scaled = crate::identifiability::scale_columns(&lin.jacobian, &sizes);
+        let scaled = crate::identifiability::scale_columns(&lin.jacobian(), &sizes);
         let basis =
             nalgebra::DMatrix::from_fn(scaled.nrows(), ident.len(), |i, k| scaled[(i, ident[k])]);
         let project = |v: &nalgebra::DVector<f64>| {
@@ -344,7 +346,7 @@ impl Plan {
                 v - &basis * c
             }
         };
-        let r = project(&lin.residuals);
+        let r = project(&lin.rhs());
         let mut pick: Option<(usize, f64)> = None;
         for k in 0..remaining.len() {
             let col = scaled.column(current.len() + k).into_owned();
@@ -639,13 +641,14 @@ fn permutation(n: usize, seed: u64) -> Vec<usize> {
 /// Position (m) of every reading predicted by an estimate, observation by
 /// observation, reading by reading.
 pub fn predicted_positions(e: &Estimate, data: &[Observation]) -> Vec<Vector3<f64>> {
-    let mut ws = robocal_model::Workspace::new(&e.model);
-    data.iter()
-        .flat_map(|o| o.readings.iter().map(move |r| (o, r)))
-        .map(|(o, r)| {
-            (crate::measurement::predict(&e.model, &e.frames, r.marker, &o.q, &mut ws)
-                * Point3::origin())
-            .coords
-        })
-        .collect()
+    crate::measurement::par_chunks(data, |_, chunk| {
+        let mut ws = robocal_model::Workspace::new(&e.model);
+        chunk
+            .iter()
+            .flat_map(|o| o.readings.iter().map(move |r| (o, r)))
+            .map(|(o, r)| {
+                crate::measurement::predict_position(&e.model, &e.frames, r.marker, &o.q, &mut ws)
+            })
+            .collect()
+    })
 }

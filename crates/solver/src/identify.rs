@@ -50,7 +50,7 @@ use crate::identifiability::ExpectedSize;
 use crate::identifiability::{analyze_with, scale_columns, Identifiability};
 use crate::linalg::{inverse_gram, inverse_gram_diagonal, least_squares};
 use crate::measurement::{position_errors, rms_max, MeasurementSetup, Observation};
-use crate::problem::{linearize, residuals, Estimate, Problem, Unknown};
+use crate::problem::{reduce, residuals, Estimate, Problem, Reduced, Unknown};
 
 /// The step rule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -499,12 +499,12 @@ fn take_step(
     current: &Estimate,
     data: &[Observation],
     cols: &[usize],
-    jacobian: &DMatrix<f64>,
-    e: &DVector<f64>,
+    lin: &Reduced,
     lambda: &mut f64,
 ) -> Option<Step> {
     let (unknowns, opts) = (&ctx.problem.unknowns, ctx.opts);
-    let scaled = scale_columns(jacobian, ctx.sizes);
+    let e = &lin.rhs();
+    let scaled = scale_columns(&lin.jacobian(), ctx.sizes);
     let js = DMatrix::from_fn(scaled.nrows(), cols.len(), |i, k| scaled[(i, cols[k])]);
     let to_step = |y: &DVector<f64>| {
         let mut step = vec![0.0; unknowns.len()];
@@ -524,7 +524,7 @@ fn take_step(
         ));
         (trial, c)
     };
-    let c0 = cost(e);
+    let c0 = cost(&lin.residuals);
     if opts.method == Method::GaussNewton {
         let (y, _) = least_squares(&js, e);
         let (step, scaled_norm) = to_step(&y);
@@ -782,7 +782,7 @@ impl<'a> Solver<'a> {
         };
         let (problem, opts) = (self.problem, self.opts);
         let w = robust_weights(&self.current, &problem.setup, &data, opts.robust.as_ref());
-        let lin = linearize(
+        let lin = reduce(
             &self.current,
             &problem.setup,
             &data,
@@ -794,7 +794,7 @@ impl<'a> Solver<'a> {
             return Ok(false);
         }
         let ident = analyze_with(
-            &lin.jacobian,
+            &lin.jacobian(),
             &self.sizes,
             opts.rank_tolerance,
             &self.estimated,
@@ -824,8 +824,7 @@ impl<'a> Solver<'a> {
             &self.current,
             &data,
             &ident.identifiable,
-            &lin.jacobian,
-            &lin.residuals,
+            &lin,
             &mut self.lambda,
         ) else {
             self.termination = Termination::Stalled;
@@ -903,11 +902,13 @@ impl<'a> Solver<'a> {
 
     /// The rank analysis at the estimate. Unknowns it finds unidentifiable
     /// after they moved are put back at their start and frozen, and `None`
-    /// asks for another round of iterations; otherwise the final analysis.
-    fn refreeze(&mut self) -> Option<Identifiability> {
+    /// asks for another round of iterations; otherwise the final analysis
+    /// and the linearisation it was made on (the fitted poses at their
+    /// final weights).
+    fn refreeze(&mut self) -> Option<(Identifiability, Reduced)> {
         let problem = self.problem;
         let data = self.fitted_data();
-        let lin = linearize(
+        let lin = reduce(
             &self.current,
             &problem.setup,
             &data,
@@ -915,7 +916,7 @@ impl<'a> Solver<'a> {
             Some(&self.final_weights(&data)),
         );
         let ident = analyze_with(
-            &lin.jacobian,
+            &lin.jacobian(),
             &self.sizes,
             self.opts.rank_tolerance,
             &self.estimated,
@@ -935,7 +936,7 @@ impl<'a> Solver<'a> {
         let n_batches = self.batches.len();
         let can_refine = self.opts.scheme == Scheme::Cumulative || n_batches == 1;
         if moved.is_empty() || !can_refine || self.termination == Termination::Diverged {
-            return Some(ident);
+            return Some((ident, lin));
         }
         for &j in &moved {
             self.frozen[j] = true;
@@ -948,31 +949,22 @@ impl<'a> Solver<'a> {
 
     /// Statistics at the final estimate: σ̂, standard deviations, covariance,
     /// statuses; unidentifiable unknowns back at their start.
-    fn finish(mut self, ident: Identifiability) -> Result<Calibration, IdentifyError> {
+    fn finish(
+        mut self,
+        ident: Identifiability,
+        lin: &Reduced,
+    ) -> Result<Calibration, IdentifyError> {
         let problem = self.problem;
         let (unknowns, start) = (&problem.unknowns, &problem.start);
         let data = self.fitted_data();
         let weights = self.final_weights(&data);
-        let lin = linearize(
-            &self.current,
-            &problem.setup,
-            &data,
-            unknowns,
-            Some(&weights),
-        );
         let m = lin.residuals.len();
         let p = ident.rank;
         let residual_dof = m.saturating_sub(p);
         let sigma_hat = (residual_dof > 0).then(|| {
             (psi_cost(&lin.residuals, &data, &weights, &problem.setup) / residual_dof as f64).sqrt()
         });
-        let (std, matrix) = covariance(
-            &lin.jacobian,
-            &lin.residuals,
-            &self.sizes,
-            &ident,
-            sigma_hat,
-        );
+        let (std, matrix) = covariance(&lin.jacobian(), &lin.rhs(), &self.sizes, &ident, sigma_hat);
         for u in &ident.unidentified {
             self.current.reset(unknowns[u.index], start);
         }
@@ -1101,8 +1093,8 @@ pub fn identify(
     let mut solver = Solver::new(problem, batches, opts)?;
     loop {
         solver.iterate()?;
-        if let Some(ident) = solver.refreeze() {
-            return solver.finish(ident);
+        if let Some((ident, lin)) = solver.refreeze() {
+            return solver.finish(ident, &lin);
         }
     }
 }
@@ -1130,22 +1122,14 @@ pub fn refit(
     let mut current = problem.start.clone();
     let mut lambda = 0.0;
     for _ in 0..opts.max_iterations {
-        let lin = linearize(
+        let lin = reduce(
             &current,
             &problem.setup,
             data,
             &problem.unknowns,
             Some(&weights),
         );
-        let Some(step) = take_step(
-            &ctx,
-            &current,
-            data,
-            columns,
-            &lin.jacobian,
-            &lin.residuals,
-            &mut lambda,
-        ) else {
+        let Some(step) = take_step(&ctx, &current, data, columns, &lin, &mut lambda) else {
             break;
         };
         current = step.estimate;

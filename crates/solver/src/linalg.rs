@@ -46,6 +46,35 @@ pub(crate) fn least_squares(a: &DMatrix<f64>, b: &DVector<f64>) -> (DVector<f64>
     (DVector::from_fn(n, |i, _| x[(i, 0)]), r)
 }
 
+/// The upper-triangular factor R (min(m, n) × n) of A = Q·R, computed by
+/// Householder QR in A's own storage (Q is not formed).
+pub(crate) fn r_factor_in_place(mut a: Mat<f64>) -> Mat<f64> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::qr::no_pivoting::factor;
+    let (m, n) = (a.nrows(), a.ncols());
+    let k = m.min(n);
+    if k == 0 {
+        return Mat::zeros(0, n);
+    }
+    let block = factor::recommended_block_size::<f64>(m, n);
+    let mut householder = Mat::<f64>::zeros(block, k);
+    let mut mem = MemBuffer::new(factor::qr_in_place_scratch::<f64>(
+        m,
+        n,
+        block,
+        Par::Seq,
+        Default::default(),
+    ));
+    factor::qr_in_place(
+        a.as_mut(),
+        householder.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut mem),
+        Default::default(),
+    );
+    Mat::from_fn(k, n, |i, j| if i <= j { a[(i, j)] } else { 0.0 })
+}
+
 /// R⁻¹ of an upper-triangular R, by one triangular solve against I.
 fn r_inverse(r: &DMatrix<f64>) -> DMatrix<f64> {
     let n = r.nrows();

@@ -9,7 +9,8 @@
 //! `measurement_from_base · base_from_tip(q) · markers[k]`.
 
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
-use robocal_model::{tip_pose, KinematicModel, Workspace};
+use rayon::prelude::*;
+use robocal_model::{point_position, tip_pose, KinematicModel, Workspace};
 
 /// What each marker measurement holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -128,21 +129,54 @@ pub fn predict(
     frames.measurement_from_base * tip_pose(model, q, ws) * frames.markers[marker]
 }
 
+/// Predicted position of marker `marker` in the measurement frame at `q`:
+/// [`predict`]'s translation, without forming orientations.
+pub fn predict_position(
+    model: &KinematicModel,
+    frames: &Frames,
+    marker: usize,
+    q: &[f64],
+    ws: &mut Workspace,
+) -> Vector3<f64> {
+    let on_tip = point_position(model, q, &frames.markers[marker].translation.vector, ws);
+    (frames.measurement_from_base * Point3::from(on_tip)).coords
+}
+
+/// Observations of one unit of parallel work.
+pub(crate) const CHUNK_OBSERVATIONS: usize = 1024;
+
+/// `f` on consecutive chunks of `observations` (each with its first
+/// index), in parallel, the results concatenated in order: the same
+/// whatever the number of threads.
+pub(crate) fn par_chunks<T: Send>(
+    observations: &[Observation],
+    f: impl Fn(usize, &[Observation]) -> Vec<T> + Sync,
+) -> Vec<T> {
+    let parts: Vec<Vec<T>> = observations
+        .par_chunks(CHUNK_OBSERVATIONS)
+        .enumerate()
+        .map(|(k, chunk)| f(k * CHUNK_OBSERVATIONS, chunk))
+        .collect();
+    parts.into_iter().flatten().collect()
+}
+
 /// Position error (m) of every marker reading, observation by observation.
 pub fn position_errors(
     model: &KinematicModel,
     frames: &Frames,
     observations: &[Observation],
 ) -> Vec<f64> {
-    let mut ws = Workspace::new(model);
-    let mut out = Vec::new();
-    for o in observations {
-        for r in &o.readings {
-            let p = predict(model, frames, r.marker, &o.q, &mut ws) * Point3::origin();
-            out.push((r.position - p.coords).norm());
+    par_chunks(observations, |_, chunk| {
+        let mut ws = Workspace::new(model);
+        let mut out = Vec::new();
+        for o in chunk {
+            for r in &o.readings {
+                let p = predict_position(model, frames, r.marker, &o.q, &mut ws);
+                out.push((r.position - p).norm());
+            }
         }
-    }
-    out
+        out
+    })
 }
 
 /// Orientation error (rad) of every marker reading that has an orientation.
@@ -175,4 +209,35 @@ pub fn rms_max(errors: &[f64]) -> (f64, f64) {
     let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
     let max = errors.iter().copied().fold(0.0, f64::max);
     (rms, max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robocal_model::reference;
+
+    /// The position alone against the whole predicted pose (a second formula).
+    #[test]
+    fn the_predicted_position_is_the_predicted_pose_s_translation() {
+        let model = reference::puma560();
+        let frames = Frames {
+            measurement_from_base: Isometry3::new(
+                Vector3::new(2.1, -0.5, 0.3),
+                Vector3::new(0.1, -0.2, 2.6),
+            ),
+            markers: vec![Isometry3::new(
+                Vector3::new(0.03, -0.02, 0.08),
+                Vector3::new(0.4, 0.0, -0.3),
+            )],
+        };
+        let mut ws = Workspace::new(&model);
+        for k in 0..20 {
+            let q: Vec<f64> = (0..6)
+                .map(|i| (1.3 * (k * 6 + i) as f64).sin() * 2.5)
+                .collect();
+            let pose = predict(&model, &frames, 0, &q, &mut ws);
+            let p = predict_position(&model, &frames, 0, &q, &mut ws);
+            assert!((p - pose.translation.vector).norm() < 1e-14, "{p} {pose}");
+        }
+    }
 }

@@ -23,10 +23,18 @@
 //! so that e(ζ + δ) ≈ e(ζ) − J δ (paper eq. 7), and a Gauss–Newton step
 //! solves J δ ≈ e in the least-squares sense (eq. 9).
 
+use std::ops::Range;
+
+use faer::Mat;
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, UnitQuaternion, Vector3};
+use rayon::prelude::*;
 use robocal_model::{parameter_jacobian, FrameCoord, KinematicModel, Param, Workspace};
 
-use crate::measurement::{predict, Frames, MeasurementKind, MeasurementSetup, Observation};
+use crate::linalg::r_factor_in_place;
+
+use crate::measurement::{
+    par_chunks, predict, predict_position, Frames, MeasurementKind, MeasurementSetup, Observation,
+};
 
 /// What to identify: the starting point (nominal model, starting frames),
 /// the unknowns, and how measurements are weighted.
@@ -240,28 +248,35 @@ pub fn residuals(
     weights: Option<&[f64]>,
 ) -> DVector<f64> {
     let d = setup.kind.equations();
-    let mut ws = Workspace::new(&estimate.model);
-    let mut e = DVector::zeros(rows(setup, observations));
-    let mut row = 0;
-    for (i, o) in observations.iter().enumerate() {
-        let scale = weights.map_or(1.0, |w| w[i].sqrt());
-        for r in &o.readings {
-            let pose = predict(&estimate.model, &estimate.frames, r.marker, &o.q, &mut ws);
-            reading_residual(
-                setup,
-                &r.position,
-                &r.orientation,
-                &pose,
-                scale,
-                &mut e.as_mut_slice()[row..row + d],
-            );
-            row += d;
+    let (model, frames) = (&estimate.model, &estimate.frames);
+    let e = par_chunks(observations, |first, chunk| {
+        let mut ws = Workspace::new(model);
+        let mut e = vec![0.0; rows(setup, chunk)];
+        let mut row = 0;
+        for (i, o) in chunk.iter().enumerate() {
+            let scale = weights.map_or(1.0, |w| w[first + i].sqrt());
+            for r in &o.readings {
+                let out = &mut e[row..row + d];
+                if setup.kind == MeasurementKind::Position {
+                    let p = predict_position(model, frames, r.marker, &o.q, &mut ws);
+                    let dp = (r.position - p) * (scale / setup.noise.position_m);
+                    out.copy_from_slice(dp.as_slice());
+                } else {
+                    let pose = predict(model, frames, r.marker, &o.q, &mut ws);
+                    reading_residual(setup, &r.position, &r.orientation, &pose, scale, out);
+                }
+                row += d;
+            }
         }
-    }
-    e
+        e
+    });
+    DVector::from_vec(e)
 }
 
-/// Weighted residuals and Jacobian w.r.t. `unknowns` (columns in that order).
+/// Weighted residuals and Jacobian w.r.t. `unknowns` (columns in that
+/// order), all rows at once: for tests and small data. Identification
+/// streams the rows instead ([`reduce`]), so that its memory does not grow
+/// with the data's rows times the unknowns.
 pub fn linearize(
     estimate: &Estimate,
     setup: &MeasurementSetup,
@@ -269,89 +284,250 @@ pub fn linearize(
     unknowns: &[Unknown],
     weights: Option<&[f64]>,
 ) -> Linearization {
-    let d = setup.kind.equations();
-    let model = &estimate.model;
-    let frames = &estimate.frames;
     let m = rows(setup, observations);
-    let mut ws = Workspace::new(model);
-    let mut full = DMatrix::zeros(6, model.n_params());
-    let model_cols: Vec<Option<usize>> = unknowns
-        .iter()
-        .map(|u| match u {
-            Unknown::Model(p) => model.param_index(*p),
-            _ => None,
-        })
-        .collect();
+    let p = unknowns.len();
     let mut e = DVector::zeros(m);
-    let mut jac = DMatrix::zeros(m, unknowns.len());
-    let w_rot = frames.measurement_from_base.rotation;
-    let frame_origin = frames.measurement_from_base.translation.vector;
-    let (sp, sr) = (
-        1.0 / setup.noise.position_m,
-        1.0 / setup.noise.orientation_rad,
-    );
-    let mut row = 0;
-    for (i, o) in observations.iter().enumerate() {
-        let scale = weights.map_or(1.0, |w| w[i].sqrt());
-        for r in &o.readings {
-            let marker = frames.markers[r.marker];
-            // The marker is rigid on the tip link: its origin moves like that
-            // point, its frame turns with the tip.
-            parameter_jacobian(model, &o.q, &marker.translation.vector, &mut ws, &mut full);
-            let tip = robocal_model::tip_pose(model, &o.q, &mut ws);
-            let pose = frames.measurement_from_base * tip * marker;
-            reading_residual(
-                setup,
-                &r.position,
-                &r.orientation,
-                &pose,
-                scale,
-                &mut e.as_mut_slice()[row..row + d],
-            );
-            let p_meas = pose.translation.vector;
-            let tip_rot = w_rot * tip.rotation;
-            for (c, u) in unknowns.iter().enumerate() {
-                let (lin, ang) = match *u {
-                    Unknown::Model(_) => match model_cols[c] {
-                        Some(col) => (
-                            w_rot * Vector3::new(full[(0, col)], full[(1, col)], full[(2, col)]),
-                            w_rot * Vector3::new(full[(3, col)], full[(4, col)], full[(5, col)]),
-                        ),
-                        None => (Vector3::zeros(), Vector3::zeros()),
-                    },
-                    Unknown::Frame(fc) => {
-                        let e_k = axis(fc);
-                        if fc.is_angle() {
-                            (e_k.cross(&(p_meas - frame_origin)), e_k)
-                        } else {
-                            (e_k, Vector3::zeros())
-                        }
-                    }
-                    Unknown::Marker(k, fc) if k == r.marker => {
-                        let dir = tip_rot * axis(fc);
-                        if fc.is_angle() {
-                            (Vector3::zeros(), dir)
-                        } else {
-                            (dir, Vector3::zeros())
-                        }
-                    }
-                    Unknown::Marker(..) => (Vector3::zeros(), Vector3::zeros()),
-                };
-                for k in 0..3 {
-                    jac[(row + k, c)] = lin[k] * sp * scale;
-                }
-                if d == 6 {
-                    for k in 0..3 {
-                        jac[(row + 3 + k, c)] = ang[k] * sr * scale;
-                    }
-                }
-            }
-            row += d;
+    let mut jac = DMatrix::zeros(m, p);
+    Linearizer::new(estimate, setup, unknowns).fill(observations, weights, |i, j, v| {
+        if j < p {
+            jac[(i, j)] = v;
+        } else {
+            e[i] = v;
         }
-    }
+    });
     Linearization {
         residuals: e,
         jacobian: jac,
+    }
+}
+
+/// Everything constant over the rows of one linearisation.
+pub(crate) struct Linearizer<'a> {
+    estimate: &'a Estimate,
+    setup: &'a MeasurementSetup,
+    unknowns: &'a [Unknown],
+    /// Each unknown's column in the model's parameter Jacobian, if a model parameter.
+    model_cols: Vec<Option<usize>>,
+}
+
+impl<'a> Linearizer<'a> {
+    pub(crate) fn new(
+        estimate: &'a Estimate,
+        setup: &'a MeasurementSetup,
+        unknowns: &'a [Unknown],
+    ) -> Linearizer<'a> {
+        let model_cols = unknowns
+            .iter()
+            .map(|u| match u {
+                Unknown::Model(p) => estimate.model.param_index(*p),
+                _ => None,
+            })
+            .collect();
+        Linearizer {
+            estimate,
+            setup,
+            unknowns,
+            model_cols,
+        }
+    }
+
+    /// Calls `put(row, column, value)` for every entry of the weighted
+    /// Jacobian of `observations` (columns 0..p, in `unknowns` order) and of
+    /// their weighted residuals (column p); rows count from 0 at the first
+    /// observation, `weights` are theirs.
+    pub(crate) fn fill(
+        &self,
+        observations: &[Observation],
+        weights: Option<&[f64]>,
+        mut put: impl FnMut(usize, usize, f64),
+    ) {
+        let (setup, model, frames) = (self.setup, &self.estimate.model, &self.estimate.frames);
+        let d = setup.kind.equations();
+        let p = self.unknowns.len();
+        let mut ws = Workspace::new(model);
+        let mut full = DMatrix::zeros(6, model.n_params());
+        let mut e = [0.0; 6];
+        let w_rot = frames.measurement_from_base.rotation;
+        let w_mat = w_rot.to_rotation_matrix().into_inner();
+        let frame_origin = frames.measurement_from_base.translation.vector;
+        let (sp, sr) = (
+            1.0 / setup.noise.position_m,
+            1.0 / setup.noise.orientation_rad,
+        );
+        let mut row = 0;
+        for (i, o) in observations.iter().enumerate() {
+            let scale = weights.map_or(1.0, |w| w[i].sqrt());
+            for r in &o.readings {
+                let marker = frames.markers[r.marker];
+                // The marker is rigid on the tip link: its origin moves like that
+                // point, its frame turns with the tip.
+                let tip =
+                    parameter_jacobian(model, &o.q, &marker.translation.vector, &mut ws, &mut full);
+                let pose = frames.measurement_from_base * tip * marker;
+                reading_residual(
+                    setup,
+                    &r.position,
+                    &r.orientation,
+                    &pose,
+                    scale,
+                    &mut e[..d],
+                );
+                for (k, &v) in e[..d].iter().enumerate() {
+                    put(row + k, p, v);
+                }
+                let p_meas = pose.translation.vector;
+                let tip_rot = (w_rot * tip.rotation).to_rotation_matrix().into_inner();
+                for (c, u) in self.unknowns.iter().enumerate() {
+                    let (lin, ang) = match *u {
+                        Unknown::Model(_) => match self.model_cols[c] {
+                            Some(col) => {
+                                let v = |r: usize| {
+                                    w_mat
+                                        * Vector3::new(
+                                            full[(r, col)],
+                                            full[(r + 1, col)],
+                                            full[(r + 2, col)],
+                                        )
+                                };
+                                (v(0), if d == 6 { v(3) } else { Vector3::zeros() })
+                            }
+                            None => (Vector3::zeros(), Vector3::zeros()),
+                        },
+                        Unknown::Frame(fc) => {
+                            let e_k = axis(fc);
+                            if fc.is_angle() {
+                                (e_k.cross(&(p_meas - frame_origin)), e_k)
+                            } else {
+                                (e_k, Vector3::zeros())
+                            }
+                        }
+                        Unknown::Marker(k, fc) if k == r.marker => {
+                            let dir = tip_rot * axis(fc);
+                            if fc.is_angle() {
+                                (Vector3::zeros(), dir)
+                            } else {
+                                (dir, Vector3::zeros())
+                            }
+                        }
+                        Unknown::Marker(..) => (Vector3::zeros(), Vector3::zeros()),
+                    };
+                    for k in 0..3 {
+                        put(row + k, c, lin[k] * sp * scale);
+                    }
+                    if d == 6 {
+                        for k in 0..3 {
+                            put(row + 3 + k, c, ang[k] * sr * scale);
+                        }
+                    }
+                }
+                row += d;
+            }
+        }
+    }
+}
+
+/// Rows of a block of the streamed linearisation: the rows are written into
+/// a block of about this many and reduced by QR before the next block, so a
+/// linearisation holds a few MB whatever the data (4 096 rows of 46 columns
+/// are 1.5 MB; faer's QR runs fastest on blocks of this size, measured in
+/// BENCHMARKS.md).
+pub(crate) const BLOCK_ROWS: usize = 4096;
+
+/// Blocks reduced one after the other by one thread: the unit of parallel
+/// work. Fixed, so the order of every floating-point operation depends only
+/// on the data, never on the number of threads.
+pub(crate) const CHUNK_BLOCKS: usize = 4;
+
+/// Consecutive ranges of observations of about [`BLOCK_ROWS`] rows each
+/// (at least one observation each).
+pub(crate) fn blocks(setup: &MeasurementSetup, observations: &[Observation]) -> Vec<Range<usize>> {
+    let d = setup.kind.equations();
+    let mut out = Vec::new();
+    let (mut start, mut rows) = (0, 0);
+    for (i, o) in observations.iter().enumerate() {
+        rows += d * o.readings.len();
+        if rows >= BLOCK_ROWS {
+            out.push(start..i + 1);
+            (start, rows) = (i + 1, 0);
+        }
+    }
+    if start < observations.len() {
+        out.push(start..observations.len());
+    }
+    out
+}
+
+/// A linearisation reduced to the triangular factor of `[J | e]`.
+///
+/// With `[J | e] = Q·R̃`, R̃ upper triangular (k × (p+1), k = min(m, p+1)),
+/// every inner product of the columns of J and e is one of the columns of
+/// R̃: ‖J·y − e‖ = ‖R̃·[y; −1]‖ for every y. So the rank analysis, the
+/// Gauss–Newton and Levenberg–Marquardt steps on any subset of columns,
+/// the covariance and the projections of model selection, done on
+/// `jacobian()` and `rhs()` in place of J and e, give what they would on
+/// the m rows, in O(p²) memory. R̃ is accumulated block of rows by block of
+/// rows (R̃ of [R̃_prev; next block]), in parallel over chunks of blocks.
+#[derive(Clone, Debug)]
+pub struct Reduced {
+    /// R̃, k × (p+1).
+    r: DMatrix<f64>,
+    /// The weighted residuals e, m rows.
+    pub residuals: DVector<f64>,
+}
+
+impl Reduced {
+    /// The first p columns of R̃: stands for J.
+    pub fn jacobian(&self) -> DMatrix<f64> {
+        self.r.columns(0, self.r.ncols() - 1).into_owned()
+    }
+
+    /// The last column of R̃: stands for e.
+    pub fn rhs(&self) -> DVector<f64> {
+        self.r.column(self.r.ncols() - 1).into_owned()
+    }
+}
+
+/// [`linearize`] reduced by QR as it goes: see [`Reduced`].
+pub fn reduce(
+    estimate: &Estimate,
+    setup: &MeasurementSetup,
+    observations: &[Observation],
+    unknowns: &[Unknown],
+    weights: Option<&[f64]>,
+) -> Reduced {
+    let lin = Linearizer::new(estimate, setup, unknowns);
+    let cols = unknowns.len() + 1;
+    let blocks = blocks(setup, observations);
+    let chunk = |ranges: &[Range<usize>]| {
+        let mut r = Mat::<f64>::zeros(0, cols);
+        let mut e = Vec::new();
+        for range in ranges {
+            let obs = &observations[range.clone()];
+            let top = r.nrows();
+            let mut a = Mat::<f64>::zeros(top + rows(setup, obs), cols);
+            a.submatrix_mut(0, 0, top, cols).copy_from(&r);
+            lin.fill(obs, weights.map(|w| &w[range.clone()]), |i, j, v| {
+                a[(top + i, j)] = v;
+            });
+            e.extend_from_slice(&a.col_as_slice(cols - 1)[top..]);
+            r = r_factor_in_place(a);
+        }
+        (r, e)
+    };
+    let parts: Vec<(Mat<f64>, Vec<f64>)> = blocks.par_chunks(CHUNK_BLOCKS).map(chunk).collect();
+    let mut r = Mat::<f64>::zeros(0, cols);
+    let mut e = Vec::with_capacity(rows(setup, observations));
+    for (part_r, part_e) in parts {
+        let mut a = Mat::<f64>::zeros(r.nrows() + part_r.nrows(), cols);
+        a.submatrix_mut(0, 0, r.nrows(), cols).copy_from(&r);
+        a.submatrix_mut(r.nrows(), 0, part_r.nrows(), cols)
+            .copy_from(&part_r);
+        r = r_factor_in_place(a);
+        e.extend(part_e);
+    }
+    Reduced {
+        r: DMatrix::from_fn(r.nrows(), cols, |i, j| r[(i, j)]),
+        residuals: DVector::from_vec(e),
     }
 }
 
@@ -360,5 +536,85 @@ fn axis(c: FrameCoord) -> Vector3<f64> {
         FrameCoord::X | FrameCoord::Rx => Vector3::x(),
         FrameCoord::Y | FrameCoord::Ry => Vector3::y(),
         FrameCoord::Z | FrameCoord::Rz => Vector3::z(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measurement::Noise;
+    use crate::simulate::{simulate, SimulationSpec};
+    use robocal_model::{reference, RowParam};
+
+    /// The reduced problem against the m rows it stands for (a second
+    /// formula: the Gram matrix and the least-squares solution of the full
+    /// Jacobian), over several blocks and chunks, for position and pose data.
+    #[test]
+    fn the_reduced_problem_keeps_every_inner_product_of_the_rows() {
+        for kind in [MeasurementKind::Position, MeasurementKind::Pose] {
+            let nominal = reference::puma560();
+            let setup = MeasurementSetup {
+                kind,
+                noise: Noise {
+                    position_m: 1e-4,
+                    orientation_rad: 1e-3,
+                },
+            };
+            let frames = Frames::single_point(Vector3::new(0.05, 0.0, 0.1));
+            let spec = SimulationSpec {
+                deviations: vec![(Param::Row(1, RowParam::A), 1e-3)],
+                random: None,
+                seed: 3,
+                noise_seed: None,
+                batches: 1,
+                // 6 000 rows of pose data: two blocks of one chunk; 3 000
+                // rows of positions: one block.
+                poses_per_batch: 1000 * 6 / kind.equations() * 2,
+                validation_poses: 1,
+                outliers: None,
+            };
+            let sim = simulate(&nominal, &frames, &setup, &spec);
+            let data = &sim.batches[0];
+            let estimate = Estimate {
+                model: nominal.clone(),
+                frames,
+            };
+            let mut unknowns: Vec<Unknown> = (0..6)
+                .flat_map(|i| {
+                    [RowParam::Theta, RowParam::A].map(|p| Unknown::Model(Param::Row(i, p)))
+                })
+                .collect();
+            // (Not the frame's rz nor the marker's x: they trade exactly
+            // with joint 1's θ and joint 6's a.)
+            unknowns.push(Unknown::Frame(FrameCoord::Z));
+            unknowns.push(Unknown::Marker(0, FrameCoord::Z));
+            let weights: Vec<f64> = (0..data.len())
+                .map(|i| 0.5 + (i % 7) as f64 / 7.0)
+                .collect();
+            let full = linearize(&estimate, &setup, data, &unknowns, Some(&weights));
+            let red = reduce(&estimate, &setup, data, &unknowns, Some(&weights));
+            assert_eq!(
+                red.residuals, full.residuals,
+                "the same residuals, row by row"
+            );
+            let (j, e) = (red.jacobian(), red.rhs());
+            assert_eq!(j.shape(), (unknowns.len() + 1, unknowns.len()));
+            let gram = full.jacobian.transpose() * &full.jacobian;
+            let scale = gram.amax();
+            assert!((j.transpose() * &j - &gram).amax() < 1e-12 * scale);
+            let jte = full.jacobian.transpose() * &full.residuals;
+            assert!(
+                (j.transpose() * &e - &jte).amax() < 1e-12 * scale.sqrt() * full.residuals.norm()
+            );
+            assert!((e.norm() - full.residuals.norm()).abs() < 1e-12 * full.residuals.norm());
+            let (x_full, _) = crate::linalg::least_squares(&full.jacobian, &full.residuals);
+            let (x_red, _) = crate::linalg::least_squares(&j, &e);
+            let diff = (&x_full - x_red).amax();
+            assert!(
+                diff < 1e-9 * x_full.amax(),
+                "{kind:?}: {diff} of {}",
+                x_full.amax()
+            );
+        }
     }
 }

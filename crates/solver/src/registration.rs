@@ -13,12 +13,9 @@
 //! (W_R·R_i)ᵀ·R_meas,ik, projected onto SO(3). Gauss–Newton then refines
 //! everything jointly.
 
-use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3,
-};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use robocal_model::{tip_pose, KinematicModel, Workspace};
 
-use crate::linalg::least_squares;
 use crate::measurement::{Frames, Observation};
 
 /// The rigid transform T minimising Σ‖b_i − T·a_i‖² (needs 3 non-collinear points).
@@ -105,20 +102,19 @@ pub fn initial_frames_from(
             if rows.is_empty() {
                 continue;
             }
-            let mut m = DMatrix::zeros(3 * rows.len(), 3);
-            let mut y = DVector::zeros(3 * rows.len());
-            for (i, (_, tip, r)) in rows.iter().enumerate() {
-                let rot = (frames.measurement_from_base.rotation * tip.rotation)
-                    .to_rotation_matrix()
-                    .into_inner();
-                m.view_mut((3 * i, 0), (3, 3)).copy_from(&rot);
+            // The least-squares offset of the stacked system R_i·t ≈ y_i:
+            // every R_i is a rotation, so Σ R_iᵀR_i = n·I and the solution
+            // is the mean of R_iᵀ·y_i (condition number 1, no QR needed).
+            let mut sum = Vector3::zeros();
+            for (_, tip, r) in &rows {
+                let rot = frames.measurement_from_base.rotation * tip.rotation;
                 let rhs = r.position
                     - (frames.measurement_from_base
                         * nalgebra::Point3::from(tip.translation.vector))
                     .coords;
-                y.rows_mut(3 * i, 3).copy_from(&rhs);
+                sum += rot.inverse() * rhs;
             }
-            let (offset, _) = least_squares(&m, &y);
+            let offset = sum / rows.len() as f64;
             frames.markers[k].translation.vector = Vector3::new(offset[0], offset[1], offset[2]);
             let mut sum = Matrix3::zeros();
             let mut any = false;

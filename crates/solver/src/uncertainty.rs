@@ -9,7 +9,12 @@
 
 use crate::identify::Calibration;
 use crate::measurement::{MeasurementKind, MeasurementSetup, Noise, Observation};
-use crate::problem::linearize;
+use std::ops::Range;
+
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+
+use crate::problem::{blocks, rows, Linearizer};
 
 /// trace(J_k·C·J_kᵀ) (m²) for every reading k of `data`, observation by
 /// observation, in the frame the calibration's estimate predicts in; `None`
@@ -42,17 +47,29 @@ fn traces(
             orientation_rad: 1.0,
         },
     };
-    let j = linearize(&cal.estimate, &setup, data, unknowns, None).jacobian;
-    let jc = &j * &covariance.matrix;
+    let lin = Linearizer::new(&cal.estimate, &setup, unknowns);
     let d = kind.equations();
-    Some(
+    let p = unknowns.len();
+    // Block by block of rows (in parallel; each trace is its own sum, so
+    // the result does not depend on the threads).
+    let block = |range: &Range<usize>| {
+        let obs = &data[range.clone()];
+        let mut j = DMatrix::zeros(rows(&setup, obs), p);
+        lin.fill(obs, None, |i, c, v| {
+            if c < p {
+                j[(i, c)] = v;
+            }
+        });
+        let jc = &j * &covariance.matrix;
         (0..j.nrows() / d)
             .map(|k| {
                 let rows = d * k + offset..d * k + offset + 3;
                 rows.map(|r| jc.row(r).dot(&j.row(r))).sum()
             })
-            .collect(),
-    )
+            .collect::<Vec<f64>>()
+    };
+    let parts: Vec<Vec<f64>> = blocks(&setup, data).par_iter().map(block).collect();
+    Some(parts.concat())
 }
 
 #[cfg(test)]
@@ -60,7 +77,7 @@ mod tests {
     use super::*;
     use crate::identify::{identify, IdentifyOptions};
     use crate::measurement::Frames;
-    use crate::problem::{Estimate, Problem, Unknown};
+    use crate::problem::{linearize, Estimate, Problem, Unknown};
     use crate::simulate::{simulate, SimulationSpec};
     use nalgebra::Vector3;
     use robocal_model::{reference, Param, RowParam};
