@@ -1,8 +1,8 @@
 //! Progress bars on stderr (indicatif) for the library's long steps, drawn
 //! only when stderr is a terminal: piped or redirected output stays clean.
 
-use std::cell::RefCell;
 use std::io::IsTerminal;
+use std::sync::{Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -11,7 +11,8 @@ use robocal_pipeline::Progress;
 /// Draws one bar (or spinner) at a time.
 pub struct Bars {
     enabled: bool,
-    bar: RefCell<Option<ProgressBar>>,
+    /// The bar; a mutex, since folds report from several threads.
+    bar: Mutex<Option<ProgressBar>>,
 }
 
 impl Bars {
@@ -19,8 +20,15 @@ impl Bars {
     pub fn on_stderr(quiet: bool) -> Bars {
         Bars {
             enabled: !quiet && std::io::stderr().is_terminal(),
-            bar: RefCell::new(None),
+            bar: Mutex::new(None),
         }
+    }
+}
+
+impl Bars {
+    /// The bar, whatever a panicking holder left (a bar is only drawn).
+    fn slot(&self) -> MutexGuard<'_, Option<ProgressBar>> {
+        self.bar.lock().unwrap_or_else(PoisonError::into_inner)
     }
 }
 
@@ -48,19 +56,19 @@ impl Progress for Bars {
         };
         bar.set_message(task.to_string());
         bar.tick();
-        if let Some(old) = self.bar.replace(Some(bar)) {
+        if let Some(old) = self.slot().replace(bar) {
             old.finish_and_clear();
         }
     }
 
     fn advance(&self) {
-        if let Some(b) = self.bar.borrow().as_ref() {
+        if let Some(b) = self.slot().as_ref() {
             b.inc(1);
         }
     }
 
     fn end(&self) {
-        if let Some(b) = self.bar.take() {
+        if let Some(b) = self.slot().take() {
             b.finish_and_clear();
         }
     }

@@ -20,6 +20,7 @@
 //! its score, and whether the chosen model contains it.
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 use robocal_model::{FrameCoord, KinematicModel};
 
 use crate::identify::{identify, Calibration, IdentifyError, IdentifyOptions, Scheme};
@@ -247,9 +248,10 @@ impl Plan {
             _ => "model selection (BIC)",
         };
         progress.begin(task, Some(self.candidates.len()));
+        // In parallel, gathered in candidate order.
         let scores = self
             .candidates
-            .iter()
+            .par_iter()
             .map(|set| {
                 let score = match self.selection {
                     ModelSelection::Cv(k) => self.cv_score(set, start, &all, k),
@@ -469,13 +471,16 @@ impl Plan {
         progress: &dyn Progress,
     ) -> Result<CrossValidation, IdentifyError> {
         let frames_only = self.frames_only();
-        let mut out = CrossValidation::default();
-        for (fold, test) in folds.iter().enumerate() {
+        // The folds in parallel, each its own fit; gathered in fold order,
+        // and the first failing fold's error, so the outcome does not
+        // depend on the threads.
+        let fold = |(fold, test): (usize, &Vec<usize>)| {
+            let held_out: Vec<bool> = (0..data.len()).map(|i| test.contains(&i)).collect();
             let train: Vec<Observation> = data
                 .iter()
-                .enumerate()
-                .filter(|(i, _)| !test.contains(i))
-                .map(|(_, o)| o.clone())
+                .zip(&held_out)
+                .filter(|(_, &h)| !h)
+                .map(|(o, _)| o.clone())
                 .collect();
             let held: Vec<Observation> = test.iter().map(|&i| data[i].clone()).collect();
             let before = self.baseline_with(&frames_only, &train)?;
@@ -485,18 +490,28 @@ impl Plan {
             let readings = test
                 .iter()
                 .flat_map(|&pose| data[pose].readings.iter().map(move |r| (pose, r)));
-            for (((pose, r), before), after) in readings.zip(b).zip(a) {
-                out.readings.push(HeldOut {
+            let held_out: Vec<HeldOut> = readings
+                .zip(b)
+                .zip(a)
+                .map(|(((pose, r), before), after)| HeldOut {
                     fold,
                     pose,
                     marker: r.marker,
                     measured: r.position,
                     before,
                     after,
-                });
-            }
-            out.model_sizes.push(after.model_size);
+                })
+                .collect();
             progress.advance();
+            Ok((held_out, after.model_size))
+        };
+        let results: Vec<Result<(Vec<HeldOut>, usize), IdentifyError>> =
+            folds.par_iter().enumerate().map(fold).collect();
+        let mut out = CrossValidation::default();
+        for result in results {
+            let (held_out, size) = result?;
+            out.readings.extend(held_out);
+            out.model_sizes.push(size);
         }
         Ok(out)
     }

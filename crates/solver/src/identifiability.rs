@@ -20,13 +20,19 @@
 //! information about the parameter beyond the noise. The first `rank` pivoted columns are identifiable; each other
 //! parameter is reported with the combination of identifiable parameters it
 //! trades with: the least-squares fit J_j ≈ Σ k_i J_i, meaning a change δ of
-//! parameter j looks like changes k_i·δ of the parameters i.
+//! parameter j looks like changes k_i·δ of the parameters i. All of them come
+//! from one QR of the identifiable columns.
+//!
+//! Identification passes the reduced problem (the R factor of the weighted
+//! Jacobian, [`crate::problem::Reduced`]) in place of the Jacobian: every
+//! quantity here depends on the columns only through their inner products,
+//! which it keeps, so the analysis costs O(p³) whatever the rows.
 
 use nalgebra::DMatrix;
 
 use crate::problem::Unknown;
 
-use crate::linalg::{least_squares, pivoted_qr};
+use crate::linalg::{least_squares, least_squares_many, pivoted_qr};
 
 /// Expected deviation sizes: the scale of the columns and of the weak rule.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -169,13 +175,12 @@ pub fn analyze_with(
         // What the other columns add beyond the priority ones.
         let mut residual = scaled.clone();
         if !identifiable.is_empty() {
-            let basis = DMatrix::from_fn(scaled.nrows(), identifiable.len(), |i, k| {
-                scaled[(i, identifiable[k])]
-            });
-            for &j in &rest {
-                let col = scaled.column(j).into_owned();
-                let (c, _) = least_squares(&basis, &col);
-                residual.set_column(j, &(col - &basis * c));
+            let basis = columns(&scaled, &identifiable);
+            let others = columns(&scaled, &rest);
+            let c = least_squares_many(&basis, &others);
+            let projected = &others - &basis * c;
+            for (k, &j) in rest.iter().enumerate() {
+                residual.set_column(j, &projected.column(k));
             }
         }
         identifiable.extend(independent(&residual, &rest, threshold));
@@ -188,7 +193,13 @@ pub fn analyze_with(
         .filter(|j| !identifiable.contains(j))
         .collect();
     let rank = identifiable.len();
-    let basis = DMatrix::from_fn(scaled.nrows(), rank, |i, k| scaled[(i, identifiable[k])]);
+    let basis = columns(&scaled, &identifiable);
+    // What every dependent column trades with, from one QR of the basis.
+    let coefficients = if rank > 0 {
+        least_squares_many(&basis, &columns(&scaled, &dependent))
+    } else {
+        DMatrix::zeros(0, dependent.len())
+    };
     let mut unidentified: Vec<Unidentified> = (0..sizes.len())
         .filter(|j| !effective.contains(j))
         .map(|index| Unidentified {
@@ -198,12 +209,8 @@ pub fn analyze_with(
             dependence: Vec::new(),
         })
         .collect();
-    for j in dependent {
-        let c = if rank > 0 {
-            least_squares(&basis, &scaled.column(j).into_owned()).0
-        } else {
-            nalgebra::DVector::zeros(0)
-        };
+    for (d, &j) in dependent.iter().enumerate() {
+        let c = coefficients.column(d);
         // Back from scaled units: k_i = c_i · e_i / e_j.
         let all: Vec<(usize, f64)> = c
             .iter()
@@ -243,6 +250,11 @@ pub fn analyze_with(
         rank,
         condition_number,
     }
+}
+
+/// The columns `cols` of `a`, in that order.
+fn columns(a: &DMatrix<f64>, cols: &[usize]) -> DMatrix<f64> {
+    DMatrix::from_fn(a.nrows(), cols.len(), |i, k| a[(i, cols[k])])
 }
 
 /// J · diag(expected size of each column's unknown).

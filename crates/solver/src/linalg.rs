@@ -75,6 +75,14 @@ pub(crate) fn r_factor_in_place(mut a: Mat<f64>) -> Mat<f64> {
     Mat::from_fn(k, n, |i, j| if i <= j { a[(i, j)] } else { 0.0 })
 }
 
+/// Least-squares solutions of A·X ≈ B, column by column of B, from one QR
+/// of A (full column rank).
+pub(crate) fn least_squares_many(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let qr = to_faer(a).qr();
+    let x = qr.solve_lstsq(to_faer(b));
+    DMatrix::from_fn(a.ncols(), b.ncols(), |i, j| x[(i, j)])
+}
+
 /// R⁻¹ of an upper-triangular R, by one triangular solve against I.
 fn r_inverse(r: &DMatrix<f64>) -> DMatrix<f64> {
     let n = r.nrows();

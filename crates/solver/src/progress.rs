@@ -4,7 +4,9 @@
 //! others ignore them ([`Silent`]).
 
 /// Receives progress reports. Every method has a do-nothing default.
-pub trait Progress {
+/// `Sync`: cross-validation folds and model-selection candidates run in
+/// parallel and report from their threads.
+pub trait Progress: Sync {
     /// A task starts: `total` steps if known.
     fn begin(&self, task: &str, total: Option<usize>) {
         let _ = (task, total);
