@@ -119,13 +119,16 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         residuals: paths.residuals.clone(),
         timing: paths.timing.clone(),
     });
+    let report_json = report.to_json().into_bytes();
+    let residuals = run.residuals_csv().into_bytes();
+    // Everything but the writing itself (which holds this file).
     let timing = serde_json::json!({
         "identify_s": run.outcome.identify_s,
         "total_s": t0.elapsed().as_secs_f64(),
     });
     let mut outputs = vec![
-        (paths.report.clone(), report.to_json().into_bytes()),
-        (paths.residuals.clone(), run.residuals_csv().into_bytes()),
+        (paths.report.clone(), report_json),
+        (paths.residuals.clone(), residuals),
         (paths.timing.clone(), format!("{timing:#}\n").into_bytes()),
     ];
     let withdraw = if accepted {

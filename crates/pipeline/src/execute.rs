@@ -85,7 +85,7 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
     let identify_s = t0.elapsed().as_secs_f64();
     let baseline = plan
         .identification
-        .baseline(&measured.all())
+        .baseline(&measured.batches)
         .map_err(identify_error(plan))?;
     let validation = validate(plan, &measured, &fit, &baseline, progress)?;
     let fitted = fit.calibration.fitted_poses(&measured.batches);

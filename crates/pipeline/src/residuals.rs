@@ -9,6 +9,8 @@
 
 use std::fmt::Write;
 
+use rayon::prelude::*;
+
 use robocal_solver::calibrate::predicted_positions;
 use robocal_solver::Observation;
 
@@ -135,10 +137,8 @@ pub fn rows(plan: &RunPlan, outcome: &Outcome) -> Vec<Residual> {
 /// shortest form that reads back exactly; empty cells for no line and no
 /// weight).
 pub fn csv(rows: &[Residual]) -> String {
-    let mut s = String::from(HEADER);
-    s.push('\n');
     let opt = |v: Option<String>| v.unwrap_or_default();
-    for r in rows {
+    let line = |s: &mut String, r: &Residual| {
         let _ = write!(
             s,
             "{},{},{},{}",
@@ -157,6 +157,21 @@ pub fn csv(rows: &[Residual]) -> String {
             r.error_after(),
             opt(r.weight.map(|w| format!("{w}")))
         );
-    }
+    };
+    // Formatting 11 numbers a row dominates for large campaigns: chunks of
+    // rows in parallel, joined in order.
+    let chunks: Vec<String> = rows
+        .par_chunks(4096)
+        .map(|chunk| {
+            let mut s = String::with_capacity(chunk.len() * 200);
+            for r in chunk {
+                line(&mut s, r);
+            }
+            s
+        })
+        .collect();
+    let mut s = String::from(HEADER);
+    s.push('\n');
+    s.extend(chunks);
     s
 }

@@ -13,6 +13,8 @@
 
 use std::collections::BTreeMap;
 
+use rayon::prelude::*;
+
 use robocal_solver::calibrate::Fit;
 use robocal_solver::identify::refit;
 use robocal_solver::simulate::measure;
@@ -41,18 +43,23 @@ pub fn equivalent_truth(
 ) -> BTreeMap<Unknown, f64> {
     let cal = &fit.calibration;
     let setup = plan.setup();
-    let mut ws = robocal_model::Workspace::new(&truth.model);
     let clean: Vec<Observation> = fitted
-        .iter()
-        .map(|o| {
-            measure(
-                &truth.model,
-                &truth.frames,
-                setup,
-                o.q.clone(),
-                &mut ws,
-                None,
-            )
+        .par_chunks(1024)
+        .flat_map_iter(|chunk| {
+            let mut ws = robocal_model::Workspace::new(&truth.model);
+            chunk
+                .iter()
+                .map(|o| {
+                    measure(
+                        &truth.model,
+                        &truth.frames,
+                        setup,
+                        o.q.clone(),
+                        &mut ws,
+                        None,
+                    )
+                })
+                .collect::<Vec<_>>()
         })
         .collect();
     let problem = robocal_solver::Problem {

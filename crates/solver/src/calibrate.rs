@@ -19,6 +19,8 @@
 //! Every choice is recorded as a [`SelectionStep`]: the unknowns it added,
 //! its score, and whether the chosen model contains it.
 
+use std::borrow::Cow;
+
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use robocal_model::{FrameCoord, KinematicModel};
@@ -169,18 +171,18 @@ impl Plan {
         batches: &[Vec<Observation>],
         progress: &dyn Progress,
     ) -> Result<Fit, IdentifyError> {
-        let all: Vec<Observation> = batches.iter().flatten().cloned().collect();
-        let start = self.start_frames(&all);
+        let all = one_batch(batches);
+        let start = self.start_frames(&all[0]);
         // Candidates are scored on the data their final fit uses (and its
         // robust weights): all poses, or the newest batch (fewer if the
         // iterations stopped early); the nominal model on these.
-        let scored: Vec<Observation> = match self.options.scheme {
-            Scheme::Cumulative => all.clone(),
-            Scheme::Newest => batches.last().cloned().unwrap_or_default(),
+        let scored: &[Observation] = match self.options.scheme {
+            Scheme::Cumulative => &all[0],
+            Scheme::Newest => batches.last().map_or(&[], Vec::as_slice),
         };
         let last = self.candidates.len().saturating_sub(1);
         if self.selection == ModelSelection::Forward {
-            return self.forward(&start, batches, &scored, progress);
+            return self.forward(&start, batches, scored, progress);
         }
         if self.selection == ModelSelection::None {
             let set = self.candidates.get(last).cloned().unwrap_or_default();
@@ -191,7 +193,7 @@ impl Plan {
                 start,
             });
         }
-        let scores = self.nested_scores(&start, batches, &scored, progress);
+        let scores = self.nested_scores(&start, batches, scored, progress);
         // `select: strict` is about the parameters asked for: a candidate
         // that holds unidentifiable ones fails the run, it is not skipped.
         if self.options.select == crate::identify::Select::Strict {
@@ -437,26 +439,24 @@ impl Plan {
         p
     }
 
-    /// The uncalibrated reference on `data`: the nominal model seen through
-    /// the known frames, or through frames fitted on nominal geometry.
-    pub fn baseline(&self, data: &[Observation]) -> Result<Estimate, IdentifyError> {
-        self.baseline_with(&self.frames_only(), data)
+    /// The uncalibrated reference on every pose of `batches`: the nominal
+    /// model seen through the known frames, or through frames fitted on
+    /// nominal geometry (to all the poses at once).
+    pub fn baseline(&self, batches: &[Vec<Observation>]) -> Result<Estimate, IdentifyError> {
+        self.baseline_with(&self.frames_only(), batches)
     }
 
     fn baseline_with(
         &self,
         frames_only: &Plan,
-        data: &[Observation],
+        batches: &[Vec<Observation>],
     ) -> Result<Estimate, IdentifyError> {
         match &self.known_frames {
             Some(frames) => Ok(Estimate {
                 model: self.nominal.clone(),
                 frames: frames.clone(),
             }),
-            None => Ok(frames_only
-                .fit(std::slice::from_ref(&data.to_vec()))?
-                .calibration
-                .estimate),
+            None => Ok(frames_only.fit(&one_batch(batches))?.calibration.estimate),
         }
     }
 
@@ -483,8 +483,9 @@ impl Plan {
                 .map(|(o, _)| o.clone())
                 .collect();
             let held: Vec<Observation> = test.iter().map(|&i| data[i].clone()).collect();
+            let train = [train];
             let before = self.baseline_with(&frames_only, &train)?;
-            let after = self.fit(std::slice::from_ref(&train))?;
+            let after = self.fit(&train)?;
             let b = predicted_positions(&before, &held);
             let a = predicted_positions(&after.calibration.estimate, &held);
             let readings = test
@@ -514,6 +515,16 @@ impl Plan {
             out.model_sizes.push(size);
         }
         Ok(out)
+    }
+}
+
+/// Every pose of `batches` as one batch: borrowed when they already are
+/// one (no copy of a large campaign).
+fn one_batch(batches: &[Vec<Observation>]) -> Cow<'_, [Vec<Observation>]> {
+    if batches.len() == 1 {
+        Cow::Borrowed(batches)
+    } else {
+        Cow::Owned(vec![batches.iter().flatten().cloned().collect()])
     }
 }
 

@@ -42,6 +42,7 @@
 //! redundant pair whose pivot order flipped), and `finish` computes the
 //! statistics.
 
+use std::borrow::Cow;
 use std::ops::Range;
 
 use nalgebra::{DMatrix, DVector};
@@ -481,6 +482,8 @@ struct Step {
     step: Vec<f64>,
     scaled_norm: f64,
     lambda: Option<f64>,
+    /// The weighted residuals at `estimate`, when the step computed them.
+    residuals: Option<DVector<f64>>,
 }
 
 /// Everything a step needs besides the point and the data.
@@ -516,19 +519,14 @@ fn take_step(
     };
     let trial_cost = |step: &[f64]| {
         let trial = current.apply(unknowns, step);
-        let c = cost(&residuals(
-            &trial,
-            &ctx.problem.setup,
-            data,
-            Some(ctx.weights),
-        ));
-        (trial, c)
+        let e = residuals(&trial, &ctx.problem.setup, data, Some(ctx.weights));
+        (trial, cost(&e), e)
     };
     let c0 = cost(&lin.residuals);
     if opts.method == Method::GaussNewton {
         let (y, _) = least_squares(&js, e);
         let (step, scaled_norm) = to_step(&y);
-        let (trial, c1) = trial_cost(&step);
+        let (trial, c1, e1) = trial_cost(&step);
         // At the optimum a tiny step may not lower the cost by rounding: accept it.
         if c1.is_finite() && (c1 <= c0 || scaled_norm < opts.tolerance) {
             return Some(Step {
@@ -536,6 +534,7 @@ fn take_step(
                 step,
                 scaled_norm,
                 lambda: None,
+                residuals: Some(e1),
             });
         }
     }
@@ -555,7 +554,7 @@ fn take_step(
         rhs.rows_mut(0, e.len()).copy_from(e);
         let (y, _) = least_squares(&aug, &rhs);
         let (step, scaled_norm) = to_step(&y);
-        let (trial, c1) = trial_cost(&step);
+        let (trial, c1, e1) = trial_cost(&step);
         if c1.is_finite() && c1 < c0 {
             let used = *lambda;
             *lambda = (*lambda / 10.0).max(1e-12 * mean_sq);
@@ -564,6 +563,7 @@ fn take_step(
                 step,
                 scaled_norm,
                 lambda: Some(used),
+                residuals: Some(e1),
             });
         }
         if scaled_norm < opts.tolerance {
@@ -573,6 +573,7 @@ fn take_step(
                 step: vec![0.0; unknowns.len()],
                 scaled_norm: 0.0,
                 lambda: Some(*lambda),
+                residuals: None,
             });
         }
         *lambda *= 10.0;
@@ -670,6 +671,15 @@ fn check_request(
     Ok(())
 }
 
+/// The poses of `batches[range]`: borrowed when they are one batch (no
+/// copy of a large campaign), else gathered.
+fn joined(batches: &[Vec<Observation>], range: Range<usize>) -> Cow<'_, [Observation]> {
+    match &batches[range.clone()] {
+        [one] => Cow::Borrowed(one.as_slice()),
+        many => Cow::Owned(many.iter().flatten().cloned().collect()),
+    }
+}
+
 /// The iterated least squares of [`identify`], as a state machine.
 struct Solver<'a> {
     problem: &'a Problem,
@@ -677,9 +687,9 @@ struct Solver<'a> {
     opts: &'a IdentifyOptions,
     sizes: Vec<f64>,
     /// Every pose of every batch.
-    campaign: Vec<Observation>,
+    campaign: Cow<'a, [Observation]>,
     /// The poses of the final fit (all, or the newest batch).
-    final_data: Vec<Observation>,
+    final_data: Cow<'a, [Observation]>,
     /// The batches of the last step taken: what the final statistics
     /// describe (fewer than `final_data` when the iterations stopped early).
     fitted: Range<usize>,
@@ -703,10 +713,10 @@ impl<'a> Solver<'a> {
         batches: &'a [Vec<Observation>],
         opts: &'a IdentifyOptions,
     ) -> Result<Solver<'a>, IdentifyError> {
-        let campaign: Vec<Observation> = batches.iter().flatten().cloned().collect();
-        let final_data: Vec<Observation> = match opts.scheme {
+        let campaign = joined(batches, 0..batches.len());
+        let final_data = match opts.scheme {
             Scheme::Cumulative => campaign.clone(),
-            Scheme::Newest => batches.last().cloned().unwrap_or_default(),
+            Scheme::Newest => joined(batches, batches.len().saturating_sub(1)..batches.len()),
         };
         check_request(problem, batches, &campaign, &final_data, opts)?;
         let n = problem.unknowns.len();
@@ -736,16 +746,13 @@ impl<'a> Solver<'a> {
 
     /// The data of the next iteration and its 1-based batch; `None` when
     /// the batches cap the iterations (`newest`).
-    fn next_data(&self) -> Option<(Vec<Observation>, Option<usize>)> {
+    fn next_data(&self) -> Option<(Cow<'a, [Observation]>, Option<usize>)> {
         let n_batches = self.batches.len();
         let k = self.k;
         if n_batches > 1 && k < n_batches {
             Some(match self.opts.scheme {
-                Scheme::Cumulative => (
-                    self.batches[..=k].iter().flatten().cloned().collect(),
-                    Some(k + 1),
-                ),
-                Scheme::Newest => (self.batches[k].clone(), Some(k + 1)),
+                Scheme::Cumulative => (joined(self.batches, 0..k + 1), Some(k + 1)),
+                Scheme::Newest => (joined(self.batches, k..k + 1), Some(k + 1)),
             })
         } else if n_batches > 1 && self.opts.scheme == Scheme::Newest {
             None
@@ -767,12 +774,8 @@ impl<'a> Solver<'a> {
     }
 
     /// The poses the final statistics describe: those of the last step.
-    fn fitted_data(&self) -> Vec<Observation> {
-        self.batches[self.fitted.clone()]
-            .iter()
-            .flatten()
-            .cloned()
-            .collect()
+    fn fitted_data(&self) -> Cow<'a, [Observation]> {
+        joined(self.batches, self.fitted.clone())
     }
 
     /// One iteration; `Ok(false)` when the iterations are over.
@@ -830,28 +833,50 @@ impl<'a> Solver<'a> {
             self.termination = Termination::Stalled;
             return Ok(false);
         };
-        self.current = step.estimate;
         self.fitted = self.batch_range(batch);
-        self.record(&data, batch, step.step, step.scaled_norm, step.lambda);
+        let scaled_norm = step.scaled_norm;
+        self.record(&data, batch, step, &w);
         self.k += 1;
         let batches_done = batch.is_none_or(|b| b == self.batches.len());
-        if step.scaled_norm < opts.tolerance && batches_done {
+        if scaled_norm < opts.tolerance && batches_done {
             self.termination = Termination::Converged;
             return Ok(false);
         }
         Ok(true)
     }
 
-    fn record(
-        &mut self,
-        data: &[Observation],
-        batch: Option<usize>,
-        step: Vec<f64>,
-        step_norm: f64,
-        lambda: Option<f64>,
-    ) {
+    /// Takes `step` (made on `data` with robust weights `weights`) and
+    /// records its iteration.
+    fn record(&mut self, data: &[Observation], batch: Option<usize>, step: Step, weights: &[f64]) {
+        self.current = step.estimate;
         let current = &self.current;
-        let fitted = position_errors(&current.model, &current.frames, data);
+        let errors = |obs: &[Observation]| position_errors(&current.model, &current.frames, obs);
+        // The step's residuals e = √w·(p_meas − p)/σ give the position
+        // errors ‖p_meas − p‖ = σ·‖e‖/√w without another pass of kinematics.
+        let d = self.problem.setup.kind.equations();
+        let sigma = self.problem.setup.noise.position_m;
+        let fitted = match &step.residuals {
+            Some(e) if weights.iter().all(|&w| w > 0.0) => {
+                let mut out = Vec::with_capacity(e.len() / d);
+                let mut row = 0;
+                for (o, w) in data.iter().zip(weights) {
+                    for _ in &o.readings {
+                        out.push(sigma * e.rows(row, 3).norm() / w.sqrt());
+                        row += d;
+                    }
+                }
+                out
+            }
+            _ => errors(data),
+        };
+        // The data of an iteration is a run of whole batches of the
+        // campaign: as long as the campaign, it is the campaign.
+        let campaign = if data.len() == self.campaign.len() {
+            fitted.clone()
+        } else {
+            errors(&self.campaign)
+        };
+        let (step, step_norm, lambda) = (step.step, step.scaled_norm, step.lambda);
         let (rms_m, max_m) = rms_max(&fitted);
         let start = &self.problem.start.frames;
         self.iterations.push(Iteration {
@@ -868,7 +893,7 @@ impl<'a> Solver<'a> {
             lambda,
             rms_m,
             max_m,
-            reading_errors_m: position_errors(&current.model, &current.frames, &self.campaign),
+            reading_errors_m: campaign,
         });
     }
 
@@ -1111,10 +1136,18 @@ pub fn refit(
     columns: &[usize],
     opts: &IdentifyOptions,
 ) -> Vec<f64> {
-    let sizes = opts.expected.sizes(&problem.unknowns);
+    // Only the columns fitted: the steps on them are the same as on all
+    // the columns restricted to them, and the rows cost less to reduce.
+    let sub = Problem {
+        start: problem.start.clone(),
+        unknowns: columns.iter().map(|&j| problem.unknowns[j]).collect(),
+        setup: problem.setup.clone(),
+    };
+    let every: Vec<usize> = (0..columns.len()).collect();
+    let sizes = opts.expected.sizes(&sub.unknowns);
     let weights = vec![1.0; data.len()];
     let ctx = StepContext {
-        problem,
+        problem: &sub,
         sizes: &sizes,
         opts,
         weights: &weights,
@@ -1122,14 +1155,8 @@ pub fn refit(
     let mut current = problem.start.clone();
     let mut lambda = 0.0;
     for _ in 0..opts.max_iterations {
-        let lin = reduce(
-            &current,
-            &problem.setup,
-            data,
-            &problem.unknowns,
-            Some(&weights),
-        );
-        let Some(step) = take_step(&ctx, &current, data, columns, &lin, &mut lambda) else {
+        let lin = reduce(&current, &sub.setup, data, &sub.unknowns, Some(&weights));
+        let Some(step) = take_step(&ctx, &current, data, &every, &lin, &mut lambda) else {
             break;
         };
         current = step.estimate;

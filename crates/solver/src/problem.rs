@@ -308,6 +308,8 @@ pub(crate) struct Linearizer<'a> {
     unknowns: &'a [Unknown],
     /// Each unknown's column in the model's parameter Jacobian, if a model parameter.
     model_cols: Vec<Option<usize>>,
+    /// Whether any unknown is a model parameter.
+    any_model: bool,
 }
 
 impl<'a> Linearizer<'a> {
@@ -316,7 +318,7 @@ impl<'a> Linearizer<'a> {
         setup: &'a MeasurementSetup,
         unknowns: &'a [Unknown],
     ) -> Linearizer<'a> {
-        let model_cols = unknowns
+        let model_cols: Vec<Option<usize>> = unknowns
             .iter()
             .map(|u| match u {
                 Unknown::Model(p) => estimate.model.param_index(*p),
@@ -327,6 +329,7 @@ impl<'a> Linearizer<'a> {
             estimate,
             setup,
             unknowns,
+            any_model: model_cols.iter().any(Option::is_some),
             model_cols,
         }
     }
@@ -361,8 +364,12 @@ impl<'a> Linearizer<'a> {
                 let marker = frames.markers[r.marker];
                 // The marker is rigid on the tip link: its origin moves like that
                 // point, its frame turns with the tip.
-                let tip =
-                    parameter_jacobian(model, &o.q, &marker.translation.vector, &mut ws, &mut full);
+                // The model's columns only when a model parameter is unknown.
+                let tip = if self.any_model {
+                    parameter_jacobian(model, &o.q, &marker.translation.vector, &mut ws, &mut full)
+                } else {
+                    robocal_model::tip_pose(model, &o.q, &mut ws)
+                };
                 let pose = frames.measurement_from_base * tip * marker;
                 reading_residual(
                     setup,

@@ -12,6 +12,10 @@
 //! For pose markers the marker rotation is the chordal mean of
 //! (W_R·R_i)ᵀ·R_meas,ik, projected onto SO(3). Gauss–Newton then refines
 //! everything jointly.
+//!
+//! A start needs no more than a few thousand poses: of a larger campaign
+//! the registration takes [`MAX_REGISTRATION_POSES`] spread evenly over it
+//! (every k-th), so its cost stays fixed while the fit uses every pose.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use robocal_model::{tip_pose, KinematicModel, Workspace};
@@ -45,6 +49,9 @@ fn project_to_rotation(m: &Matrix3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(u * d * v_t))
 }
 
+/// Most poses the registration uses (see the module documentation).
+pub const MAX_REGISTRATION_POSES: usize = 5000;
+
 /// Starting frames for `observations` under `model`, for `n_markers`
 /// markers; orientations are used when the readings have them.
 pub fn initial_frames(
@@ -63,6 +70,9 @@ pub fn initial_frames_from(
     n_markers: usize,
     frame: Option<Isometry3<f64>>,
 ) -> Frames {
+    let stride = observations.len().div_ceil(MAX_REGISTRATION_POSES).max(1);
+    let spread: Vec<Observation> = observations.iter().step_by(stride).cloned().collect();
+    let observations = spread.as_slice();
     let mut ws = Workspace::new(model);
     let tips: Vec<Isometry3<f64>> = observations
         .iter()
