@@ -67,11 +67,14 @@ timed_run() {
 constant() {
     sed -nE "s/^pub const $1: u64 = ([0-9]+);/\1/p" crates/pipeline/src/limits.rs
 }
-copies=$(constant JACOBIAN_COPIES)
 per_pose=$(constant BYTES_PER_POSE)
+per_row=$(constant BYTES_PER_ROW)
+blocks=$(constant STREAMED_BLOCKS)
+block_rows=$(sed -nE 's/^pub const BLOCK_ROWS: usize = ([0-9]+);/\1/p' crates/solver/src/problem.rs)
+threads=$(nproc)
 base=$(($(sed -nE 's/^pub const BASE_BYTES: u64 = ([0-9]+) << 20;/\1/p' crates/pipeline/src/limits.rs) << 20))
 
-echo "estimate = rows x unknowns x 8 B x $copies + poses x $per_pose B + $((base >> 20)) MiB"
+echo "estimate = poses x $per_pose B + rows x $per_row B + $blocks x $threads threads x ($block_rows + unknowns) x (unknowns + 1) x 8 B + $((base >> 20)) MiB"
 printf '%-8s %-13s %-9s %-8s %-13s %-12s %s\n' \
     poses identify unknowns time_s peak_rss_MB estimate_MB rss/estimate
 for n in "${sizes[@]}"; do
@@ -84,13 +87,16 @@ for n in "${sizes[@]}"; do
                 "$((kb * 1024 / 1000000))" "$(grep -o 'about [0-9.]* GiB' "$work/err")"
             continue
         fi
-        python3 - "$work/o/report.json" "$n" "$id" "$secs" "$kb" "$copies" "$per_pose" "$base" <<'PY'
+        python3 - "$work/o/report.json" "$n" "$id" "$secs" "$kb" "$per_pose" "$per_row" \
+            "$blocks" "$threads" "$block_rows" "$base" <<'PY'
 import json, sys
-report, n, ident, secs, kb, copies, per_pose, base = sys.argv[1:]
+report, n, ident, secs, kb = sys.argv[1:6]
+per_pose, per_row, blocks, threads, block_rows, base = map(int, sys.argv[6:])
 r = json.load(open(report))
 u = r["identifiability"]["n_params"]
 rows = r["fit"]["readings"] * 3
-est = rows * u * 8 * int(copies) + r["fit"]["poses"] * int(per_pose) + int(base)
+est = (r["fit"]["poses"] * per_pose + rows * per_row
+       + blocks * threads * (block_rows + u) * (u + 1) * 8 + base)
 rss = int(kb) * 1024
 print(f"{n:<8} {ident:<13} {u:<9} {float(secs):<8.2f} {rss/1e6:<13.0f} {est/1e6:<12.0f} {rss/est:.2f}")
 PY

@@ -16,23 +16,27 @@ use crate::sources::Source;
 /// Most working memory identification may need, bytes (4 GiB).
 pub const MAX_WORKING_BYTES: u64 = 4 << 30;
 
-/// Working copies of the identification Jacobian at the peak of a fit
-/// (linearisation, scaled copy, identifiable columns, the QR's copy and its
-/// workspace, the damped system): measured, a 20 000-pose UR5e campaign of
-/// 45 unknowns peaks at 192 MB for a 21.6 MB Jacobian, 8.9 copies.
-pub const JACOBIAN_COPIES: u64 = 10;
-
-/// Memory per pose besides the Jacobian, bytes: its joint values and
-/// readings and their working copies, the residuals, the parsed file.
+/// Memory per pose, bytes: its joint values and readings and their copies
+/// (training sets of validation), the file's text and parsed cells, its
+/// rows of residuals.csv, its per-iteration errors in the report.
+/// Identification streams the Jacobian (a few blocks of
+/// [`robocal_solver::problem::BLOCK_ROWS`] rows at a time), so the Jacobian
+/// is not part of it. Measured with `scripts/memory.sh` (README, "Resource
+/// limits"): 1.2–1.6 kB a pose, whatever the unknowns.
 pub const BYTES_PER_POSE: u64 = 2048;
 
-/// Memory of any run besides its poses, bytes (256 MiB): the process, and
-/// what the allocator keeps of freed blocks. glibc returns blocks above its
-/// mmap threshold (at most 32 MB) to the system but keeps smaller ones, so
-/// a fit whose Jacobian is a few MB to 32 MB stays resident at up to twice
-/// its heap peak. Measured with `scripts/memory.sh` (README, "Resource
-/// limits"): the estimate bounds the peak resident memory in every case.
-pub const BASE_BYTES: u64 = 256 << 20;
+/// Memory per residual row (a coordinate of a reading), bytes: the copies
+/// of the residual vector a fit keeps (the linearisation's, the trial
+/// step's, the weights', the errors').
+pub const BYTES_PER_ROW: u64 = 64;
+
+/// Blocks of rows a thread holds while it streams the Jacobian: the block,
+/// its QR's workspace, the triangular factor carried over.
+pub const STREAMED_BLOCKS: u64 = 4;
+
+/// Memory of any run besides its data, bytes (64 MiB): the process, and
+/// what the allocator keeps of freed blocks.
+pub const BASE_BYTES: u64 = 64 << 20;
 
 /// Most poses leave-one-out validation refits once each (its time grows
 /// with the square of the poses; k-fold's does not).
@@ -45,12 +49,20 @@ pub const MAX_FOLDS: usize = 100;
 pub const MAX_BATCHES: usize = 1000;
 
 /// The working memory (bytes) identification of `poses` poses with
-/// `markers` readings each needs, for `unknowns` unknowns.
+/// `markers` readings each needs, for `unknowns` unknowns: linear in the
+/// data, and in the unknowns only through the streamed blocks of each of
+/// the worker threads.
 pub fn working_bytes(poses: u64, markers: u64, equations: u64, unknowns: u64) -> u64 {
     let rows = poses.saturating_mul(markers).saturating_mul(equations);
-    rows.saturating_mul(unknowns)
-        .saturating_mul(8 * JACOBIAN_COPIES)
-        .saturating_add(poses.saturating_mul(BYTES_PER_POSE))
+    let threads = rayon::current_num_threads() as u64;
+    let block = (robocal_solver::problem::BLOCK_ROWS as u64)
+        .saturating_add(unknowns)
+        .saturating_mul(unknowns.saturating_add(1))
+        .saturating_mul(8);
+    poses
+        .saturating_mul(BYTES_PER_POSE)
+        .saturating_add(rows.saturating_mul(BYTES_PER_ROW))
+        .saturating_add(block.saturating_mul(STREAMED_BLOCKS * threads))
         .saturating_add(BASE_BYTES)
 }
 
@@ -129,18 +141,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn working_memory_grows_with_rows_times_unknowns() {
-        // The measured case of the constants' documentation: 20 000 poses,
-        // one marker, position data, 45 unknowns: 21.6 MB a Jacobian.
-        let b = working_bytes(20_000, 1, 3, 45);
+    fn working_memory_grows_linearly_with_the_data() {
+        let threads = rayon::current_num_threads() as u64;
+        let block = (robocal_solver::problem::BLOCK_ROWS as u64 + 45) * 46 * 8;
+        let b = working_bytes(100_000, 1, 3, 45);
         assert_eq!(
             b,
-            20_000 * 3 * 45 * 8 * JACOBIAN_COPIES + 20_000 * BYTES_PER_POSE + BASE_BYTES
+            100_000 * BYTES_PER_POSE
+                + 300_000 * BYTES_PER_ROW
+                + STREAMED_BLOCKS * threads * block
+                + BASE_BYTES
         );
-        assert!(b > 192_000_000, "the estimate covers the measured peak");
-        // Two million pose readings of 42 unknowns: far beyond the limit.
+        // The measured peaks of scripts/memory.sh (README): 157 MB for
+        // 100 000 poses, 494 MB for 400 000.
+        assert!(b > 157_000_000);
+        assert!(working_bytes(400_000, 1, 3, 15) > 494_000_000);
+        // Twice the poses, about twice the memory; the unknowns barely count.
+        let (small, big) = (
+            working_bytes(200_000, 1, 3, 45),
+            working_bytes(400_000, 1, 3, 45),
+        );
+        assert!((big - BASE_BYTES) as f64 / ((small - BASE_BYTES) as f64) > 1.9);
+        assert!(working_bytes(100_000, 1, 3, 90) - b < b / 10);
+        // Two million pose readings: beyond the limit.
         assert!(working_bytes(2_000_000, 1, 6, 42) > MAX_WORKING_BYTES);
-        assert!(working_bytes(100_000, 1, 3, 45) < MAX_WORKING_BYTES);
+        assert!(working_bytes(1_000_000, 1, 3, 45) < MAX_WORKING_BYTES);
         assert_eq!(working_bytes(u64::MAX, 9, 6, 99), u64::MAX);
     }
 }

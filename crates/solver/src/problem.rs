@@ -438,7 +438,7 @@ impl<'a> Linearizer<'a> {
 /// linearisation holds a few MB whatever the data (4 096 rows of 46 columns
 /// are 1.5 MB; faer's QR runs fastest on blocks of this size, measured in
 /// BENCHMARKS.md).
-pub(crate) const BLOCK_ROWS: usize = 4096;
+pub const BLOCK_ROWS: usize = 4096;
 
 /// Blocks reduced one after the other by one thread: the unit of parallel
 /// work. Fixed, so the order of every floating-point operation depends only
