@@ -119,13 +119,14 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         residuals: paths.residuals.clone(),
         timing: paths.timing.clone(),
     });
+    let t1 = Instant::now();
     let report_json = report.to_json().into_bytes();
     let residuals = run.residuals_csv().into_bytes();
-    // Everything but the writing itself (which holds this file).
-    let timing = serde_json::json!({
-        "identify_s": run.outcome.identify_s,
-        "total_s": t0.elapsed().as_secs_f64(),
-    });
+    // Every stage, then everything but the writing itself (which holds
+    // this file).
+    let mut timing = serde_json::to_value(run.outcome.timing).unwrap_or_default();
+    timing["format_s"] = t1.elapsed().as_secs_f64().into();
+    timing["total_s"] = t0.elapsed().as_secs_f64().into();
     let mut outputs = vec![
         (paths.report.clone(), report_json),
         (paths.residuals.clone(), residuals),
@@ -158,7 +159,10 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         print!("{}", report.to_json());
     } else if !args.quiet {
         print!("{}", summary::render(&report));
-        println!("\ntiming: identification {:.3} s", run.outcome.identify_s);
+        println!(
+            "\ntiming: identification {:.3} s",
+            run.outcome.timing.identify_s
+        );
         for (name, _) in &outputs {
             println!("wrote {}", paths.path(name).display());
         }

@@ -39,14 +39,32 @@ pub struct Outcome {
     pub compensation: Vec<Compensated>,
     /// The calibrated URDF text.
     pub calibrated_urdf: String,
-    /// Wall-clock seconds spent identifying (not part of the report).
+    /// Wall-clock time of each stage (not part of the report: it changes
+    /// from run to run).
+    pub timing: Timing,
+}
+
+/// Wall-clock seconds of the stages of [`execute`]; timing.json holds them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Timing {
+    /// Simulating the campaign (0 for a file, read with the plan).
+    pub measure_s: f64,
+    /// Identification: the start frames, the iterations, model selection.
     pub identify_s: f64,
+    /// The uncalibrated reference (frames fitted on nominal geometry).
+    pub baseline_s: f64,
+    /// Validation (cross-validation refits, or predictions).
+    pub validate_s: f64,
+    /// The equivalent truth (simulations) and the predicted validation RMS.
+    pub truth_s: f64,
+    /// Compensation and the calibrated URDF.
+    pub compensate_s: f64,
 }
 
 impl Outcome {
     /// The poses of the final fit (all of them, or the newest batch, unless
     /// the iterations stopped early): what its statistics describe.
-    pub fn fitted(&self) -> Vec<Observation> {
+    pub fn fitted(&self) -> std::borrow::Cow<'_, [Observation]> {
         self.fit.calibration.fitted_poses(&self.measured.batches)
     }
 }
@@ -64,11 +82,19 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
     if simulated {
         progress.begin("simulating the campaign", None);
     }
+    let mut timing = Timing::default();
+    let mut clock = Instant::now();
+    let mut lap = || {
+        let now = Instant::now();
+        let s = (now - clock).as_secs_f64();
+        clock = now;
+        s
+    };
     let measured = measure(plan);
     if simulated {
         progress.end();
     }
-    let t0 = Instant::now();
+    timing.measure_s = lap();
     // Model selection reports its own steps; a single fit is one task.
     let single = plan.identification.selection == ModelSelection::None;
     if single {
@@ -82,12 +108,14 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
         progress.end();
     }
     let fit = fit?;
-    let identify_s = t0.elapsed().as_secs_f64();
+    timing.identify_s = lap();
     let baseline = plan
         .identification
         .baseline(&measured.batches)
         .map_err(identify_error(plan))?;
+    timing.baseline_s = lap();
     let validation = validate(plan, &measured, &fit, &baseline, progress)?;
+    timing.validate_s = lap();
     let fitted = fit.calibration.fitted_poses(&measured.batches);
     let equivalent_truth = measured
         .truth
@@ -99,6 +127,7 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
         &measured,
         validation.as_ref(),
     );
+    timing.truth_s = lap();
     let compensation = compensate_all(plan, &fit, &baseline, measured.truth.as_ref())?;
     let urdf = &plan.robot;
     let calibrated_urdf = calibrated_urdf(
@@ -112,6 +141,7 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
         path: urdf.urdf.path.clone(),
         cause,
     })?;
+    timing.compensate_s = lap();
     Ok(Outcome {
         measured,
         fit,
@@ -121,6 +151,6 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
         predicted_validation_rms_m,
         compensation,
         calibrated_urdf,
-        identify_s,
+        timing,
     })
 }

@@ -137,35 +137,15 @@ pub fn rows(plan: &RunPlan, outcome: &Outcome) -> Vec<Residual> {
 /// shortest form that reads back exactly; empty cells for no line and no
 /// weight).
 pub fn csv(rows: &[Residual]) -> String {
-    let opt = |v: Option<String>| v.unwrap_or_default();
-    let line = |s: &mut String, r: &Residual| {
-        let _ = write!(
-            s,
-            "{},{},{},{}",
-            r.set.as_str(),
-            r.pose,
-            opt(r.line.map(|l| l.to_string())),
-            r.marker
-        );
-        for v in r.measured.iter().chain(&r.before).chain(&r.after) {
-            let _ = write!(s, ",{v:e}");
-        }
-        let _ = writeln!(
-            s,
-            ",{:e},{:e},{}",
-            r.error_before(),
-            r.error_after(),
-            opt(r.weight.map(|w| format!("{w}")))
-        );
-    };
     // Formatting 11 numbers a row dominates for large campaigns: chunks of
     // rows in parallel, joined in order.
     let chunks: Vec<String> = rows
         .par_chunks(4096)
         .map(|chunk| {
             let mut s = String::with_capacity(chunk.len() * 200);
+            let mut digits = ryu::Buffer::new();
             for r in chunk {
-                line(&mut s, r);
+                csv_line(&mut s, &mut digits, r);
             }
             s
         })
@@ -174,4 +154,25 @@ pub fn csv(rows: &[Residual]) -> String {
     s.push('\n');
     s.extend(chunks);
     s
+}
+
+/// One row of residuals.csv. Numbers in ryu's shortest round-trip digits:
+/// several times faster than `{:e}`, which dominated the output of large
+/// campaigns.
+fn csv_line(s: &mut String, digits: &mut ryu::Buffer, r: &Residual) {
+    let _ = write!(s, "{},{},", r.set.as_str(), r.pose);
+    if let Some(l) = r.line {
+        let _ = write!(s, "{l}");
+    }
+    let _ = write!(s, ",{}", r.marker);
+    let numbers = r.measured.iter().chain(&r.before).chain(&r.after);
+    for v in numbers.copied().chain([r.error_before(), r.error_after()]) {
+        s.push(',');
+        s.push_str(digits.format(v));
+    }
+    s.push(',');
+    if let Some(w) = r.weight {
+        s.push_str(digits.format(w));
+    }
+    s.push('\n');
 }

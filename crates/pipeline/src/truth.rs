@@ -71,7 +71,15 @@ pub fn equivalent_truth(
         setup: setup.clone(),
     };
     let columns = &cal.identifiability.identifiable;
-    let values = refit(&problem, &clean, columns, &plan.identification.options);
+    // From the estimate: the noise-free optimum is next to it, so the
+    // iterations are few (the same optimum as from the start).
+    let values = refit(
+        &problem,
+        &cal.estimate,
+        &clean,
+        columns,
+        &plan.identification.options,
+    );
     cal.parameters
         .iter()
         .zip(values)

@@ -316,7 +316,7 @@ impl Plan {
             return Ok(State::Nominal(nominal, scored.to_vec()));
         }
         let c = self.fit_set(set, start, batches)?;
-        let data = c.fitted_poses(batches);
+        let data = c.fitted_poses(batches).into_owned();
         Ok(State::Fitted(c, data))
     }
 
@@ -397,7 +397,7 @@ impl Plan {
             let mut trial_set = set.clone();
             trial_set.push(remaining[k]);
             let trial = self.fit_set(&trial_set, start, batches).map(|c| {
-                let data = c.fitted_poses(batches);
+                let data = c.fitted_poses(batches).into_owned();
                 State::Fitted(c, data)
             });
             let trial_bic = trial.as_ref().ok().map(|t| t.bic(&self.setup));

@@ -342,15 +342,13 @@ pub struct Calibration {
 }
 
 impl Calibration {
-    /// The poses of the final fit, out of the `batches` it was identified from.
-    pub fn fitted_poses(&self, batches: &[Vec<Observation>]) -> Vec<Observation> {
-        batches
-            .get(self.fitted.clone())
-            .unwrap_or_default()
-            .iter()
-            .flatten()
-            .cloned()
-            .collect()
+    /// The poses of the final fit, out of the `batches` it was identified
+    /// from (borrowed when they are one batch).
+    pub fn fitted_poses<'b>(&self, batches: &'b [Vec<Observation>]) -> Cow<'b, [Observation]> {
+        match batches.get(self.fitted.clone()) {
+            Some(range) => joined(range, 0..range.len()),
+            None => Cow::Owned(Vec::new()),
+        }
     }
 }
 
@@ -674,7 +672,7 @@ fn check_request(
 /// The poses of `batches[range]`: borrowed when they are one batch (no
 /// copy of a large campaign), else gathered.
 fn joined(batches: &[Vec<Observation>], range: Range<usize>) -> Cow<'_, [Observation]> {
-    match &batches[range.clone()] {
+    match &batches[range] {
         [one] => Cow::Borrowed(one.as_slice()),
         many => Cow::Owned(many.iter().flatten().cloned().collect()),
     }
@@ -1125,13 +1123,15 @@ pub fn identify(
 }
 
 /// Least squares of `data` along the unknowns `columns` only (indices into
-/// `problem.unknowns`), the others kept at their start; no rank decision.
-/// Returns the values of every unknown at the optimum (relative to the
-/// start frames, as [`ParameterEstimate::estimate`]). Used to fit a fixed
-/// parameter set to noise-free readings: the "equivalent truth" of a
-/// simulation.
+/// `problem.unknowns`), iterated from `from`, the other unknowns kept at
+/// their values there; no rank decision. Returns the values of every
+/// unknown at the optimum (relative to the start frames, as
+/// [`ParameterEstimate::estimate`]). Used to fit a fixed parameter set to
+/// noise-free readings: the "equivalent truth" of a simulation, from the
+/// calibration's estimate (whose unidentified unknowns are at their start).
 pub fn refit(
     problem: &Problem,
+    from: &Estimate,
     data: &[Observation],
     columns: &[usize],
     opts: &IdentifyOptions,
@@ -1152,7 +1152,7 @@ pub fn refit(
         opts,
         weights: &weights,
     };
-    let mut current = problem.start.clone();
+    let mut current = from.clone();
     let mut lambda = 0.0;
     for _ in 0..opts.max_iterations {
         let lin = reduce(&current, &sub.setup, data, &sub.unknowns, Some(&weights));
@@ -1268,7 +1268,13 @@ mod tests {
             })
             .collect();
         let columns: Vec<usize> = cal.identifiability.identifiable.clone();
-        let equivalent = refit(&problem, &clean, &columns, &IdentifyOptions::default());
+        let equivalent = refit(
+            &problem,
+            &problem.start,
+            &clean,
+            &columns,
+            &IdentifyOptions::default(),
+        );
         let j = cal
             .parameters
             .iter()
