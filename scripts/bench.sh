@@ -11,8 +11,8 @@
 #    calibrated from the file (no validation: the simulated validation poses
 #    are not in the file), and with 1 % of it held out (a second fit).
 # 3. configs/tiago-mocap.yaml (leave-one-out around BIC forward selection)
-#    on one thread and on two (RAYON_NUM_THREADS), and whether the reports
-#    are byte-identical.
+#    on one thread and on two (RAYON_NUM_THREADS), 11 alternating pairs,
+#    and whether the reports are byte-identical.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repo=$(pwd)
@@ -32,17 +32,20 @@ stats() {
 measure() {
     local config=$1 n=$2
     shift 2
-    local ids=() totals=() walls=() rss=()
+    local ids=() totals=() walls=() rss=() vals=()
     for _ in $(seq "$n"); do
         env "$@" /usr/bin/time -f '%e %M' -o "$work/time" \
             "$bin" run "$config" --out "$work/out" --force --allow-poor -q >/dev/null 2>"$work/err"
         read -r wall kb < <(tail -n 1 "$work/time")
         ids+=("$(python3 -c "import json;print(json.load(open('$work/out/timing.json'))['identify_s'])")")
         totals+=("$(python3 -c "import json;print(json.load(open('$work/out/timing.json'))['total_s'])")")
+        vals+=("$(python3 -c "import json;print(json.load(open('$work/out/timing.json'))['validate_s'])")")
+        cp "$work/out/timing.json" "$work/last_timing.json"
         walls+=("$wall")
         rss+=("$((kb / 1000))")
     done
     identify=$(stats "${ids[@]}")
+    validate=$(stats "${vals[@]}")
     total=$(stats "${totals[@]}")
     wall=$(stats "${walls[@]}")
     peak=$(printf '%s\n' "${rss[@]}" | sort -g | awk '{a[NR]=$1} END {printf "%d (%d–%d)", a[int((NR+1)/2)], a[1], a[NR]}')
@@ -59,7 +62,11 @@ for poses in 100 1000 10000 100000 1000000; do
     [ "$poses" -ge 1000000 ] && n=$(( REPEATS < 3 ? REPEATS : 3 ))
     measure "$work/bench.yaml" "$n"
     echo "| $poses | $identify | $total | $wall | $peak |"
+    [ "$poses" = 100000 ] && cp "$work/last_timing.json" "$work/timing100k.json"
 done
+echo
+echo "Stages of the last 100 000-pose run (timing.json, s):"
+python3 -c "import json; print(', '.join(f'{k} {v:.3f}' for k, v in json.load(open('$work/timing100k.json')).items()))"
 
 echo
 echo "## 2. The 100 000-pose campaign from a file"
@@ -82,17 +89,27 @@ for validation in none "{holdout: 0.01}"; do
 done
 
 echo
-declare -a medians
 echo "## 3. configs/tiago-mocap.yaml (leave-one-out, 34 folds), one thread and two"
 echo
-for threads in 1 2; do
-    measure configs/tiago-mocap.yaml "$REPEATS" RAYON_NUM_THREADS=$threads
-    cp "$work/out/report.json" "$work/report.$threads.json"
-    medians[$threads]=${total%% *}
-    echo "- $threads thread(s): total_s $total, wall $wall s"
-done
-awk -v a="${medians[1]}" -v b="${medians[2]}" 'BEGIN { printf "- speed-up on two threads: %.2f x (median total_s)\n", a / b }'
-if cmp -s "$work/report.1.json" "$work/report.2.json"; then
+# Alternating, 11 pairs: the machine is shared, and a pair sees the same load.
+for i in $(seq 11); do
+    for threads in 1 2; do
+        RAYON_NUM_THREADS=$threads "$bin" run configs/tiago-mocap.yaml --out "$work/t$threads" \
+            --force -q 2>/dev/null
+        python3 -c "import json; t = json.load(open('$work/t$threads/timing.json')); print($threads, t['validate_s'], t['total_s'])"
+    done
+done >"$work/loo"
+python3 - "$work/loo" <<'PY'
+import statistics, sys
+rows = [l.split() for l in open(sys.argv[1])]
+for what, col in (("validate_s (the leave-one-out)", 1), ("total_s", 2)):
+    one = [float(r[col]) for r in rows if r[0] == "1"]
+    two = [float(r[col]) for r in rows if r[0] == "2"]
+    m1, m2 = statistics.median(one), statistics.median(two)
+    print(f"- {what}: one thread {m1:.3f} s ({min(one):.3f}–{max(one):.3f}), "
+          f"two {m2:.3f} s ({min(two):.3f}–{max(two):.3f}): {m1 / m2:.2f} x faster")
+PY
+if cmp -s "$work/t1/report.json" "$work/t2/report.json"; then
     echo "- report.json byte-identical on one and two threads"
 else
     echo "- report.json DIFFERS between one and two threads"

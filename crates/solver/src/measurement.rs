@@ -152,6 +152,11 @@ pub(crate) fn par_chunks<T: Send>(
     observations: &[Observation],
     f: impl Fn(usize, &[Observation]) -> Vec<T> + Sync,
 ) -> Vec<T> {
+    if observations.len() <= CHUNK_OBSERVATIONS {
+        // One chunk: no task for the thread pool (small fits run many of
+        // these, inside parallel folds).
+        return f(0, observations);
+    }
     let parts: Vec<Vec<T>> = observations
         .par_chunks(CHUNK_OBSERVATIONS)
         .enumerate()

@@ -521,7 +521,12 @@ pub fn reduce(
         }
         (r, e)
     };
-    let parts: Vec<(Mat<f64>, Vec<f64>)> = blocks.par_chunks(CHUNK_BLOCKS).map(chunk).collect();
+    let parts: Vec<(Mat<f64>, Vec<f64>)> = if blocks.len() <= CHUNK_BLOCKS {
+        // One chunk: no task for the thread pool.
+        vec![chunk(&blocks)]
+    } else {
+        blocks.par_chunks(CHUNK_BLOCKS).map(chunk).collect()
+    };
     let mut r = Mat::<f64>::zeros(0, cols);
     let mut e = Vec::with_capacity(rows(setup, observations));
     for (part_r, part_e) in parts {
