@@ -71,10 +71,10 @@ per_pose=$(constant BYTES_PER_POSE)
 per_row=$(constant BYTES_PER_ROW)
 blocks=$(constant STREAMED_BLOCKS)
 block_rows=$(sed -nE 's/^pub const BLOCK_ROWS: usize = ([0-9]+);/\1/p' crates/solver/src/problem.rs)
-threads=$(nproc)
+threads=$(constant ESTIMATE_THREADS)
 base=$(($(sed -nE 's/^pub const BASE_BYTES: u64 = ([0-9]+) << 20;/\1/p' crates/pipeline/src/limits.rs) << 20))
 
-echo "estimate = poses x $per_pose B + rows x $per_row B + $blocks x $threads threads x ($block_rows + unknowns) x (unknowns + 1) x 8 B + $((base >> 20)) MiB"
+echo "estimate = poses x $per_pose B + rows x $per_row B + $blocks x $threads threads (a fixed allowance) x ($block_rows + unknowns) x (unknowns + 1) x 8 B + $((base >> 20)) MiB"
 printf '%-8s %-13s %-9s %-8s %-13s %-12s %s\n' \
     poses identify unknowns time_s peak_rss_MB estimate_MB rss/estimate
 for n in "${sizes[@]}"; do

@@ -34,6 +34,11 @@ pub const BYTES_PER_ROW: u64 = 64;
 /// its QR's workspace, the triangular factor carried over.
 pub const STREAMED_BLOCKS: u64 = 4;
 
+/// Threads the estimate allows for, whatever the machine: the same
+/// configuration is accepted or refused alike on any number of threads
+/// (the blocks in flight are a few MB a thread).
+pub const ESTIMATE_THREADS: u64 = 8;
+
 /// Memory of any run besides its data, bytes (64 MiB): the process, and
 /// what the allocator keeps of freed blocks.
 pub const BASE_BYTES: u64 = 64 << 20;
@@ -50,11 +55,10 @@ pub const MAX_BATCHES: usize = 1000;
 
 /// The working memory (bytes) identification of `poses` poses with
 /// `markers` readings each needs, for `unknowns` unknowns: linear in the
-/// data, and in the unknowns only through the streamed blocks of each of
-/// the worker threads.
+/// data, and in the unknowns only through the streamed blocks of
+/// [`ESTIMATE_THREADS`] worker threads.
 pub fn working_bytes(poses: u64, markers: u64, equations: u64, unknowns: u64) -> u64 {
     let rows = poses.saturating_mul(markers).saturating_mul(equations);
-    let threads = rayon::current_num_threads() as u64;
     let block = (robocal_solver::problem::BLOCK_ROWS as u64)
         .saturating_add(unknowns)
         .saturating_mul(unknowns.saturating_add(1))
@@ -62,7 +66,7 @@ pub fn working_bytes(poses: u64, markers: u64, equations: u64, unknowns: u64) ->
     poses
         .saturating_mul(BYTES_PER_POSE)
         .saturating_add(rows.saturating_mul(BYTES_PER_ROW))
-        .saturating_add(block.saturating_mul(STREAMED_BLOCKS * threads))
+        .saturating_add(block.saturating_mul(STREAMED_BLOCKS * ESTIMATE_THREADS))
         .saturating_add(BASE_BYTES)
 }
 
@@ -142,27 +146,27 @@ mod tests {
 
     #[test]
     fn working_memory_grows_linearly_with_the_data() {
-        let threads = rayon::current_num_threads() as u64;
         let block = (robocal_solver::problem::BLOCK_ROWS as u64 + 45) * 46 * 8;
         let b = working_bytes(100_000, 1, 3, 45);
         assert_eq!(
             b,
             100_000 * BYTES_PER_POSE
                 + 300_000 * BYTES_PER_ROW
-                + STREAMED_BLOCKS * threads * block
+                + STREAMED_BLOCKS * ESTIMATE_THREADS * block
                 + BASE_BYTES
         );
-        // The measured peaks of scripts/memory.sh (README): 157 MB for
-        // 100 000 poses, 494 MB for 400 000.
-        assert!(b > 157_000_000);
+        // The measured peaks of scripts/memory.sh (README): 154 MB for
+        // 100 000 poses and 45 unknowns, 494 MB for 400 000 and 15.
+        assert!(b > 154_000_000);
         assert!(working_bytes(400_000, 1, 3, 15) > 494_000_000);
-        // Twice the poses, about twice the memory; the unknowns barely count.
+        // Twice the poses, about twice the memory; twice the unknowns, less
+        // than twice the poses.
         let (small, big) = (
             working_bytes(200_000, 1, 3, 45),
             working_bytes(400_000, 1, 3, 45),
         );
         assert!((big - BASE_BYTES) as f64 / ((small - BASE_BYTES) as f64) > 1.9);
-        assert!(working_bytes(100_000, 1, 3, 90) - b < b / 10);
+        assert!(working_bytes(100_000, 1, 3, 90) - b < working_bytes(200_000, 1, 3, 45) - b);
         // Two million pose readings: beyond the limit.
         assert!(working_bytes(2_000_000, 1, 6, 42) > MAX_WORKING_BYTES);
         assert!(working_bytes(1_000_000, 1, 3, 45) < MAX_WORKING_BYTES);

@@ -475,7 +475,10 @@ impl Plan {
         // and the first failing fold's error, so the outcome does not
         // depend on the threads.
         let fold = |(fold, test): (usize, &Vec<usize>)| {
-            let held_out: Vec<bool> = (0..data.len()).map(|i| test.contains(&i)).collect();
+            let mut held_out = vec![false; data.len()];
+            for &i in test {
+                held_out[i] = true;
+            }
             let train: Vec<Observation> = data
                 .iter()
                 .zip(&held_out)

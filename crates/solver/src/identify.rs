@@ -1285,5 +1285,24 @@ mod tests {
             "{}",
             equivalent[j]
         );
+        // From the estimate (as the pipeline refits), the same optimum: not
+        // the estimate itself, which the noise moved.
+        let from_estimate = refit(
+            &problem,
+            &cal.estimate,
+            &clean,
+            &columns,
+            &IdentifyOptions::default(),
+        );
+        for (k, (a, b)) in from_estimate.iter().zip(&equivalent).enumerate() {
+            assert!(
+                (a - b).abs() < 1e-10,
+                "{k}: {a} from the estimate, {b} from the start"
+            );
+        }
+        assert!(
+            (from_estimate[j] - combined.estimate).abs() > 1e-9,
+            "the refit moved off the noisy estimate"
+        );
     }
 }

@@ -33,7 +33,7 @@ use robocal_model::{parameter_jacobian, FrameCoord, KinematicModel, Param, Works
 use crate::linalg::r_factor_in_place;
 
 use crate::measurement::{
-    par_chunks, predict, predict_position, Frames, MeasurementKind, MeasurementSetup, Observation,
+    par_chunks, predict, Frames, MeasurementKind, MeasurementSetup, Observation,
 };
 
 /// What to identify: the starting point (nominal model, starting frames),
@@ -256,15 +256,12 @@ pub fn residuals(
         for (i, o) in chunk.iter().enumerate() {
             let scale = weights.map_or(1.0, |w| w[first + i].sqrt());
             for r in &o.readings {
+                // The linearisation's own formula, so that a step's trial
+                // cost and the cost it is compared with differ by the step
+                // alone, not by rounding.
+                let pose = predict(model, frames, r.marker, &o.q, &mut ws);
                 let out = &mut e[row..row + d];
-                if setup.kind == MeasurementKind::Position {
-                    let p = predict_position(model, frames, r.marker, &o.q, &mut ws);
-                    let dp = (r.position - p) * (scale / setup.noise.position_m);
-                    out.copy_from_slice(dp.as_slice());
-                } else {
-                    let pose = predict(model, frames, r.marker, &o.q, &mut ws);
-                    reading_residual(setup, &r.position, &r.orientation, &pose, scale, out);
-                }
+                reading_residual(setup, &r.position, &r.orientation, &pose, scale, out);
                 row += d;
             }
         }
@@ -436,8 +433,9 @@ impl<'a> Linearizer<'a> {
 /// Rows of a block of the streamed linearisation: the rows are written into
 /// a block of about this many and reduced by QR before the next block, so a
 /// linearisation holds a few MB whatever the data (4 096 rows of 46 columns
-/// are 1.5 MB; faer's QR runs fastest on blocks of this size, measured in
-/// BENCHMARKS.md).
+/// are 1.5 MB). Measured (BENCHMARKS.md): faer reduces 300 000 rows of 47
+/// columns in 0.14 s in blocks of 4 096, 0.30 s in blocks of 2 048, 0.16 s
+/// in blocks of 8 192.
 pub const BLOCK_ROWS: usize = 4096;
 
 /// Blocks reduced one after the other by one thread: the unit of parallel

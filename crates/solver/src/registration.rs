@@ -14,8 +14,11 @@
 //! everything jointly.
 //!
 //! A start needs no more than a few thousand poses: of a larger campaign
-//! the registration takes [`MAX_REGISTRATION_POSES`] spread evenly over it
-//! (every k-th), so its cost stays fixed while the fit uses every pose.
+//! the registration takes about [`MAX_REGISTRATION_POSES`] spread evenly
+//! over it (every k-th reading of each marker), so its cost stays fixed
+//! while the fit uses every pose.
+
+use std::borrow::Cow;
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use robocal_model::{tip_pose, KinematicModel, Workspace};
@@ -52,6 +55,41 @@ fn project_to_rotation(m: &Matrix3<f64>) -> UnitQuaternion<f64> {
 /// Most poses the registration uses (see the module documentation).
 pub const MAX_REGISTRATION_POSES: usize = 5000;
 
+/// At most about [`MAX_REGISTRATION_POSES`] of `observations`, spread
+/// evenly: every k-th reading of each marker (an equal share of the poses
+/// for each marker seen),
+/// so that no marker loses all its readings, whatever the pattern in which
+/// the markers were seen. Borrowed when all are kept.
+fn spread_out(observations: &[Observation], n_markers: usize) -> Cow<'_, [Observation]> {
+    if observations.len() <= MAX_REGISTRATION_POSES {
+        return Cow::Borrowed(observations);
+    }
+    let mut count = vec![0usize; n_markers];
+    for r in observations.iter().flat_map(|o| &o.readings) {
+        if let Some(c) = count.get_mut(r.marker) {
+            *c += 1;
+        }
+    }
+    // Each marker seen gets an equal share of the poses.
+    let share = (MAX_REGISTRATION_POSES / count.iter().filter(|&&c| c > 0).count().max(1)).max(1);
+    let stride: Vec<usize> = count.iter().map(|&c| c.div_ceil(share).max(1)).collect();
+    let mut seen = vec![0usize; n_markers];
+    let mut kept = Vec::new();
+    for o in observations {
+        let mut keep = false;
+        for r in &o.readings {
+            if let (Some(s), Some(&k)) = (seen.get_mut(r.marker), stride.get(r.marker)) {
+                keep |= *s % k == 0;
+                *s += 1;
+            }
+        }
+        if keep {
+            kept.push(o.clone());
+        }
+    }
+    Cow::Owned(kept)
+}
+
 /// Starting frames for `observations` under `model`, for `n_markers`
 /// markers; orientations are used when the readings have them.
 pub fn initial_frames(
@@ -70,9 +108,8 @@ pub fn initial_frames_from(
     n_markers: usize,
     frame: Option<Isometry3<f64>>,
 ) -> Frames {
-    let stride = observations.len().div_ceil(MAX_REGISTRATION_POSES).max(1);
-    let spread: Vec<Observation> = observations.iter().step_by(stride).cloned().collect();
-    let observations = spread.as_slice();
+    let spread = spread_out(observations, n_markers);
+    let observations: &[Observation] = &spread;
     let mut ws = Workspace::new(model);
     let tips: Vec<Isometry3<f64>> = observations
         .iter()
@@ -193,5 +230,39 @@ mod tests {
         let r = register(&a, &b);
         assert!((r.translation.vector - t.translation.vector).norm() < 1e-12);
         assert!(r.rotation.angle_to(&t.rotation) < 1e-12);
+    }
+
+    /// Two markers seen in turn: an even stride over the poses would keep
+    /// one marker only; the spread keeps every k-th reading of each.
+    #[test]
+    fn the_spread_keeps_every_marker() {
+        let observations: Vec<Observation> = (0..10_000)
+            .map(|i| Observation {
+                q: vec![i as f64],
+                readings: vec![crate::measurement::MarkerReading {
+                    marker: i % 2,
+                    position: Vector3::zeros(),
+                    orientation: None,
+                }],
+                line: None,
+            })
+            .collect();
+        let kept = spread_out(&observations, 2);
+        assert!(kept.len() <= MAX_REGISTRATION_POSES && kept.len() >= MAX_REGISTRATION_POSES / 2);
+        for marker in 0..2 {
+            let n = kept
+                .iter()
+                .filter(|o| o.readings[0].marker == marker)
+                .count();
+            assert!(
+                n >= kept.len() / 3,
+                "marker {marker}: {n} of {}",
+                kept.len()
+            );
+        }
+        assert!(matches!(
+            spread_out(&observations[..100], 2),
+            Cow::Borrowed(_)
+        ));
     }
 }
