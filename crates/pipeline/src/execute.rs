@@ -45,6 +45,8 @@ pub struct Outcome {
 }
 
 /// Wall-clock seconds of the stages of [`execute`]; timing.json holds them.
+/// Identification and the baseline run at the same time, and so do the
+/// validation and the equivalent truth: their times overlap.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Timing {
     /// Simulating the campaign (0 for a file, read with the plan).
@@ -76,6 +78,12 @@ fn identify_error(plan: &RunPlan) -> impl Fn(IdentifyError) -> Error + '_ {
     }
 }
 
+/// `f`'s result and its wall-clock time, s.
+fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
+    let t = Instant::now();
+    (f(), t.elapsed().as_secs_f64())
+}
+
 /// Measures (or reads), identifies, validates, compensates and exports.
 pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error> {
     let simulated = plan.simulation().is_some();
@@ -100,34 +108,40 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
     if single {
         progress.begin("identification", None);
     }
-    let fit = plan
-        .identification
-        .fit_with(&measured.batches, progress)
-        .map_err(identify_error(plan));
+    // Identification and the baseline are independent: together, each
+    // core fills the other's serial stretches. (The first error is the
+    // identification's, as when they ran one after the other.)
+    let ((fit, identify_s), (baseline, baseline_s)) = rayon::join(
+        || timed(|| plan.identification.fit_with(&measured.batches, progress)),
+        || timed(|| plan.identification.baseline(&measured.batches)),
+    );
     if single {
         progress.end();
     }
-    let fit = fit?;
-    timing.identify_s = lap();
-    let baseline = plan
-        .identification
-        .baseline(&measured.batches)
-        .map_err(identify_error(plan))?;
-    timing.baseline_s = lap();
-    let validation = validate(plan, &measured, &fit, &baseline, progress)?;
-    timing.validate_s = lap();
+    let fit = fit.map_err(identify_error(plan))?;
+    let baseline = baseline.map_err(identify_error(plan))?;
+    (timing.identify_s, timing.baseline_s) = (identify_s, baseline_s);
+    lap();
+    // Validation and the equivalent truth, likewise.
     let fitted = fit.calibration.fitted_poses(&measured.batches);
-    let equivalent_truth = measured
-        .truth
-        .as_ref()
-        .map(|t| crate::truth::equivalent_truth(plan, &fit, t, &fitted));
+    let ((validation, validate_s), (equivalent_truth, truth_s)) = rayon::join(
+        || timed(|| validate(plan, &measured, &fit, &baseline, progress)),
+        || {
+            timed(|| {
+                let truth = measured.truth.as_ref()?;
+                Some(crate::truth::equivalent_truth(plan, &fit, truth, &fitted))
+            })
+        },
+    );
+    let validation = validation?;
     let predicted_validation_rms_m = crate::stats::predicted_validation_rms(
         plan,
         &fit.calibration,
         &measured,
         validation.as_ref(),
     );
-    timing.truth_s = lap();
+    (timing.validate_s, timing.truth_s) = (validate_s, truth_s);
+    lap();
     let compensation = compensate_all(plan, &fit, &baseline, measured.truth.as_ref())?;
     let urdf = &plan.robot;
     let calibrated_urdf = calibrated_urdf(
