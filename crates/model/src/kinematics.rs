@@ -20,7 +20,7 @@
 //! origin:       o_i = o_{i−1} + d·z + a·x1
 //! ```
 //!
-//! so a joint costs one `sincos` (inline, [`crate::trig`]) and 30
+//! so a joint costs one `sincos` (inline, in the crate's trig module) and 30
 //! multiplications (42 for a hayati row), and the Jacobians reuse the frames of that one pass.
 //! Everything constant per model (the sines and cosines of α and β, the
 //! base and tool rotations, the axes their rpy coordinates turn about) is
