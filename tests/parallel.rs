@@ -74,3 +74,25 @@ fn selection_and_streamed_blocks_are_the_same_on_one_and_two_threads() {
     .unwrap();
     same_on_one_and_two_threads(&config);
 }
+
+/// An absurd thread count is capped (with a note) instead of spending
+/// minutes creating threads; the report is the same.
+#[test]
+fn a_huge_thread_count_is_capped() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = support::repo().join("configs/puma.yaml");
+    let (report, _) = outputs(&config, &dir.path().join("one"), "1");
+    let o = robocal_env(
+        &[
+            "run",
+            config.to_str().unwrap(),
+            "--out",
+            dir.path().join("many").to_str().unwrap(),
+            "-q",
+        ],
+        &[("RAYON_NUM_THREADS", "99999")],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("using 256 threads"), "{}", stderr(&o));
+    assert!(std::fs::read(dir.path().join("many/report.json")).unwrap() == report);
+}

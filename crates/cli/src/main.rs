@@ -46,8 +46,30 @@ enum Command {
     Fk(fk_cmd::FkArgs),
 }
 
+/// Most worker threads robocal starts, whatever `RAYON_NUM_THREADS` asks:
+/// a typo of 99999 would otherwise spend minutes creating threads.
+const MAX_THREADS: usize = 256;
+
+/// One worker thread a core, or `RAYON_NUM_THREADS` (rayon's own setting)
+/// up to [`MAX_THREADS`]. The results do not depend on the number.
+fn configure_threads() {
+    let asked = std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok());
+    if let Some(n) = asked.filter(|&n| n > MAX_THREADS) {
+        eprintln!(
+            "note: RAYON_NUM_THREADS={n} is more than {MAX_THREADS}; using {MAX_THREADS} threads"
+        );
+        // Only fails when a pool exists already, which it cannot yet.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(MAX_THREADS)
+            .build_global();
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    configure_threads();
     files::install_interrupt_handler();
     files::install_panic_hook();
     let result = match &cli.command {
