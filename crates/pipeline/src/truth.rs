@@ -13,10 +13,9 @@
 
 use std::collections::BTreeMap;
 
-use rayon::prelude::*;
-
 use robocal_solver::calibrate::Fit;
 use robocal_solver::identify::refit;
+use robocal_solver::measurement::par_chunks;
 use robocal_solver::simulate::measure;
 use robocal_solver::{Estimate, Observation, Unknown};
 
@@ -43,25 +42,22 @@ pub fn equivalent_truth(
 ) -> BTreeMap<Unknown, f64> {
     let cal = &fit.calibration;
     let setup = plan.setup();
-    let clean: Vec<Observation> = fitted
-        .par_chunks(1024)
-        .flat_map_iter(|chunk| {
-            let mut ws = robocal_model::Workspace::new(&truth.model);
-            chunk
-                .iter()
-                .map(|o| {
-                    measure(
-                        &truth.model,
-                        &truth.frames,
-                        setup,
-                        o.q.clone(),
-                        &mut ws,
-                        None,
-                    )
-                })
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let clean: Vec<Observation> = par_chunks(fitted, |_, chunk| {
+        let mut ws = robocal_model::Workspace::new(&truth.model);
+        chunk
+            .iter()
+            .map(|o| {
+                measure(
+                    &truth.model,
+                    &truth.frames,
+                    setup,
+                    o.q.clone(),
+                    &mut ws,
+                    None,
+                )
+            })
+            .collect()
+    });
     let problem = robocal_solver::Problem {
         start: Estimate {
             model: plan.nominal().clone(),

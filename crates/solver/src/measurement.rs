@@ -143,12 +143,12 @@ pub fn predict_position(
 }
 
 /// Observations of one unit of parallel work.
-pub(crate) const CHUNK_OBSERVATIONS: usize = 1024;
+pub const CHUNK_OBSERVATIONS: usize = 1024;
 
 /// `f` on consecutive chunks of `observations` (each with its first
 /// index), in parallel, the results concatenated in order: the same
 /// whatever the number of threads.
-pub(crate) fn par_chunks<T: Send>(
+pub fn par_chunks<T: Send>(
     observations: &[Observation],
     f: impl Fn(usize, &[Observation]) -> Vec<T> + Sync,
 ) -> Vec<T> {
