@@ -492,9 +492,10 @@ impl Folder {
             .is_some_and(|b| manifest.get(name) == Some(&content_hash(&b)))
     }
 
-    /// Checks, changing nothing, that [`Folder::write`] could write
-    /// `names`: plain and distinct names, no folder in the way, and no
-    /// file robocal did not write (unless `force`).
+    /// Checks, changing nothing (but the lock file, when a file seems in
+    /// the way and is looked at again under the lock), that
+    /// [`Folder::write`] could write `names`: plain and distinct names, no
+    /// folder in the way, and no file robocal did not write (unless `force`).
     pub fn check(&self, names: &[&str], force: bool) -> Result<(), Error> {
         if self.dir.exists() && !self.dir.is_dir() {
             return Err(Error::NotAFolder {
@@ -507,6 +508,19 @@ impl Folder {
                 return Err(Error::IsAFolder { path: p });
             }
         }
+        match self.check_files(names, force) {
+            // A writer renames its files before its manifest: between the
+            // two, a file looks changed. Look again under the lock, when
+            // no writer is half-way.
+            Err(Error::InTheWay { .. }) => {
+                let _lock = self.lock()?;
+                self.check_files(names, force)
+            }
+            other => other,
+        }
+    }
+
+    fn check_files(&self, names: &[&str], force: bool) -> Result<(), Error> {
         let manifest = self.manifest();
         for (i, name) in names.iter().enumerate() {
             check_name(name)?;
