@@ -87,6 +87,7 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
         poses_per_batch: 30,
         validation_poses: 0,
         outliers: None,
+        configurations: Vec::new(),
     };
     let sim = simulate(&nominal, &truth, &setup, &spec);
     let plan = Plan {

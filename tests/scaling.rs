@@ -54,6 +54,7 @@ fn campaign(dir: &Path, poses: usize) -> std::path::PathBuf {
         poses_per_batch: poses,
         validation_poses: 0,
         outliers: None,
+        configurations: Vec::new(),
     };
     let sim = simulate(&nominal, &frames, &setup, &spec);
     let mut text = nominal.joint_names().join(",") + ",x1,y1,z1\n";

@@ -16,6 +16,7 @@ mod dh_cmd;
 mod failure;
 mod files;
 mod fk_cmd;
+mod plan_cmd;
 mod progress;
 mod run_cmd;
 mod sim_cmd;
@@ -38,6 +39,8 @@ struct Cli {
 enum Command {
     /// Calibrate as a configuration file says; write report.json, residuals.csv and a calibrated URDF.
     Run(run_cmd::RunArgs),
+    /// Choose the poses to measure for a configuration's calibration; write poses.csv and plan.json.
+    Plan(plan_cmd::PlanArgs),
     /// Write a simulated campaign as a measurement file (and its truth as JSON).
     Simulate(sim_cmd::SimulateArgs),
     /// Print the DH/Hayati table of a URDF chain (mm and deg; --json: SI units).
@@ -75,6 +78,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Run(args) => run_cmd::run(args),
         Command::Simulate(args) => sim_cmd::run(args),
+        Command::Plan(args) => plan_cmd::run(args),
         Command::Dh(args) => dh_cmd::run(args).input(),
         Command::Fk(args) => fk_cmd::run(args).input(),
     };

@@ -32,6 +32,80 @@ pub struct Config {
     /// How to validate the calibration.
     #[serde(default)]
     pub validation: Option<ValidationConfig>,
+    /// How `robocal plan` chooses poses (a run does not use it).
+    #[serde(default)]
+    pub plan: Option<PlanConfig>,
+}
+
+/// `plan:` the constraints and candidates of `robocal plan`.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PlanConfig {
+    /// A CSV of candidate joint configurations (default: drawn at random
+    /// within the joint limits).
+    #[serde(default)]
+    pub candidates: Option<PathBuf>,
+    /// The base link's pose in the measurement frame, as far as it is known
+    /// before measuring (default: the simulation's frame, else
+    /// `measurements.frame_guess`, else identity).
+    #[serde(default)]
+    pub frame: Option<PoseConfig>,
+    /// Margin kept from each revolute joint's limits (an angle).
+    #[serde(default)]
+    pub joint_margin: Option<Quantity>,
+    /// Margin kept from each prismatic joint's limits (a length).
+    #[serde(default)]
+    pub prismatic_margin: Option<Quantity>,
+    /// The instrument's working volume, in the measurement frame: the
+    /// measured points must lie inside.
+    #[serde(default)]
+    pub volume: Option<VolumeConfig>,
+    /// Least smallest singular value of the joint Jacobian at the measured
+    /// point, its linear rows divided by the chain's reach (dimensionless).
+    #[serde(default)]
+    pub min_singular_value: Option<f64>,
+    /// Height (z) of the floor in the base link frame.
+    #[serde(default)]
+    pub floor: Option<Quantity>,
+    /// Boxes in the base link frame that no link origin nor measured point
+    /// may enter.
+    #[serde(default)]
+    pub keep_out: Vec<BoxConfig>,
+    /// Clearance kept from the floor and the keep-out boxes (default 0).
+    #[serde(default)]
+    pub clearance: Option<Quantity>,
+}
+
+/// `plan.volume:` a box or a sphere.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VolumeConfig {
+    /// An axis-aligned box.
+    #[serde(default, rename = "box")]
+    pub cuboid: Option<BoxConfig>,
+    /// A sphere.
+    #[serde(default)]
+    pub sphere: Option<SphereConfig>,
+}
+
+/// An axis-aligned box by its corners.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxConfig {
+    /// The lowest corner.
+    pub min: Vector3Q,
+    /// The highest corner.
+    pub max: Vector3Q,
+}
+
+/// A sphere.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereConfig {
+    /// Its centre.
+    pub center: Vector3Q,
+    /// Its radius.
+    pub radius: Quantity,
 }
 
 /// `validation:` exactly one of its keys.
@@ -256,8 +330,13 @@ pub struct SimulateConfig {
     /// Random deviations on top.
     #[serde(default)]
     pub random: Option<RandomConfig>,
-    /// Poses per batch (per iteration).
-    pub poses: usize,
+    /// Poses per batch (per iteration); or give `poses_file`.
+    #[serde(default)]
+    pub poses: Option<usize>,
+    /// A CSV of joint configurations to measure at (one batch), e.g. a
+    /// planned poses.csv, in place of `poses` random ones.
+    #[serde(default)]
+    pub poses_file: Option<PathBuf>,
     /// Number of batches; iteration k measures batch k (default 1).
     #[serde(default = "one")]
     pub batches: usize,

@@ -99,6 +99,14 @@ pub enum Error {
         /// What is wrong, and where.
         cause: MeasurementFileError,
     },
+    /// A pose plan that cannot be made.
+    #[error("{}: plan: {message}", path.display())]
+    Plan {
+        /// The configuration file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
     /// Measurements that contradict the robot or the configuration (units,
     /// joint limits).
     #[error("{}{message}", located(path, *line))]

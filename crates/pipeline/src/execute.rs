@@ -35,6 +35,8 @@ pub struct Outcome {
     /// The validation RMS (m) the covariance predicts
     /// ([`crate::stats::predicted_validation_rms`]; `None` without validation).
     pub predicted_validation_rms_m: Option<f64>,
+    /// The same at the declared noise (m): a function of the poses alone.
+    pub predicted_validation_rms_declared_m: Option<f64>,
     /// The compensated targets.
     pub compensation: Vec<Compensated>,
     /// The calibrated URDF text.
@@ -134,12 +136,14 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
         },
     );
     let validation = validation?;
-    let predicted_validation_rms_m = crate::stats::predicted_validation_rms(
+    let predicted = crate::stats::predicted_validation_rms(
         plan,
         &fit.calibration,
         &measured,
         validation.as_ref(),
     );
+    let predicted_validation_rms_m = predicted.map(|p| p.0);
+    let predicted_validation_rms_declared_m = predicted.map(|p| p.1).filter(|v| v.is_finite());
     (timing.validate_s, timing.truth_s) = (validate_s, truth_s);
     lap();
     let compensation = compensate_all(plan, &fit, &baseline, measured.truth.as_ref())?;
@@ -163,6 +167,7 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
         equivalent_truth,
         validation,
         predicted_validation_rms_m,
+        predicted_validation_rms_declared_m,
         compensation,
         calibrated_urdf,
         timing,

@@ -24,6 +24,7 @@
 pub mod campaign;
 pub mod compensation;
 pub mod config;
+pub mod configurations;
 pub mod error;
 pub mod execute;
 pub mod inputs;
@@ -32,6 +33,7 @@ pub mod measured;
 pub mod notes;
 pub mod params;
 pub mod plan;
+pub mod planning;
 pub mod quality;
 pub mod report;
 pub mod residuals;

@@ -189,6 +189,10 @@ pub struct RunPlan {
     pub config_dir: PathBuf,
     /// Notes for the user (parameters left out, suspicious values, ...).
     pub notes: Vec<Note>,
+    /// `measurements.point`, m (tip link frame).
+    pub measurement_point: [f64; 3],
+    /// `plan:` resolved, for `robocal plan` (a run does not use it).
+    pub planning: Option<crate::planning::PlanSettings>,
 }
 
 impl RunPlan {
@@ -231,6 +235,10 @@ impl RunPlan {
                 "the frames are known (measurements.frames: known, the default for simulations): a guess would not be used; set frames: estimate or remove the guess",
             ));
         }
+        let planning = match &config.plan {
+            Some(c) => Some(crate::planning::settings(&mut r, c, &dir, &robot.chain)?),
+            None => None,
+        };
         unused_settings(&mut r, &config);
         let options = solver_options(&mut r, &config, setup.noise.position_m)?;
         check_newest(&r, &options, &source, setup.kind, params.len())?;
@@ -272,6 +280,8 @@ impl RunPlan {
             output: config.output,
             config_dir: dir,
             notes: dedup(r.notes),
+            measurement_point: point,
+            planning,
         })
     }
 
@@ -320,6 +330,12 @@ impl RunPlan {
         let mut paths = vec![self.config_path.clone(), self.robot.urdf.path.clone()];
         if let Source::File(f) = &self.source {
             paths.push(f.path.clone());
+        }
+        if let Some(f) = self.simulation().and_then(|s| s.poses_file.as_ref()) {
+            paths.push(f.path.clone());
+        }
+        if let Some(f) = self.planning.as_ref().and_then(|p| p.candidates.as_ref()) {
+            paths.push(f.input.path.clone());
         }
         if let Some(Validation::File(f)) = &self.validation {
             paths.push(f.path.clone());
@@ -580,10 +596,15 @@ fn measurement_source(
 ) -> Result<Source, Error> {
     let s = &config.measurements.source;
     match (&s.simulate, &s.file) {
-        (Some(sim), None) => Ok(Source::Simulated(Simulated {
-            frames: sources::simulated_frames(r, sim, point)?,
-            spec: sources::simulation_spec(r, sim, nominal, params)?,
-        })),
+        (Some(sim), None) => {
+            let (spec, poses_file) =
+                sources::simulation_spec(r, sim, dir, &robot.chain, nominal, params)?;
+            Ok(Source::Simulated(Simulated {
+                frames: sources::simulated_frames(r, sim, point)?,
+                spec,
+                poses_file,
+            }))
+        }
         (None, Some(f)) => Ok(Source::File(sources::read_measurement_file(
             r,
             &sources::FileRequest {

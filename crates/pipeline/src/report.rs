@@ -97,6 +97,13 @@ pub enum SourceReport {
         fit: Scheme,
         /// Noise-free validation poses.
         validation_poses: usize,
+        /// The `poses_file` measured at, as the configuration names it
+        /// (absent for random poses).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        poses_file: Option<String>,
+        /// Its sha256.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        poses_file_sha256: Option<String>,
     },
     /// A measurement file.
     File {
@@ -420,8 +427,13 @@ pub struct UncertaintyReport {
     /// Pairs of estimates correlated with |ρ| > 0.95.
     pub correlations_above_0_95: Vec<Correlation>,
     /// The validation RMS the covariance predicts, m (none without a
-    /// validation or a covariance).
+    /// validation or a covariance); it scales with the noise σ̂ estimated
+    /// from the residuals.
     pub predicted_validation_rms_m: Option<f64>,
+    /// The same at the declared noise, m: a function of the poses alone
+    /// (what `robocal plan` predicts for them).
+    #[serde(default)]
+    pub predicted_validation_rms_declared_m: Option<f64>,
 }
 
 /// A pose the robust loss down-weighted.
@@ -643,6 +655,7 @@ impl Report {
             uncertainty: UncertaintyReport {
                 correlations_above_0_95: strong_correlations(cal),
                 predicted_validation_rms_m: outcome.predicted_validation_rms_m,
+                predicted_validation_rms_declared_m: outcome.predicted_validation_rms_declared_m,
             },
             overfitting: overfitting(outcome).into_iter().map(Said::new).collect(),
             robust: robust(plan, outcome),
@@ -698,6 +711,8 @@ fn measurement(plan: &RunPlan) -> MeasurementReport {
             poses_per_batch: s.spec.poses_per_batch,
             fit: plan.identification.options.scheme,
             validation_poses: s.spec.validation_poses,
+            poses_file: s.poses_file.as_ref().map(|f| f.path.display().to_string()),
+            poses_file_sha256: s.poses_file.as_ref().map(|f| f.sha256.clone()),
         },
         Source::File(f) => file_source(f),
     };

@@ -15,7 +15,7 @@ use robocal_solver::{Frames, MeasurementKind};
 
 use crate::config::{FileConfig, JointLimitsConfig, PoseConfig, SimulateConfig};
 use crate::error::Error;
-use crate::inputs::{read_text, tidy, MAX_MEASUREMENT_BYTES};
+use crate::inputs::{read_text, tidy, InputText, MAX_MEASUREMENT_BYTES};
 use crate::notes::{outside_limits, Note};
 use crate::params::param_set;
 use crate::resolve::Resolver;
@@ -31,6 +31,8 @@ pub struct Simulated {
     pub spec: SimulationSpec,
     /// The true frames between the robot and the instrument.
     pub frames: Frames,
+    /// The `poses_file` the configurations were read from, if any.
+    pub poses_file: Option<InputText>,
 }
 
 /// Measurements read from a file.
@@ -104,26 +106,48 @@ pub(crate) fn simulated_frames(
 pub(crate) fn simulation_spec(
     r: &mut Resolver,
     sim: &SimulateConfig,
+    dir: &Path,
+    chain: &SerialChain,
     nominal: &KinematicModel,
     identified: &[Param],
-) -> Result<SimulationSpec, Error> {
+) -> Result<(SimulationSpec, Option<InputText>), Error> {
     const KEY: &str = "measurements.source.simulate";
-    if sim.poses == 0 || sim.batches == 0 {
+    let (poses, configurations, file) = match (sim.poses, &sim.poses_file) {
+        (Some(n), None) => (n, Vec::new(), None),
+        (None, Some(named)) => {
+            if sim.batches != 1 {
+                return Err(r.error(
+                    &format!("{KEY}.batches"),
+                    format!("poses_file gives one batch of configurations; got batches: {} (leave it out, or split the file and use poses)", sim.batches),
+                ));
+            }
+            let by = format!("{}: {KEY}.poses_file", r.path.display());
+            let f = crate::configurations::read(&dir.join(named), by, chain)?;
+            (f.configurations.len(), f.configurations, Some(f.input))
+        }
+        (Some(_), Some(_)) => {
+            return Err(r.error(KEY, "give `poses` (random configurations) or `poses_file`, not both"))
+        }
+        (None, None) => {
+            return Err(r.error(KEY, "give `poses` (how many random configurations) or `poses_file` (a CSV of joint configurations)"))
+        }
+    };
+    if poses == 0 || sim.batches == 0 {
         return Err(r.error(
             KEY,
             format!(
-                "poses and batches must be at least 1 (got {} poses, {} batches)",
-                sim.poses, sim.batches
+                "poses and batches must be at least 1 (got {poses} poses, {} batches)",
+                sim.batches
             ),
         ));
     }
-    let total = sim.poses.saturating_mul(sim.batches);
+    let total = poses.saturating_mul(sim.batches);
     if total > MAX_SIMULATED_POSES || sim.validation_poses > MAX_SIMULATED_POSES {
         return Err(r.error(
             KEY,
             format!(
-            "{} poses × {} batches and {} validation poses: at most {MAX_SIMULATED_POSES} of each",
-            sim.poses, sim.batches, sim.validation_poses
+            "{poses} poses × {} batches and {} validation poses: at most {MAX_SIMULATED_POSES} of each",
+            sim.batches, sim.validation_poses
         ),
         ));
     }
@@ -178,16 +202,18 @@ pub(crate) fn simulation_spec(
         }
         None => None,
     };
-    Ok(SimulationSpec {
+    let spec = SimulationSpec {
         deviations,
         random,
         seed: sim.seed,
         noise_seed: None,
         batches: sim.batches,
-        poses_per_batch: sim.poses,
+        poses_per_batch: poses,
         validation_poses: sim.validation_poses,
         outliers,
-    })
+        configurations,
+    };
+    Ok((spec, file))
 }
 
 fn unit_factor(

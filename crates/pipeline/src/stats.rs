@@ -17,14 +17,17 @@ pub const STRONG_CORRELATION: f64 = 0.95;
 /// coordinate estimated from the residuals; none for a simulation's
 /// noise-free validation poses) plus trace(J·C·Jᵀ) (the estimate's
 /// uncertainty propagated to the predicted position), averaged over the
-/// validation readings (the fitted ones for cross-validation). `None`
-/// without a validation to predict, or without a covariance.
+/// validation readings (the fitted ones for cross-validation); and the
+/// same at the declared noise σ_p instead of σ̂_p (C scaled by (σ_p/σ̂_p)²),
+/// which depends on the poses alone, not on one noise draw: what
+/// `robocal plan` predicts. `None` without a validation to predict, or
+/// without a covariance.
 pub fn predicted_validation_rms(
     plan: &RunPlan,
     cal: &Calibration,
     measured: &Measured,
     validation: Option<&Validated>,
-) -> Option<f64> {
+) -> Option<(f64, f64)> {
     let (data, new_noise): (Vec<Observation>, bool) = match (validation?, &plan.validation) {
         (v, _) if v.kind == ValidationKind::Simulated => (
             measured
@@ -42,9 +45,17 @@ pub fn predicted_validation_rms(
         return None;
     }
     let propagated = variances.iter().sum::<f64>() / variances.len() as f64;
-    let sigma = cal.sigma_hat? * plan.setup().noise.position_m;
-    let noise = if new_noise { 3.0 * sigma * sigma } else { 0.0 };
-    Some((noise + propagated).sqrt())
+    let ratio = cal.sigma_hat?;
+    let declared = plan.setup().noise.position_m;
+    let noise = |sigma: f64| if new_noise { 3.0 * sigma * sigma } else { 0.0 };
+    let estimated = (noise(ratio * declared) + propagated).sqrt();
+    // The covariance is σ̂²·(JᵀJ)⁻¹ in units of the declared σ.
+    let at_declared = if ratio > 0.0 {
+        (noise(declared) + propagated / (ratio * ratio)).sqrt()
+    } else {
+        f64::NAN
+    };
+    Some((estimated, at_declared))
 }
 
 /// A pair of estimates correlated with |ρ| above [`STRONG_CORRELATION`].

@@ -70,10 +70,16 @@ fn header(s: &mut String, r: &Report) {
             poses_per_batch,
             fit,
             validation_poses,
+            poses_file,
+            ..
         } => {
+            let at = poses_file
+                .as_ref()
+                .map(|f| format!(" at the configurations of {f}"))
+                .unwrap_or_default();
             let _ = writeln!(
                 s,
-                "simulated: {batches} batch(es) of {poses_per_batch} poses (seed {seed}), fit {}; {validation_poses} noise-free validation poses",
+                "simulated: {batches} batch(es) of {poses_per_batch} poses{at} (seed {seed}), fit {}; {validation_poses} noise-free validation poses",
                 fit.as_str()
             );
         }
@@ -337,7 +343,16 @@ fn errors(s: &mut String, r: &Report) {
         let _ = writeln!(s, "correlated: {} and {}, ρ = {:.3}", c.a, c.b, c.rho);
     }
     if let Some(p) = r.uncertainty.predicted_validation_rms_m {
-        let _ = writeln!(s, "validation RMS the covariance predicts: {} mm", mm(p));
+        let declared = r
+            .uncertainty
+            .predicted_validation_rms_declared_m
+            .map(|d| format!(" ({} mm at the declared noise)", mm(d)))
+            .unwrap_or_default();
+        let _ = writeln!(
+            s,
+            "validation RMS the covariance predicts: {} mm{declared}",
+            mm(p)
+        );
     }
     for o in &r.overfitting {
         let _ = writeln!(s, "warning: overfitting? {}", o.message);

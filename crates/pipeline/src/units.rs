@@ -89,6 +89,14 @@ impl Quantity {
     pub fn unitless(&self) -> bool {
         self.dimension.is_none()
     }
+
+    /// A quantity as written on a command line: "0.02 mm" or "0.02mm".
+    pub fn parse(text: &str) -> Result<Quantity, String> {
+        let t = text.trim();
+        let number = t.trim_end_matches(|c: char| c.is_alphabetic());
+        let unit = &t[number.len()..];
+        parse_scalar(&format!("{} {unit}", number.trim()))
+    }
 }
 
 /// Largest magnitude (SI: m, rad) a configuration quantity may have, as for

@@ -42,6 +42,7 @@ fn paper(c: &mut Criterion) {
         poses_per_batch: 10,
         validation_poses: 100,
         outliers: None,
+        configurations: Vec::new(),
     };
     let frames = Frames::single_point(Vector3::zeros());
     let sim = simulate(&nominal, &frames, &setup, &spec);

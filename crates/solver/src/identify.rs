@@ -1205,6 +1205,7 @@ mod tests {
             poses_per_batch: 30,
             validation_poses: 0,
             outliers: None,
+            configurations: Vec::new(),
         };
         let frames = Frames::single_point(Vector3::new(0.05, 0.0, 0.1));
         let sim = simulate(&nominal, &frames, &setup, &spec);

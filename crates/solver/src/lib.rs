@@ -12,6 +12,7 @@
 pub mod calibrate;
 pub mod compensate;
 pub mod csv;
+pub mod design;
 pub mod identifiability;
 pub mod identify;
 mod linalg;

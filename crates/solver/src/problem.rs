@@ -582,6 +582,7 @@ mod tests {
                 poses_per_batch: 1000 * 6 / kind.equations() * 2,
                 validation_poses: 1,
                 outliers: None,
+                configurations: Vec::new(),
             };
             let sim = simulate(&nominal, &frames, &setup, &spec);
             let data = &sim.batches[0];

@@ -52,6 +52,9 @@ pub struct SimulationSpec {
     /// Gross outliers: (fraction of poses, size in m) added to every marker of
     /// those poses in a random direction.
     pub outliers: Option<(f64, f64)>,
+    /// Configurations to measure at (one batch of them, in place of
+    /// `batches` × `poses_per_batch` random ones); empty: random.
+    pub configurations: Vec<Vec<f64>>,
 }
 
 /// A simulated campaign.
@@ -158,11 +161,26 @@ pub fn simulate(
     }
     let mut ws = Workspace::new(&truth);
     let mut outlier_rng = ChaCha8Rng::seed_from_u64(spec.seed ^ 0x0B5E_55ED_0B5E_55ED);
-    let batches = (0..spec.batches)
+    // Given configurations are measured as one batch; as many random ones
+    // are drawn and dropped, so that the validation poses are those of a
+    // random campaign of the same size and seed (a planned set and a random
+    // one are then judged on the same poses).
+    let given = !spec.configurations.is_empty();
+    let (batches, per_batch) = if given {
+        (1, spec.configurations.len())
+    } else {
+        (spec.batches, spec.poses_per_batch)
+    };
+    let mut next = 0;
+    let batches = (0..batches)
         .map(|_| {
-            (0..spec.poses_per_batch)
+            (0..per_batch)
                 .map(|_| {
-                    let q = random_configuration(nominal, &mut config_rng);
+                    let mut q = random_configuration(nominal, &mut config_rng);
+                    if given {
+                        q.clone_from(&spec.configurations[next]);
+                        next += 1;
+                    }
                     let mut o = measure(&truth, frames, setup, q, &mut ws, Some(&mut noise_rng));
                     if let Some((fraction, size)) = spec.outliers {
                         if outlier_rng.random::<f64>() < fraction {

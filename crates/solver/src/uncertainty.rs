@@ -104,6 +104,7 @@ mod tests {
             poses_per_batch: 25,
             validation_poses: 7,
             outliers: None,
+            configurations: Vec::new(),
         };
         let sim = simulate(&nominal, &frames, &setup, &spec);
         let unknowns: Vec<Unknown> = (0..6)

@@ -1,0 +1,129 @@
+//! `robocal plan`: the poses to measure (robocal-pipeline's planning),
+//! written as poses.csv and plan.json.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use robocal_pipeline::planning::{self, PlanRequest, PLAN_FILE, POSES_FILE};
+use robocal_pipeline::units::{Dimension, Quantity};
+use robocal_pipeline::{ConfigFile, RunPlan};
+
+use robocal_outputs::Folder;
+
+use crate::failure::{FailExt, Failure};
+use crate::files;
+
+/// Arguments of `robocal plan`.
+#[derive(clap::Args, Debug)]
+pub struct PlanArgs {
+    /// Configuration file of the calibration to plan for (its `plan:` section holds the constraints).
+    config: PathBuf,
+    /// Poses to plan.
+    #[arg(
+        long,
+        short = 'k',
+        value_name = "K",
+        required_unless_present = "target_rms",
+        conflicts_with = "target_rms"
+    )]
+    poses: Option<usize>,
+    /// Plan the fewest poses whose predicted validation RMS (the model error, at the declared noise) meets this, e.g. 0.02mm.
+    #[arg(long, value_name = "LENGTH")]
+    target_rms: Option<String>,
+    /// Candidate configurations to draw within the joint limits (default 1000).
+    #[arg(long, value_name = "N")]
+    candidates: Option<usize>,
+    /// Seed of the candidates, the validation poses and the random sets.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    seed: u64,
+    /// Output folder (default: `out/<config name>-plan`).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Overwrite output files that robocal did not write (or that were changed since).
+    #[arg(long)]
+    force: bool,
+    /// Print plan.json on stdout instead of the summary.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `robocal plan`.
+pub fn run(args: &PlanArgs) -> Result<(), Failure> {
+    let target_rms_m = match &args.target_rms {
+        Some(t) => {
+            let q = Quantity::parse(t)
+                .and_then(|q| q.get(Dimension::Length))
+                .map_err(|e| Failure::input(anyhow!("--target-rms {t}: {e}")))?;
+            if q.is_nan() || q <= 0.0 {
+                return Err(Failure::input(anyhow!(
+                    "--target-rms {t}: must be a positive length, e.g. 0.02mm"
+                )));
+            }
+            if Quantity::parse(t).is_ok_and(|q| q.unitless()) {
+                return Err(Failure::input(anyhow!(
+                    "--target-rms {t}: give the unit, e.g. 0.02mm (a bare number would be metres)"
+                )));
+            }
+            Some(q)
+        }
+        None => None,
+    };
+    if args.poses == Some(0) {
+        return Err(Failure::input(anyhow!("--poses must be at least 1")));
+    }
+    let plan = RunPlan::new(ConfigFile::read(&args.config)?)?;
+    let dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out").join(format!(
+            "{}-plan",
+            args.config
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "run".into())
+        ))
+    });
+    if dir.exists() && !dir.is_dir() {
+        return Err(Failure::input(anyhow!(
+            "the output folder {} is a file, not a folder; choose another --out",
+            dir.display()
+        )));
+    }
+    let folder = Folder::new(&dir);
+    let names = [POSES_FILE, PLAN_FILE];
+    let outputs: Vec<PathBuf> = names.iter().map(|n| dir.join(n)).collect();
+    let outputs: Vec<&Path> = outputs.iter().map(PathBuf::as_path).collect();
+    let inputs = plan.input_paths();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    files::check_not_inputs(&outputs, &inputs).input()?;
+    folder.recover().input()?;
+    folder.check(&names, args.force).input()?;
+    let request = PlanRequest {
+        poses: args.poses,
+        target_rms_m,
+        candidates: args.candidates,
+        seed: args.seed,
+    };
+    let t = std::time::Instant::now();
+    let result = planning::plan(&plan, &request)?;
+    let seconds = t.elapsed().as_secs_f64();
+    let json = result.report.to_json();
+    folder
+        .write(
+            &[
+                (POSES_FILE.to_string(), result.poses_csv().into_bytes()),
+                (PLAN_FILE.to_string(), json.clone().into_bytes()),
+            ],
+            &[],
+            args.force,
+        )
+        .input()?;
+    if args.json {
+        print!("{json}");
+    } else {
+        print!("{}", planning::summary(&result.report));
+        println!("planned in {seconds:.3} s");
+        for n in names {
+            println!("wrote {}", dir.join(n).display());
+        }
+    }
+    Ok(())
+}

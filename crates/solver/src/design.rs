@@ -1,0 +1,1091 @@
+//! Optimal experimental design: which poses to measure.
+//!
+//! Each candidate configuration i contributes r rows A_i (r = equations ×
+//! markers) of the identification Jacobian, weighted by the declared noise
+//! (rows ÷ σ) and scaled by the expected deviation sizes (columns × e_j, as
+//! in [`crate::identifiability`]): the unknowns are then z_j = ζ_j / e_j and
+//! the information of a set S of poses is
+//!
+//! ```text
+//! M(S) = Σ_{i∈S} A_iᵀ A_i,    Cov(ẑ) = M(S)⁻¹  (at the declared noise)
+//! ```
+//!
+//! over the unknowns the candidates can identify (the rank analysis of
+//! identification, on the mean information of K candidate poses; the others
+//! are fixed, as identification fixes them, and reported with what they
+//! trade with).
+//!
+//! * **D-criterion**: ln det M(S), the (log) volume of the confidence
+//!   ellipsoid's inverse. Maximised by a greedy start (each step adds the
+//!   pose with the largest ln det(I + A_i M⁻¹ A_iᵀ), from M = δ·I with a
+//!   ridge δ of 10⁻⁶ of a pose's mean information, so that the first poses
+//!   are chosen while M is still singular), then a DETMAX exchange in the
+//!   form of Cook and Nachtsheim (1980): for each chosen pose o in turn, the
+//!   candidate i whose swap most increases ln det is swapped in, until a
+//!   whole pass improves nothing. A swap changes M by U·C·Uᵀ with
+//!   U = [A_iᵀ A_oᵀ], C = diag(I, −I); with T = C + UᵀM⁻¹U (2r × 2r),
+//!   det M' = det M · det C · det T, and Woodbury's identity
+//!   M'⁻¹ = M⁻¹ − M⁻¹U T⁻¹ UᵀM⁻¹ updates the inverse in O(p²·r) instead of
+//!   a refactorisation. The blocks G_i = A_i M⁻¹ A_iᵀ of every candidate are
+//!   updated the same way (G_i' = G_i − Y_i T⁻¹ Y_iᵀ, Y = A·M⁻¹U), so that
+//!   evaluating all N swaps of one chosen pose costs one N·r × p by p × r
+//!   product and N small 2r × 2r factorisations.
+//! * **I-criterion**: the mean squared model error of the predicted marker
+//!   position on fresh random poses, σ_p² · trace(M⁻¹ M̄), with M̄ the mean
+//!   information of one reading's position rows over random configurations
+//!   in the working range. A refinement pass swaps poses that lower it
+//!   (trace(M'⁻¹M̄) = trace(M⁻¹M̄) − trace(T⁻¹ UᵀHU), H = M⁻¹M̄M⁻¹), never
+//!   letting ln det fall below the greedy start's.
+//!
+//! The observability indices of a set (Sun and Hollerbach, "Observability
+//! index selection for robot calibration", ICRA 2008), from the singular
+//! values σ_1 ≥ … ≥ σ_L of the stacked scaled Jacobian of K poses:
+//!
+//! ```text
+//! O1 = (σ_1 ⋯ σ_L)^(1/L) / √K     (Borm and Menq; D-optimality)
+//! O2 = σ_L / σ_1                  (inverse condition number, Driels and Pathre)
+//! O3 = σ_L                        (minimum singular value, Nahvi et al.; E-optimality)
+//! O4 = σ_L² / σ_1                 (noise amplification index, Nahvi and Hollerbach)
+//! O5 = 1 / (1/σ_1 + … + 1/σ_L)    (Sun and Hollerbach; related to A-optimality)
+//! ```
+//!
+//! With the scaled columns they are dimensionless: σ_j is the effect, in
+//! units of the instrument's σ, of a deviation of expected size along the
+//! j-th principal direction.
+
+use nalgebra::DMatrix;
+use rand::seq::index::sample;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::identifiability::{analyze, ExpectedSize, Identifiability, MIN_SIGNAL};
+use crate::linalg::r_factor_in_place;
+use crate::measurement::{MarkerReading, MeasurementKind, MeasurementSetup, Noise, Observation};
+use crate::problem::{Estimate, Linearizer, Unknown};
+
+/// Ridge of the greedy start, relative to a pose's mean information.
+const RIDGE: f64 = 1e-6;
+
+/// Most exchange passes (each improves ln det; a few suffice in practice).
+const MAX_PASSES: usize = 50;
+
+/// Least improvement of ln det (or relative improvement of the I-criterion)
+/// for a swap to count: below it, the change is rounding.
+const IMPROVEMENT: f64 = 1e-9;
+
+/// Candidates of one unit of parallel work when building the rows.
+const CHUNK: usize = 256;
+
+/// What a design cannot do.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DesignError {
+    /// Fewer candidates than poses asked for.
+    #[error("{poses} poses asked for, but only {candidates} candidate configurations")]
+    TooFewCandidates {
+        /// Poses asked for.
+        poses: usize,
+        /// Candidates available.
+        candidates: usize,
+    },
+    /// K poses give fewer equations than there are identifiable unknowns.
+    #[error("{poses} poses give {equations} equations for {unknowns} identifiable unknowns: plan at least {needed} poses")]
+    TooFewPoses {
+        /// Poses asked for.
+        poses: usize,
+        /// Their equations.
+        equations: usize,
+        /// Identifiable unknowns.
+        unknowns: usize,
+        /// Least number of poses.
+        needed: usize,
+    },
+    /// Nothing is identifiable from the candidates.
+    #[error("the candidate configurations identify none of the unknowns")]
+    NothingIdentifiable,
+}
+
+/// The information of every candidate pose about the unknowns, before the
+/// rank analysis.
+#[derive(Clone, Debug)]
+pub struct Candidates {
+    /// The unknowns (columns), in the problem's order.
+    pub unknowns: Vec<Unknown>,
+    /// Their expected deviation sizes, m or rad.
+    pub sizes: Vec<f64>,
+    /// Rows one pose contributes.
+    pub rows_per_pose: usize,
+    /// The number of candidates.
+    pub count: usize,
+    /// Scaled weighted rows of every candidate (candidate i: rows i·r..(i+1)·r).
+    scaled: DMatrix<f64>,
+    /// R factor of the weighted (unscaled) rows of all candidates.
+    r: DMatrix<f64>,
+    /// Mean scaled information of one validation reading's position rows
+    /// (per σ_p²), every unknown.
+    mean_validation: DMatrix<f64>,
+    /// Declared position noise σ_p, m.
+    position_noise_m: f64,
+}
+
+/// Readings at `q` of every marker (their values are not used: only the
+/// rows of the Jacobian are).
+fn observation(markers: usize, q: &[f64]) -> Observation {
+    Observation {
+        q: q.to_vec(),
+        readings: (0..markers)
+            .map(|marker| MarkerReading {
+                marker,
+                position: nalgebra::Vector3::zeros(),
+                orientation: None,
+            })
+            .collect(),
+        line: None,
+    }
+}
+
+/// The weighted Jacobian rows (observation by observation) of `configurations`.
+fn weighted_rows(
+    estimate: &Estimate,
+    setup: &MeasurementSetup,
+    unknowns: &[Unknown],
+    configurations: &[Vec<f64>],
+) -> DMatrix<f64> {
+    let r = setup.kind.equations() * estimate.frames.markers.len();
+    let p = unknowns.len();
+    let parts: Vec<DMatrix<f64>> = configurations
+        .par_chunks(CHUNK)
+        .map(|chunk| {
+            let markers = estimate.frames.markers.len();
+            let obs: Vec<Observation> = chunk.iter().map(|q| observation(markers, q)).collect();
+            let mut m = DMatrix::zeros(chunk.len() * r, p);
+            Linearizer::new(estimate, setup, unknowns).fill(&obs, None, |i, j, v| {
+                if j < p {
+                    m[(i, j)] = v;
+                }
+            });
+            m
+        })
+        .collect();
+    let mut out = DMatrix::zeros(configurations.len() * r, p);
+    let mut row = 0;
+    for part in parts {
+        out.rows_mut(row, part.nrows()).copy_from(&part);
+        row += part.nrows();
+    }
+    out
+}
+
+/// The R factor of `a` (min(m, p) × p), by faer's QR.
+fn r_factor(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let m = faer::Mat::<f64>::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)]);
+    let r = r_factor_in_place(m);
+    DMatrix::from_fn(r.nrows(), r.ncols(), |i, j| r[(i, j)])
+}
+
+impl Candidates {
+    /// The information of `candidates` (joint configurations) about
+    /// `unknowns` of the identification at `estimate` (nominal model and
+    /// frame guess), for data of `setup`; `validation` are random
+    /// configurations in the working range, for the I-criterion.
+    pub fn new(
+        estimate: &Estimate,
+        setup: &MeasurementSetup,
+        unknowns: &[Unknown],
+        expected: &ExpectedSize,
+        candidates: &[Vec<f64>],
+        validation: &[Vec<f64>],
+    ) -> Candidates {
+        let sizes = expected.sizes(unknowns);
+        let weighted = weighted_rows(estimate, setup, unknowns, candidates);
+        let r = r_factor(&weighted);
+        let mut scaled = weighted;
+        for (j, &e) in sizes.iter().enumerate() {
+            scaled.column_mut(j).scale_mut(e);
+        }
+        let position = MeasurementSetup {
+            kind: MeasurementKind::Position,
+            noise: Noise {
+                position_m: setup.noise.position_m,
+                orientation_rad: setup.noise.orientation_rad,
+            },
+        };
+        let mut v = weighted_rows(estimate, &position, unknowns, validation);
+        for (j, &e) in sizes.iter().enumerate() {
+            v.column_mut(j).scale_mut(e);
+        }
+        let readings = (validation.len() * estimate.frames.markers.len()).max(1);
+        let mean_validation = v.tr_mul(&v) / readings as f64;
+        Candidates {
+            unknowns: unknowns.to_vec(),
+            sizes,
+            rows_per_pose: setup.kind.equations() * estimate.frames.markers.len(),
+            count: candidates.len(),
+            scaled,
+            r,
+            mean_validation,
+            position_noise_m: setup.noise.position_m,
+        }
+    }
+
+    /// The rank analysis of `poses` poses of the candidates' mean
+    /// information (their R factor scaled by √(K/N)): what a campaign of
+    /// that size from them can identify.
+    pub fn identifiability(&self, poses: usize, rank_tolerance: f64) -> Identifiability {
+        let f = (poses as f64 / self.count.max(1) as f64).sqrt();
+        analyze(&(&self.r * f), &self.sizes, rank_tolerance)
+    }
+
+    /// The design problem of `poses` poses over the unknowns that many
+    /// poses of these candidates can identify.
+    pub fn design(&self, poses: usize, rank_tolerance: f64) -> Result<Design, DesignError> {
+        let identifiability = self.identifiability(poses, rank_tolerance);
+        let cols = identifiability.identifiable.clone();
+        if cols.is_empty() {
+            return Err(DesignError::NothingIdentifiable);
+        }
+        if poses > self.count {
+            return Err(DesignError::TooFewCandidates {
+                poses,
+                candidates: self.count,
+            });
+        }
+        let r = self.rows_per_pose;
+        if poses * r < cols.len() {
+            return Err(DesignError::TooFewPoses {
+                poses,
+                equations: poses * r,
+                unknowns: cols.len(),
+                needed: cols.len().div_ceil(r),
+            });
+        }
+        let a = DMatrix::from_fn(self.scaled.nrows(), cols.len(), |i, k| {
+            self.scaled[(i, cols[k])]
+        });
+        let mean_validation = DMatrix::from_fn(cols.len(), cols.len(), |i, j| {
+            self.mean_validation[(cols[i], cols[j])]
+        });
+        Ok(Design {
+            unknowns: cols.iter().map(|&j| self.unknowns[j]).collect(),
+            sizes: cols.iter().map(|&j| self.sizes[j]).collect(),
+            columns: cols,
+            identifiability,
+            poses,
+            r,
+            a,
+            mean_validation,
+            position_noise_m: self.position_noise_m,
+            rank_tolerance,
+        })
+    }
+}
+
+/// Choosing `poses` of the candidates for the identifiable unknowns.
+#[derive(Clone, Debug)]
+pub struct Design {
+    /// The identifiable unknowns the criteria are over.
+    pub unknowns: Vec<Unknown>,
+    /// Their expected sizes, m or rad.
+    pub sizes: Vec<f64>,
+    /// Their indices in [`Candidates::unknowns`].
+    pub columns: Vec<usize>,
+    /// The rank analysis that chose them.
+    pub identifiability: Identifiability,
+    /// Poses to choose (K).
+    pub poses: usize,
+    r: usize,
+    a: DMatrix<f64>,
+    mean_validation: DMatrix<f64>,
+    position_noise_m: f64,
+    rank_tolerance: f64,
+}
+
+/// The criteria of one set of poses.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Criteria {
+    /// ln det M (−∞ when singular).
+    pub log_det: f64,
+    /// Singular values of the stacked scaled Jacobian, largest first.
+    pub singular_values: Vec<f64>,
+    /// Numerical rank (pivots above the rank tolerance and 0.1 σ).
+    pub rank: usize,
+    /// O1 to O5 (see the module's header).
+    pub o: [f64; 5],
+    /// Predicted σ of each unknown at the declared noise (m or rad);
+    /// `None` when M is singular.
+    pub sigma: Option<Vec<f64>>,
+    /// Predicted validation RMS (m): the model error alone, at the declared
+    /// noise, on fresh random poses; `None` when M is singular.
+    pub predicted_rms_m: Option<f64>,
+}
+
+/// A chosen set and how it was reached.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Selection {
+    /// Candidate indices, in the order chosen.
+    pub chosen: Vec<usize>,
+    /// ln det of the greedy start (the floor of the refinement).
+    pub greedy_log_det: f64,
+    /// Swaps made by the D exchange.
+    pub d_swaps: usize,
+    /// Swaps made by the I refinement.
+    pub i_swaps: usize,
+    /// Exchange passes (D and I).
+    pub passes: usize,
+}
+
+/// In-place Cholesky of the n × n symmetric matrix `a` (row-major; the
+/// lower triangle is read and becomes L); ln det, or `None` unless
+/// positive definite.
+fn cholesky(a: &mut [f64], n: usize) -> Option<f64> {
+    let mut log_det = 0.0;
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return None;
+        }
+        let l = d.sqrt();
+        a[j * n + j] = l;
+        log_det += 2.0 * l.ln();
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / l;
+        }
+    }
+    Some(log_det)
+}
+
+/// LU with partial pivoting of the n × n matrix `t` (row-major), then
+/// solves T·X = B for the n × m `b` in place; returns ln|det T| and the
+/// sign of det T, or `None` when T is singular.
+fn lu_solve(t: &mut [f64], n: usize, b: &mut [f64], m: usize) -> Option<(f64, f64)> {
+    let (mut log_det, mut sign) = (0.0, 1.0);
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&x, &y| t[x * n + k].abs().total_cmp(&t[y * n + k].abs()))
+            .unwrap_or(k);
+        let pivot = t[p * n + k];
+        if pivot == 0.0 || !pivot.is_finite() {
+            return None;
+        }
+        if p != k {
+            for c in 0..n {
+                t.swap(k * n + c, p * n + c);
+            }
+            for c in 0..m {
+                b.swap(k * m + c, p * m + c);
+            }
+            sign = -sign;
+        }
+        log_det += pivot.abs().ln();
+        if pivot < 0.0 {
+            sign = -sign;
+        }
+        for i in k + 1..n {
+            let f = t[i * n + k] / pivot;
+            if f == 0.0 {
+                continue;
+            }
+            for c in k + 1..n {
+                t[i * n + c] -= f * t[k * n + c];
+            }
+            for c in 0..m {
+                b[i * m + c] -= f * b[k * m + c];
+            }
+        }
+    }
+    for k in (0..n).rev() {
+        for c in 0..m {
+            let mut s = b[k * m + c];
+            for j in k + 1..n {
+                s -= t[k * n + j] * b[j * m + c];
+            }
+            b[k * m + c] = s / t[k * n + k];
+        }
+    }
+    Some((log_det, sign))
+}
+
+/// The exchange's state: a set, the inverse of its information, and every
+/// candidate's blocks.
+struct State<'a> {
+    d: &'a Design,
+    chosen: Vec<usize>,
+    in_set: Vec<bool>,
+    ridge: f64,
+    minv: DMatrix<f64>,
+    log_det: f64,
+    /// G_i = A_i M⁻¹ A_iᵀ, candidate i at rows i·r..(i+1)·r (r × r).
+    g: DMatrix<f64>,
+}
+
+impl<'a> State<'a> {
+    fn new(d: &'a Design, chosen: Vec<usize>, ridge: f64) -> Option<State<'a>> {
+        let n = d.a.nrows() / d.r;
+        let mut in_set = vec![false; n];
+        for &i in &chosen {
+            in_set[i] = true;
+        }
+        let mut s = State {
+            d,
+            chosen,
+            in_set,
+            ridge,
+            minv: DMatrix::zeros(0, 0),
+            log_det: 0.0,
+            g: DMatrix::zeros(0, 0),
+        };
+        s.refresh()?;
+        Some(s)
+    }
+
+    /// The stacked rows of `set`.
+    fn rows(&self, set: &[usize]) -> DMatrix<f64> {
+        stack(&self.d.a, self.d.r, set)
+    }
+
+    /// M⁻¹, ln det and the blocks from scratch (no drift from the updates).
+    fn refresh(&mut self) -> Option<()> {
+        let p = self.d.a.ncols();
+        let s = self.rows(&self.chosen);
+        let mut m = s.tr_mul(&s);
+        for j in 0..p {
+            m[(j, j)] += self.ridge;
+        }
+        let chol = m.cholesky()?;
+        self.log_det = 2.0
+            * chol
+                .l_dirty()
+                .diagonal()
+                .iter()
+                .map(|v| v.ln())
+                .sum::<f64>();
+        self.minv = chol.inverse();
+        self.g = blocks(&self.d.a, self.d.r, &(&self.d.a * &self.minv));
+        Some(())
+    }
+
+    /// Applies M += Σ sign_k · A_kᵀA_k for the candidates of `change`.
+    fn update(&mut self, change: &[(usize, f64)]) -> Option<()> {
+        let r = self.d.r;
+        let q = r * change.len();
+        let mut u = DMatrix::zeros(self.d.a.ncols(), q);
+        let mut c = vec![0.0; q];
+        for (k, &(i, sign)) in change.iter().enumerate() {
+            u.columns_mut(k * r, r)
+                .copy_from(&self.d.a.rows(i * r, r).transpose());
+            c[k * r..(k + 1) * r].fill(sign);
+        }
+        let mu = &self.minv * &u; // p × q
+        let mut t = u.tr_mul(&mu);
+        for k in 0..q {
+            t[(k, k)] += c[k];
+        }
+        let (log_det_t, sign_t) = {
+            let mut lu: Vec<f64> = t.transpose().as_slice().to_vec();
+            let mut none: Vec<f64> = Vec::new();
+            lu_solve(&mut lu, q, &mut none, 0)?
+        };
+        let sign_c: f64 = c.iter().product();
+        if sign_t * sign_c <= 0.0 {
+            return None;
+        }
+        let t_inv = t.try_inverse()?;
+        self.minv -= &mu * &t_inv * mu.transpose();
+        self.log_det += log_det_t;
+        let y = &self.d.a * &mu; // N·r × q
+        let yt = &y * &t_inv;
+        let n = self.in_set.len();
+        for i in 0..n {
+            let yi = y.rows(i * r, r);
+            let yti = yt.rows(i * r, r);
+            let delta = yti * yi.transpose();
+            let mut gi = self.g.rows_mut(i * r, r);
+            gi -= delta;
+        }
+        for &(i, sign) in change {
+            self.in_set[i] = sign > 0.0;
+        }
+        Some(())
+    }
+}
+
+/// Rows `set` of `a` (r rows each), stacked.
+fn stack(a: &DMatrix<f64>, r: usize, set: &[usize]) -> DMatrix<f64> {
+    let mut s = DMatrix::zeros(set.len() * r, a.ncols());
+    for (k, &i) in set.iter().enumerate() {
+        s.rows_mut(k * r, r).copy_from(&a.rows(i * r, r));
+    }
+    s
+}
+
+/// The r × r blocks A_i·Bᵀ_i of every candidate, B = A·X (N·r × p).
+fn blocks(a: &DMatrix<f64>, r: usize, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows() / r;
+    let mut g = DMatrix::zeros(n * r, r);
+    for i in 0..n {
+        let block = b.rows(i * r, r) * a.rows(i * r, r).transpose();
+        g.rows_mut(i * r, r).copy_from(&block);
+    }
+    g
+}
+
+/// Block i (r × r) of `m`, row-major, into `out`.
+fn block_into(m: &DMatrix<f64>, r: usize, i: usize, out: &mut [f64]) {
+    for a in 0..r {
+        for b in 0..r {
+            out[a * r + b] = m[(i * r + a, b)];
+        }
+    }
+}
+
+/// The change of a swap of candidate `i` in for `o` out: Δ ln det, and
+/// Δ trace(M⁻¹M̄) when `h` (H-blocks of i, of i with o, and of o) is given.
+/// `gi`, `x` (A_i M⁻¹ A_oᵀ) and `goo` are r × r, row-major.
+struct SwapScratch {
+    t: Vec<f64>,
+    v: Vec<f64>,
+}
+
+impl SwapScratch {
+    fn new(r: usize) -> SwapScratch {
+        SwapScratch {
+            t: vec![0.0; 4 * r * r],
+            v: vec![0.0; 4 * r * r],
+        }
+    }
+
+    /// T = [[I + G_i, X], [Xᵀ, G_oo − I]]; returns Δ ln det and, with the
+    /// H blocks, Δ trace(M⁻¹M̄) = −trace(T⁻¹V).
+    fn evaluate(
+        &mut self,
+        r: usize,
+        gi: &[f64],
+        x: &[f64],
+        goo: &[f64],
+        h: Option<(&[f64], &[f64], &[f64])>,
+    ) -> Option<(f64, f64)> {
+        let n = 2 * r;
+        for a in 0..r {
+            for b in 0..r {
+                let id = if a == b { 1.0 } else { 0.0 };
+                self.t[a * n + b] = id + gi[a * r + b];
+                self.t[a * n + r + b] = x[a * r + b];
+                self.t[(r + a) * n + b] = x[b * r + a];
+                self.t[(r + a) * n + r + b] = goo[a * r + b] - id;
+            }
+        }
+        let m = if let Some((hi, hx, hoo)) = h {
+            for a in 0..r {
+                for b in 0..r {
+                    self.v[a * n + b] = hi[a * r + b];
+                    self.v[a * n + r + b] = hx[a * r + b];
+                    self.v[(r + a) * n + b] = hx[b * r + a];
+                    self.v[(r + a) * n + r + b] = hoo[a * r + b];
+                }
+            }
+            n
+        } else {
+            0
+        };
+        let (log_det, sign) = lu_solve(&mut self.t, n, &mut self.v[..n * m], m)?;
+        // det C = (−1)^r: the swap keeps M positive definite iff
+        // sign(det T)·(−1)^r > 0.
+        let sign_c = if r.is_multiple_of(2) { 1.0 } else { -1.0 };
+        if sign * sign_c <= 0.0 {
+            return None;
+        }
+        let trace = if m > 0 {
+            -(0..n).map(|k| self.v[k * n + k]).sum::<f64>()
+        } else {
+            0.0
+        };
+        Some((log_det, trace))
+    }
+}
+
+impl Design {
+    /// The number of candidates.
+    pub fn candidates(&self) -> usize {
+        self.a.nrows() / self.r
+    }
+
+    fn ridge(&self) -> f64 {
+        let n = self.candidates().max(1) as f64;
+        let mean_trace = (0..self.a.ncols())
+            .map(|j| self.a.column(j).norm_squared())
+            .sum::<f64>()
+            / n
+            / self.a.ncols() as f64;
+        RIDGE * mean_trace.max(f64::MIN_POSITIVE)
+    }
+
+    /// Greedy selection alone: from the ridge, add the pose with the
+    /// largest ln det(I + A_i M⁻¹ A_iᵀ) until there are K.
+    pub fn greedy(&self) -> Vec<usize> {
+        let Some(mut s) = State::new(self, Vec::new(), self.ridge()) else {
+            return Vec::new();
+        };
+        let r = self.r;
+        let mut buf = vec![0.0; r * r];
+        while s.chosen.len() < self.poses {
+            let mut best: Option<(usize, f64)> = None;
+            for i in 0..self.candidates() {
+                if s.in_set[i] {
+                    continue;
+                }
+                block_into(&s.g, r, i, &mut buf);
+                for k in 0..r {
+                    buf[k * r + k] += 1.0;
+                }
+                if let Some(gain) = cholesky(&mut buf, r) {
+                    if best.is_none_or(|(_, g)| gain > g) {
+                        best = Some((i, gain));
+                    }
+                }
+            }
+            let Some((i, _)) = best else { break };
+            if s.update(&[(i, 1.0)]).is_none() {
+                break;
+            }
+            s.chosen.push(i);
+        }
+        s.chosen
+    }
+
+    /// The whole selection: greedy, DETMAX exchange, I refinement.
+    pub fn select(&self) -> Selection {
+        let start = self.greedy();
+        let greedy_log_det = self.evaluate(&start).log_det;
+        // Exchange on the exact information once it is invertible; the
+        // ridge stays only while the greedy set is singular.
+        let ridge = if greedy_log_det.is_finite() {
+            0.0
+        } else {
+            self.ridge()
+        };
+        let mut sel = Selection {
+            chosen: start.clone(),
+            greedy_log_det,
+            d_swaps: 0,
+            i_swaps: 0,
+            passes: 0,
+        };
+        let Some(mut s) = State::new(self, start, ridge) else {
+            return sel;
+        };
+        let r = self.r;
+        let (mut gi, mut x, mut goo) = (vec![0.0; r * r], vec![0.0; r * r], vec![0.0; r * r]);
+        let mut scratch = SwapScratch::new(r);
+        for _ in 0..MAX_PASSES {
+            sel.passes += 1;
+            let mut improved = false;
+            for slot in 0..s.chosen.len() {
+                let o = s.chosen[slot];
+                let w = &s.minv * s.d.a.rows(o * r, r).transpose(); // p × r
+                let xs = &self.a * &w; // N·r × r
+                block_into(&xs, r, o, &mut goo);
+                let mut best: Option<(usize, f64)> = None;
+                for i in 0..self.candidates() {
+                    if s.in_set[i] {
+                        continue;
+                    }
+                    block_into(&s.g, r, i, &mut gi);
+                    block_into(&xs, r, i, &mut x);
+                    if let Some((dl, _)) = scratch.evaluate(r, &gi, &x, &goo, None) {
+                        if dl > IMPROVEMENT && best.is_none_or(|(_, b)| dl > b) {
+                            best = Some((i, dl));
+                        }
+                    }
+                }
+                if let Some((i, _)) = best {
+                    if s.update(&[(i, 1.0), (o, -1.0)]).is_some() {
+                        s.chosen[slot] = i;
+                        sel.d_swaps += 1;
+                        improved = true;
+                    } else if s.refresh().is_none() {
+                        break;
+                    }
+                }
+            }
+            if s.refresh().is_none() || !improved {
+                break;
+            }
+            if s.ridge > 0.0 && self.evaluate(&s.chosen).log_det.is_finite() {
+                s.ridge = 0.0;
+                if s.refresh().is_none() {
+                    break;
+                }
+            }
+        }
+        if s.ridge == 0.0 {
+            self.refine(&mut s, greedy_log_det, &mut sel);
+        }
+        sel.chosen = s.chosen;
+        sel
+    }
+
+    /// Swaps that lower trace(M⁻¹M̄) while ln det stays at or above `floor`.
+    fn refine(&self, s: &mut State<'_>, floor: f64, sel: &mut Selection) {
+        let r = self.r;
+        let mut scratch = SwapScratch::new(r);
+        let mut bufs = vec![vec![0.0; r * r]; 6];
+        // H = M⁻¹M̄M⁻¹ and its blocks change only with a swap.
+        let current_h = |s: &State<'_>| {
+            let h = &s.minv * &self.mean_validation * &s.minv;
+            let hb = blocks(&self.a, r, &(&self.a * &h));
+            let trace = (&s.minv * &self.mean_validation).trace();
+            (h, hb, trace)
+        };
+        let (mut h, mut hb, mut current) = current_h(s);
+        for _ in 0..MAX_PASSES {
+            sel.passes += 1;
+            let mut improved = false;
+            for slot in 0..s.chosen.len() {
+                let o = s.chosen[slot];
+                let ao = self.a.rows(o * r, r).transpose();
+                let xs = &self.a * (&s.minv * &ao);
+                let hx = &self.a * (&h * &ao);
+                let [gi, x, goo, hi, hxi, hoo] = &mut bufs[..] else {
+                    return;
+                };
+                block_into(&xs, r, o, goo);
+                block_into(&hx, r, o, hoo);
+                let mut best: Option<(usize, f64)> = None;
+                for i in 0..self.candidates() {
+                    if s.in_set[i] {
+                        continue;
+                    }
+                    block_into(&s.g, r, i, gi);
+                    block_into(&xs, r, i, x);
+                    block_into(&hb, r, i, hi);
+                    block_into(&hx, r, i, hxi);
+                    let Some((dl, dt)) = scratch.evaluate(r, gi, x, goo, Some((hi, hxi, hoo)))
+                    else {
+                        continue;
+                    };
+                    if s.log_det + dl >= floor
+                        && dt < -IMPROVEMENT * current
+                        && best.is_none_or(|(_, b)| dt < b)
+                    {
+                        best = Some((i, dt));
+                    }
+                }
+                let Some((i, _)) = best else { continue };
+                s.chosen[slot] = i;
+                s.in_set[o] = false;
+                s.in_set[i] = true;
+                if s.refresh().is_some() {
+                    sel.i_swaps += 1;
+                    improved = true;
+                } else {
+                    s.chosen[slot] = o;
+                    s.in_set[i] = false;
+                    s.in_set[o] = true;
+                    if s.refresh().is_none() {
+                        return;
+                    }
+                }
+                (h, hb, current) = current_h(s);
+            }
+            if !improved {
+                break;
+            }
+        }
+    }
+
+    /// The criteria of `set` (candidate indices), computed from scratch.
+    pub fn evaluate(&self, set: &[usize]) -> Criteria {
+        let s = stack(&self.a, self.r, set);
+        let p = self.a.ncols();
+        let mut sv: Vec<f64> = if s.nrows() == 0 {
+            vec![0.0; p]
+        } else {
+            s.clone()
+                .svd(false, false)
+                .singular_values
+                .as_slice()
+                .to_vec()
+        };
+        sv.resize(p, 0.0);
+        sv.sort_by(|a, b| b.total_cmp(a));
+        let largest = sv.first().copied().unwrap_or(0.0);
+        let rank = sv
+            .iter()
+            .filter(|&&v| v > self.rank_tolerance * largest && v >= MIN_SIGNAL)
+            .count();
+        let smallest = sv.last().copied().unwrap_or(0.0);
+        let l = p as f64;
+        let log_det = if smallest > 0.0 {
+            2.0 * sv.iter().map(|v| v.ln()).sum::<f64>()
+        } else {
+            f64::NEG_INFINITY
+        };
+        let geometric = (log_det / (2.0 * l)).exp();
+        let o = [
+            geometric / (set.len().max(1) as f64).sqrt(),
+            if largest > 0.0 {
+                smallest / largest
+            } else {
+                0.0
+            },
+            smallest,
+            if largest > 0.0 {
+                smallest * smallest / largest
+            } else {
+                0.0
+            },
+            if smallest > 0.0 {
+                1.0 / sv.iter().map(|v| 1.0 / v).sum::<f64>()
+            } else {
+                0.0
+            },
+        ];
+        let m = s.tr_mul(&s);
+        let inverse = if log_det.is_finite() {
+            m.cholesky().map(|c| c.inverse())
+        } else {
+            None
+        };
+        let sigma = inverse.as_ref().map(|c| {
+            (0..p)
+                .map(|j| c[(j, j)].max(0.0).sqrt() * self.sizes[j])
+                .collect()
+        });
+        let predicted_rms_m = inverse
+            .as_ref()
+            .map(|c| self.position_noise_m * (c * &self.mean_validation).trace().max(0.0).sqrt());
+        Criteria {
+            log_det,
+            singular_values: sv,
+            rank,
+            o,
+            sigma,
+            predicted_rms_m,
+        }
+    }
+
+    /// `count` random sets of `size` distinct candidates (seeded).
+    pub fn random_sets(&self, size: usize, count: usize, seed: u64) -> Vec<Vec<usize>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = self.candidates();
+        (0..count)
+            .map(|_| sample(&mut rng, n, size.min(n)).into_vec())
+            .collect()
+    }
+}
+
+/// The median of `values` (NaN-free), `None` when empty.
+pub fn median(values: &mut [f64]) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    Some(if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measurement::Frames;
+    use crate::simulate::random_configuration;
+    use robocal_model::{reference, Param, RowParam};
+
+    /// A design over the rows `rows` (r = 1 each) with M̄ = I and σ_p = 1.
+    fn toy(rows: &[[f64; 2]], poses: usize) -> Design {
+        let a = DMatrix::from_fn(rows.len(), 2, |i, j| rows[i][j]);
+        Design {
+            unknowns: vec![
+                Unknown::Model(Param::Row(0, RowParam::A)),
+                Unknown::Model(Param::Row(1, RowParam::A)),
+            ],
+            sizes: vec![1.0, 1.0],
+            columns: vec![0, 1],
+            identifiability: Identifiability {
+                identifiable: vec![0, 1],
+                unidentified: Vec::new(),
+                rank: 2,
+                condition_number: 1.0,
+            },
+            poses,
+            r: 1,
+            a,
+            mean_validation: DMatrix::identity(2, 2),
+            position_noise_m: 1.0,
+            rank_tolerance: 1e-6,
+        }
+    }
+
+    /// The indices and criteria of a set with known singular values 3 and
+    /// 2 (closed forms), and the D-optimal pair of three candidates by
+    /// enumeration: det 36 for {0, 1}, 9 for {0, 2}, 4 for {1, 2}.
+    #[test]
+    fn criteria_match_their_closed_forms_and_the_best_pair_is_found() {
+        let d = toy(&[[3.0, 0.0], [0.0, 2.0], [1.0, 1.0]], 2);
+        let c = d.evaluate(&[0, 1]);
+        assert!((c.log_det - 36f64.ln()).abs() < 1e-12);
+        let expected = [6f64.sqrt() / 2f64.sqrt(), 2.0 / 3.0, 2.0, 4.0 / 3.0, 1.2];
+        for (k, (got, want)) in c.o.iter().zip(expected).enumerate() {
+            assert!((got - want).abs() < 1e-12, "O{}: {got} vs {want}", k + 1);
+        }
+        let rms = c.predicted_rms_m.unwrap();
+        assert!((rms - (1.0f64 / 9.0 + 0.25).sqrt()).abs() < 1e-12);
+        let sigma = c.sigma.unwrap();
+        assert!((sigma[0] - 1.0 / 3.0).abs() < 1e-12 && (sigma[1] - 0.5).abs() < 1e-12);
+        let mut chosen = d.select().chosen;
+        chosen.sort_unstable();
+        assert_eq!(chosen, [0, 1]);
+        assert_eq!(d.evaluate(&[1, 2]).rank, 2);
+        assert_eq!(d.evaluate(&[0]).log_det, f64::NEG_INFINITY);
+    }
+
+    /// PUMA 560, the paper's 12 parameters, an off-axis point, 400 random
+    /// candidates.
+    fn puma(poses: usize) -> Design {
+        let model = reference::puma560();
+        let setup = MeasurementSetup {
+            kind: MeasurementKind::Position,
+            noise: Noise {
+                position_m: 1e-5,
+                orientation_rad: 1.0,
+            },
+        };
+        let estimate = Estimate {
+            model: model.clone(),
+            frames: Frames::single_point(nalgebra::Vector3::new(0.05, 0.0, 0.1)),
+        };
+        let unknowns: Vec<Unknown> = (0..6)
+            .flat_map(|i| [RowParam::Theta, RowParam::A].map(|p| Unknown::Model(Param::Row(i, p))))
+            .collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut draw = |n: usize| -> Vec<Vec<f64>> {
+            (0..n)
+                .map(|_| random_configuration(&model, &mut rng))
+                .collect()
+        };
+        let (candidates, validation) = (draw(400), draw(300));
+        Candidates::new(
+            &estimate,
+            &setup,
+            &unknowns,
+            &ExpectedSize::default(),
+            &candidates,
+            &validation,
+        )
+        .design(poses, 1e-6)
+        .unwrap()
+    }
+
+    /// The rank-one (Woodbury) updates against the information recomputed
+    /// from scratch (a second formula): after greedy additions and after a
+    /// swap, ln det and every candidate's G block; and a swap's predicted
+    /// changes of ln det and of trace(M⁻¹M̄) against the two sets' values.
+    #[test]
+    fn updates_agree_with_recomputation() {
+        let d = puma(15);
+        let greedy = d.greedy();
+        assert_eq!(greedy.len(), 15);
+        let mut s = State::new(&d, Vec::new(), d.ridge()).unwrap();
+        for &i in &greedy {
+            s.update(&[(i, 1.0)]).unwrap();
+            s.chosen.push(i);
+        }
+        let fresh = State::new(&d, greedy.clone(), d.ridge()).unwrap();
+        assert!((s.log_det - fresh.log_det).abs() < 1e-8 * fresh.log_det.abs());
+        // From M = δ·I the updates cancel ~1/RIDGE = 10⁶ (the condition
+        // number of the start) down to O(1): they keep about ε/RIDGE
+        // relative accuracy, enough to choose by (the exchange then
+        // recomputes without the ridge, checked to 1e-9 below).
+        let err = (&s.g - &fresh.g).amax() / fresh.g.amax();
+        assert!(err < 1e3 * f64::EPSILON / RIDGE, "{err:e}");
+        let mut exact = State::new(&d, greedy.clone(), 0.0).unwrap();
+        assert!((exact.log_det - d.evaluate(&greedy).log_det).abs() < 1e-9 * exact.log_det.abs());
+        // Swap the first chosen pose for a candidate outside the set.
+        let (o, i) = (
+            greedy[0],
+            (0..d.candidates()).find(|c| !greedy.contains(c)).unwrap(),
+        );
+        let r = d.r;
+        let ao = d.a.rows(o * r, r).transpose();
+        let xs = &d.a * (&exact.minv * &ao);
+        let h = &exact.minv * &d.mean_validation * &exact.minv;
+        let hb = blocks(&d.a, r, &(&d.a * &h));
+        let hx = &d.a * (&h * &ao);
+        let mut b = vec![vec![0.0; r * r]; 6];
+        block_into(&exact.g, r, i, &mut b[0]);
+        block_into(&xs, r, i, &mut b[1]);
+        block_into(&xs, r, o, &mut b[2]);
+        block_into(&hb, r, i, &mut b[3]);
+        block_into(&hx, r, i, &mut b[4]);
+        block_into(&hx, r, o, &mut b[5]);
+        let (dl, dt) = SwapScratch::new(r)
+            .evaluate(r, &b[0], &b[1], &b[2], Some((&b[3], &b[4], &b[5])))
+            .unwrap();
+        let mut swapped = greedy.clone();
+        swapped[0] = i;
+        let before = d.evaluate(&greedy);
+        let after = d.evaluate(&swapped);
+        assert!((before.log_det + dl - after.log_det).abs() < 1e-9 * after.log_det.abs());
+        let trace = |c: &Criteria| (c.predicted_rms_m.unwrap() / d.position_noise_m).powi(2);
+        assert!((trace(&before) + dt - trace(&after)).abs() < 1e-9 * trace(&after));
+        exact.update(&[(i, 1.0), (o, -1.0)]).unwrap();
+        assert!((exact.log_det - after.log_det).abs() < 1e-9 * after.log_det.abs());
+    }
+
+    /// The exchange never ends below its greedy start nor below the best
+    /// of 100 random sets; the I refinement lowers the predicted error.
+    #[test]
+    fn the_selection_beats_greedy_and_random_sets() {
+        let d = puma(15);
+        let sel = d.select();
+        let planned = d.evaluate(&sel.chosen);
+        assert_eq!(planned.rank, 12, "all 12 of the paper's parameters");
+        let greedy = d.evaluate(&d.greedy());
+        assert!(planned.log_det >= greedy.log_det);
+        assert!((sel.greedy_log_det - greedy.log_det).abs() < 1e-9);
+        let best = d
+            .random_sets(15, 100, 3)
+            .iter()
+            .map(|s| d.evaluate(s).log_det)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(planned.log_det > best, "{} vs {best}", planned.log_det);
+        assert!(planned.predicted_rms_m.unwrap() <= greedy.predicted_rms_m.unwrap());
+        let mut unique = sel.chosen.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        assert_eq!(unique.len(), 15, "distinct poses");
+    }
+
+    #[test]
+    fn the_small_factorisations_agree_with_nalgebra() {
+        let a = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
+        let mut buf: Vec<f64> = a.transpose().as_slice().to_vec();
+        let ld = cholesky(&mut buf, 3).unwrap();
+        assert!((ld - a.determinant().ln()).abs() < 1e-12);
+        let t = DMatrix::from_row_slice(3, 3, &[0.0, 2.0, 1.0, 1.0, -1.0, 0.5, 3.0, 0.2, -2.0]);
+        let b = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 1.0, 2.0, -1.0]);
+        let mut tb: Vec<f64> = t.transpose().as_slice().to_vec();
+        let mut bb: Vec<f64> = b.transpose().as_slice().to_vec();
+        let (ld, sign) = lu_solve(&mut tb, 3, &mut bb, 2).unwrap();
+        let det = t.determinant();
+        assert!((ld - det.abs().ln()).abs() < 1e-12 && sign == det.signum());
+        let x = t.try_inverse().unwrap() * b;
+        for i in 0..3 {
+            for j in 0..2 {
+                assert!((bb[i * 2 + j] - x[(i, j)]).abs() < 1e-12);
+            }
+        }
+    }
+}
