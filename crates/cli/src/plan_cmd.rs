@@ -28,7 +28,7 @@ pub struct PlanArgs {
     )]
     poses: Option<usize>,
     /// Plan the fewest poses whose predicted validation RMS (the model error, at the declared noise) meets this, e.g. 0.02mm.
-    #[arg(long, value_name = "LENGTH")]
+    #[arg(long, value_name = "LENGTH", allow_hyphen_values = true)]
     target_rms: Option<String>,
     /// Candidate configurations to draw within the joint limits (default 1000).
     #[arg(long, value_name = "N")]

@@ -734,8 +734,24 @@ fn pool(
     Ok(pool)
 }
 
-/// Plans the poses `request` asks for.
-pub fn plan(run: &RunPlan, request: &PlanRequest) -> Result<PosePlan, Error> {
+/// The candidates of a plan, their information, and the random
+/// configurations of the working range behind the predicted RMS: what
+/// [`plan`] chooses from (public for tests and benchmarks).
+pub struct Prepared {
+    pool: Pool,
+    /// The information of the feasible candidates.
+    pub candidates: Candidates,
+    /// The unknowns of the calibration.
+    pub unknowns: Vec<Unknown>,
+    /// The feasible candidate configurations (the columns' order).
+    pub configurations: Vec<Vec<f64>>,
+    /// Random configurations of the working range used for the predicted RMS.
+    pub validation_poses: usize,
+}
+
+/// Draws (or reads) the candidates, applies the constraints and computes
+/// their information.
+pub fn prepare(run: &RunPlan, request: &PlanRequest) -> Result<Prepared, Error> {
     let default = PlanSettings::default();
     let settings = run.planning.as_ref().unwrap_or(&default);
     let frames = plan_frames(run);
@@ -760,15 +776,33 @@ pub fn plan(run: &RunPlan, request: &PlanRequest) -> Result<PosePlan, Error> {
         model: model.clone(),
         frames,
     };
-    let options = &run.identification.options;
     let candidates = Candidates::new(
         &estimate,
         run.setup(),
         &unknowns,
-        &options.expected,
+        &run.identification.options.expected,
         &pool.feasible,
         &validation,
     );
+    Ok(Prepared {
+        configurations: pool.feasible.clone(),
+        pool,
+        candidates,
+        unknowns,
+        validation_poses: validation.len(),
+    })
+}
+
+/// Plans the poses `request` asks for.
+pub fn plan(run: &RunPlan, request: &PlanRequest) -> Result<PosePlan, Error> {
+    let Prepared {
+        pool,
+        candidates,
+        unknowns,
+        validation_poses,
+        ..
+    } = prepare(run, request)?;
+    let options = &run.identification.options;
     let tolerance = options.rank_tolerance;
     let (design, selection, target) = match (request.poses, request.target_rms_m) {
         (Some(k), None) => {
@@ -791,7 +825,7 @@ pub fn plan(run: &RunPlan, request: &PlanRequest) -> Result<PosePlan, Error> {
         run,
         request,
         &pool,
-        validation.len(),
+        validation_poses,
         &unknowns,
         &design,
         &selection,
