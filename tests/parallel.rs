@@ -96,3 +96,35 @@ fn a_huge_thread_count_is_capped() {
     assert!(stderr(&o).contains("using 256 threads"), "{}", stderr(&o));
     assert!(std::fs::read(dir.path().join("many/report.json")).unwrap() == report);
 }
+
+/// `robocal plan` over 5 000 candidates (the swaps are scanned in parallel
+/// chunks of 1 024): plan.json and poses.csv the same on one thread and two.
+#[test]
+fn plans_are_the_same_on_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = support::repo().join("configs/ur5e-sim.yaml");
+    let plan = |threads: &str| {
+        let out = dir.path().join(threads);
+        let o = robocal_env(
+            &[
+                "plan",
+                config.to_str().unwrap(),
+                "--poses",
+                "25",
+                "--candidates",
+                "5000",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            &[("RAYON_NUM_THREADS", threads)],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        (
+            std::fs::read(out.join("plan.json")).unwrap(),
+            std::fs::read(out.join("poses.csv")).unwrap(),
+        )
+    };
+    let (one, two) = (plan("1"), plan("2"));
+    assert!(one.0 == two.0, "plan.json differs");
+    assert!(one.1 == two.1, "poses.csv differs");
+}

@@ -77,6 +77,9 @@ const IMPROVEMENT: f64 = 1e-9;
 /// Candidates of one unit of parallel work when building the rows.
 const CHUNK: usize = 256;
 
+/// Candidates of one unit of parallel work when scanning swaps.
+const SCAN_CHUNK: usize = 1024;
+
 /// What a design cannot do.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -662,6 +665,16 @@ impl Design {
 
     /// The whole selection: greedy, DETMAX exchange, I refinement.
     pub fn select(&self) -> Selection {
+        self.selection(true)
+    }
+
+    /// Greedy start and DETMAX exchange alone: the D-optimal set, without
+    /// the I refinement (for comparison).
+    pub fn d_optimal(&self) -> Selection {
+        self.selection(false)
+    }
+
+    fn selection(&self, refine: bool) -> Selection {
         let start = self.greedy();
         let greedy_log_det = self.evaluate(&start).log_det;
         // Exchange on the exact information once it is invertible; the
@@ -682,8 +695,7 @@ impl Design {
             return sel;
         };
         let r = self.r;
-        let (mut gi, mut x, mut goo) = (vec![0.0; r * r], vec![0.0; r * r], vec![0.0; r * r]);
-        let mut scratch = SwapScratch::new(r);
+        let mut goo = vec![0.0; r * r];
         for _ in 0..MAX_PASSES {
             sel.passes += 1;
             let mut improved = false;
@@ -692,19 +704,9 @@ impl Design {
                 let w = &s.minv * s.d.a.rows(o * r, r).transpose(); // p × r
                 let xs = &self.a * &w; // N·r × r
                 block_into(&xs, r, o, &mut goo);
-                let mut best: Option<(usize, f64)> = None;
-                for i in 0..self.candidates() {
-                    if s.in_set[i] {
-                        continue;
-                    }
-                    block_into(&s.g, r, i, &mut gi);
-                    block_into(&xs, r, i, &mut x);
-                    if let Some((dl, _)) = scratch.evaluate(r, &gi, &x, &goo, None) {
-                        if dl > IMPROVEMENT && best.is_none_or(|(_, b)| dl > b) {
-                            best = Some((i, dl));
-                        }
-                    }
-                }
+                let best = self.best_swap(&s, &xs, &goo, None, |dl, _| {
+                    (dl > IMPROVEMENT).then_some(dl)
+                });
                 if let Some((i, _)) = best {
                     if s.update(&[(i, 1.0), (o, -1.0)]).is_some() {
                         s.chosen[slot] = i;
@@ -725,18 +727,79 @@ impl Design {
                 }
             }
         }
-        if s.ridge == 0.0 {
+        if refine && s.ridge == 0.0 {
             self.refine(&mut s, greedy_log_det, &mut sel);
         }
         sel.chosen = s.chosen;
         sel
     }
 
+    /// The candidate (outside the set) whose swap for the chosen pose with
+    /// blocks `xs` (A·M⁻¹A_oᵀ) and `goo` scores highest by `score` (of
+    /// Δ ln det and Δ trace(M⁻¹M̄); `None`: not acceptable). The candidates
+    /// are scanned in parallel chunks; ties go to the lowest index, so the
+    /// choice does not depend on the number of threads.
+    fn best_swap(
+        &self,
+        s: &State<'_>,
+        xs: &DMatrix<f64>,
+        goo: &[f64],
+        h: Option<(&DMatrix<f64>, &DMatrix<f64>, &[f64])>,
+        score: impl Fn(f64, f64) -> Option<f64> + Sync,
+    ) -> Option<(usize, f64)> {
+        let r = self.r;
+        let n = self.candidates();
+        let scan = |range: std::ops::Range<usize>| {
+            let mut scratch = SwapScratch::new(r);
+            let mut b = vec![vec![0.0; r * r]; 4];
+            let mut best: Option<(usize, f64)> = None;
+            for i in range {
+                if s.in_set[i] {
+                    continue;
+                }
+                let [gi, x, hi, hxi] = &mut b[..] else {
+                    return None;
+                };
+                block_into(&s.g, r, i, gi);
+                block_into(xs, r, i, x);
+                let hs = h.map(|(hb, hx, hoo)| {
+                    block_into(hb, r, i, hi);
+                    block_into(hx, r, i, hxi);
+                    (&hi[..], &hxi[..], hoo)
+                });
+                let Some((dl, dt)) = scratch.evaluate(r, gi, x, goo, hs) else {
+                    continue;
+                };
+                if let Some(v) = score(dl, dt) {
+                    if best.is_none_or(|(_, b)| v > b) {
+                        best = Some((i, v));
+                    }
+                }
+            }
+            best
+        };
+        let better = |a: Option<(usize, f64)>, b: Option<(usize, f64)>| match (a, b) {
+            (Some(x), Some(y)) => Some(if y.1 > x.1 || (y.1 == x.1 && y.0 < x.0) {
+                y
+            } else {
+                x
+            }),
+            (x, None) => x,
+            (None, y) => y,
+        };
+        if n <= SCAN_CHUNK {
+            return scan(0..n);
+        }
+        (0..n.div_ceil(SCAN_CHUNK))
+            .into_par_iter()
+            .map(|c| scan(c * SCAN_CHUNK..((c + 1) * SCAN_CHUNK).min(n)))
+            .reduce(|| None, better)
+    }
+
     /// Swaps that lower trace(M⁻¹M̄) while ln det stays at or above `floor`.
     fn refine(&self, s: &mut State<'_>, floor: f64, sel: &mut Selection) {
         let r = self.r;
-        let mut scratch = SwapScratch::new(r);
-        let mut bufs = vec![vec![0.0; r * r]; 6];
+        let (mut goo, mut hoo) = (vec![0.0; r * r], vec![0.0; r * r]);
         // H = M⁻¹M̄M⁻¹ and its blocks change only with a swap.
         let current_h = |s: &State<'_>| {
             let h = &s.minv * &self.mean_validation * &s.minv;
@@ -753,31 +816,12 @@ impl Design {
                 let ao = self.a.rows(o * r, r).transpose();
                 let xs = &self.a * (&s.minv * &ao);
                 let hx = &self.a * (&h * &ao);
-                let [gi, x, goo, hi, hxi, hoo] = &mut bufs[..] else {
-                    return;
-                };
-                block_into(&xs, r, o, goo);
-                block_into(&hx, r, o, hoo);
-                let mut best: Option<(usize, f64)> = None;
-                for i in 0..self.candidates() {
-                    if s.in_set[i] {
-                        continue;
-                    }
-                    block_into(&s.g, r, i, gi);
-                    block_into(&xs, r, i, x);
-                    block_into(&hb, r, i, hi);
-                    block_into(&hx, r, i, hxi);
-                    let Some((dl, dt)) = scratch.evaluate(r, gi, x, goo, Some((hi, hxi, hoo)))
-                    else {
-                        continue;
-                    };
-                    if s.log_det + dl >= floor
-                        && dt < -IMPROVEMENT * current
-                        && best.is_none_or(|(_, b)| dt < b)
-                    {
-                        best = Some((i, dt));
-                    }
-                }
+                block_into(&xs, r, o, &mut goo);
+                block_into(&hx, r, o, &mut hoo);
+                let log_det = s.log_det;
+                let best = self.best_swap(s, &xs, &goo, Some((&hb, &hx, &hoo)), |dl, dt| {
+                    (log_det + dl >= floor && dt < -IMPROVEMENT * current).then_some(-dt)
+                });
                 let Some((i, _)) = best else { continue };
                 s.chosen[slot] = i;
                 s.in_set[o] = false;
