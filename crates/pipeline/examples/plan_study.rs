@@ -5,12 +5,15 @@
 //! of the D + I refined set and the median of 20 random sets, the random
 //! poses that match, and, over 100 random sets, the Spearman correlation
 //! of each observability index with the predicted RMS (−1: a larger index
-//! always means a smaller error). The README's planning figures come from
+//! always means a smaller error); then the time of each stage of planning
+//! 30 poses from 10 000 candidates. The README's planning figures and
+//! BENCHMARKS.md's stage times come from
 //! `cargo run --release -p robocal-pipeline --example plan_study -- 20 20`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use std::path::Path;
+use std::time::Instant;
 
 use robocal_pipeline::planning::{prepare, PlanRequest};
 use robocal_pipeline::{ConfigFile, RunPlan};
@@ -131,4 +134,27 @@ fn main() {
     for (j, r) in rho.iter().enumerate() {
         println!("  O{}: Spearman ρ with the predicted RMS over 100 random sets: mean {:.2} (from {:.2} to {:.2})", j + 1, mean(r), min(r), max(r));
     }
+    let request = PlanRequest {
+        poses: Some(30),
+        target_rms_m: None,
+        candidates: Some(10_000),
+        seed: 1,
+    };
+    let t = Instant::now();
+    let prepared = prepare(&run, &request).unwrap();
+    let t_prepare = t.elapsed().as_secs_f64();
+    let design = prepared.candidates.design(30, 1e-6).unwrap();
+    let t = Instant::now();
+    design.greedy();
+    let t_greedy = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let d = design.d_optimal();
+    let t_d = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let all = design.select();
+    let t_all = t.elapsed().as_secs_f64();
+    println!(
+        "10 000 candidates, K = 30: candidates and Jacobians {t_prepare:.3} s, greedy {t_greedy:.3} s, greedy + DETMAX {t_d:.3} s ({} swaps, {} passes), + I refinement {t_all:.3} s ({} more swaps)",
+        d.d_swaps, d.passes, all.i_swaps
+    );
 }
