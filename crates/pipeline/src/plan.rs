@@ -189,8 +189,6 @@ pub struct RunPlan {
     pub config_dir: PathBuf,
     /// Notes for the user (parameters left out, suspicious values, ...).
     pub notes: Vec<Note>,
-    /// `measurements.point`, m (tip link frame).
-    pub measurement_point: [f64; 3],
     /// `plan:` resolved, for `robocal plan` (a run does not use it).
     pub planning: Option<crate::planning::PlanSettings>,
 }
@@ -280,7 +278,6 @@ impl RunPlan {
             output: config.output,
             config_dir: dir,
             notes: dedup(r.notes),
-            measurement_point: point,
             planning,
         })
     }

@@ -16,10 +16,11 @@
 //! error of 1.25–1.45·K random ones, never that of 2·K. Planning's larger
 //! value is a guaranteed full rank and the right number of poses.
 //!
-//! The frames the Jacobians are taken at are the simulation's, or
-//! `plan.frame` / `measurements.frame_guess` for a file configuration, with
-//! every marker at `measurements.point`: the design depends on them only
-//! weakly. With model selection configured, the plan is for the largest
+//! The frames the Jacobians are taken at are the simulation's; for a file
+//! configuration, the known frames or those its calibration would start
+//! from (the registration of the nominal model to the file's data), with
+//! `plan.frame` replacing the measurement frame if given. The design
+//! depends on them only weakly. With model selection configured, the plan is for the largest
 //! candidate model.
 //!
 //! robocal has no model of the robot's body: the floor and keep-out boxes
@@ -623,25 +624,23 @@ pub const POSES_FILE: &str = "poses.csv";
 /// The plan file's name in the output folder.
 pub const PLAN_FILE: &str = "plan.json";
 
-/// The frames the plan linearises at.
+/// The frames the plan linearises at: a simulation's true ones; for a
+/// file, the known frames, or those the calibration would start from (the
+/// registration of the nominal model to the file's data, from
+/// `measurements.frame_guess` if given); `plan.frame` replaces the
+/// measurement frame.
 fn plan_frames(run: &RunPlan) -> Frames {
     let settings = run.planning.as_ref();
-    let mut frames = match &run.source {
-        Source::Simulated(s) => s.frames.clone(),
-        Source::File(f) => {
-            let point = run
-                .identification
-                .known_frames
-                .as_ref()
-                .map(|k| k.markers[0].translation.vector)
-                .unwrap_or_else(|| run.measurement_point.into());
-            let mut fr = Frames::single_point(point);
-            fr.markers = vec![fr.markers[0]; f.data.markers.len().max(1)];
-            if let Some(g) = run.identification.frame_guess {
-                fr.measurement_from_base = g;
-            }
-            fr
-        }
+    let id = &run.identification;
+    let mut frames = match (&run.source, &id.known_frames) {
+        (Source::Simulated(s), _) => s.frames.clone(),
+        (Source::File(_), Some(known)) => known.clone(),
+        (Source::File(f), None) => robocal_solver::registration::initial_frames_from(
+            &id.nominal,
+            &f.data.observations,
+            id.markers,
+            id.frame_guess,
+        ),
     };
     if let Some(f) = settings.and_then(|s| s.frame) {
         frames.measurement_from_base = f;
