@@ -132,7 +132,7 @@ fn bad_plan_inputs_fail_clearly_and_leave_nothing() {
         ("--target-rms not a length", config(theta, ""), "", vec!["--target-rms", "2deg"], vec!["--target-rms 2deg", "expected a length"]),
         ("--target-rms of words", config(theta, ""), "", vec!["--target-rms", "fast"], vec!["--target-rms fast"]),
         ("--target-rms negative", config(theta, ""), "", vec!["--target-rms", "-1mm"], vec!["positive length"]),
-        ("--candidates 0", config(theta, ""), "", vec!["--poses", "3", "--candidates", "0"], vec!["c.yaml", "--candidates must be between 1 and"]),
+        ("--candidates 0", config(theta, ""), "", vec!["--poses", "3", "--candidates", "0"], vec!["--candidates must be between 1 and 100000"]),
         ("unknown plan key", config(theta, "plan: {colour: red}\n"), "", vec!["--poses", "3"], vec!["c.yaml", "unknown field `colour`"]),
         ("volume box and sphere", config(theta, "plan: {volume: {box: {min: 0 0 0, max: 1 1 1}, sphere: {center: 0 0 0, radius: 1}}}\n"), "", vec!["--poses", "3"], vec!["c.yaml", "plan.volume", "exactly one of"]),
         ("box corners swapped", config(theta, "plan: {volume: {box: {min: 1 0 0, max: 0 1 1}}}\n"), "", vec!["--poses", "3"], vec!["c.yaml", "plan.volume.box", "must be below"]),
@@ -150,7 +150,9 @@ fn bad_plan_inputs_fail_clearly_and_leave_nothing() {
         ("candidate file without a joint", config(theta, "plan: {candidates: p.csv}\n"), "j1\n0\n", vec!["--poses", "1"], vec!["p.csv", "no column for joint 'j2'"]),
         ("candidate NaN", config(theta, "plan: {candidates: p.csv}\n"), "j1,j2\n0,NaN\n", vec!["--poses", "1"], vec!["p.csv", "line 2", "'j2'"]),
         ("more poses than candidates", config(theta, "plan: {candidates: p.csv}\n"), "j1,j2\n0,0\n1,1\n-1,0.5\n", vec!["--poses", "5"], vec!["5 poses asked for", "only 3 candidate"]),
-        ("--candidates with a candidates file", config(theta, "plan: {candidates: p.csv}\n"), "j1,j2\n0,0\n1,1\n-1,0.5\n", vec!["--poses", "2", "--candidates", "50"], vec!["plan.candidates gives them"]),
+        ("more poses than feasible candidates", config(theta, "plan: {candidates: p.csv, volume: {box: {min: 0 0 -1, max: 1 1 1}}}\n"), "j1,j2\n0,0\n3,0\n-1,0.5\n", vec!["--poses", "2"], vec!["2 poses asked for, but only 1 of the 3 candidates satisfy the constraints", "working volume 2"]),
+        ("2 000 poses", config(theta, ""), "", vec!["--poses", "2000", "--candidates", "3000"], vec!["2000 poses asked for", "at most 1000"]),
+        ("--candidates with a candidates file", config(theta, "plan: {candidates: p.csv}\n"), "j1,j2\n0,0\n1,1\n-1,0.5\n", vec!["--poses", "2", "--candidates", "50"], vec!["--candidates", "c.yaml", "plan.candidates lists the candidates"]),
     ];
     let mut missing = Vec::new();
     for (name, config, csv, args, words) in cases {
@@ -174,4 +176,39 @@ fn bad_plan_inputs_fail_clearly_and_leave_nothing() {
         );
     }
     assert!(missing.is_empty(), "{}", missing.join("\n"));
+}
+
+/// Settings that are not errors: a target the candidates cannot reach is
+/// reported as not met (quickly: K stops at the candidates), and a run
+/// does not read `plan:`.
+#[test]
+fn an_unreachable_target_is_reported_and_runs_ignore_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = plan_in(
+        dir.path(),
+        &config("joints.theta", ""),
+        "",
+        &["--target-rms", "1e-9mm", "--candidates", "40"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = stdout(&o);
+    assert!(
+        s.contains("target 0.0000 mm: not met even with 40 poses"),
+        "{s}"
+    );
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/plan.json")).unwrap())
+            .unwrap();
+    assert_eq!(plan["target"]["met"], false);
+    let with_plan = config(
+        "joints.theta",
+        "plan: {candidates: nowhere.csv, joint_margin: 3.1 rad}\n",
+    );
+    std::fs::write(dir.path().join("r.yaml"), with_plan).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_robocal"))
+        .args(["run", "r.yaml", "--out", "run", "-q"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
 }

@@ -153,6 +153,7 @@ fn fifteen_planned_puma_poses_identify_the_paper_parameters() {
         ratios.iter().copied().fold(0.0, f64::max)
     );
     assert!(mean(&ratios) <= 0.85, "{ratios:?}");
+    assert!(ratios.iter().all(|&r| r <= 0.85), "every seed: {ratios:?}");
     // The last plan, run: every one of the 12 parameters identifiable.
     let run = run_text(
         &text.replace("poses: 10\n      batches: 4", "poses_file: poses.csv"),

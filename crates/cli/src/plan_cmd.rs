@@ -71,7 +71,26 @@ pub fn run(args: &PlanArgs) -> Result<(), Failure> {
     if args.poses == Some(0) {
         return Err(Failure::input(anyhow!("--poses must be at least 1")));
     }
+    if let Some(n) = args.candidates {
+        if n == 0 || n > planning::MAX_CANDIDATES {
+            return Err(Failure::input(anyhow!(
+                "--candidates must be between 1 and {}, got {n}",
+                planning::MAX_CANDIDATES
+            )));
+        }
+    }
     let plan = RunPlan::new(ConfigFile::read(&args.config)?)?;
+    if args.candidates.is_some()
+        && plan
+            .planning
+            .as_ref()
+            .is_some_and(|p| p.candidates.is_some())
+    {
+        return Err(Failure::input(anyhow!(
+            "--candidates: {}: plan.candidates lists the candidates; use one or the other",
+            args.config.display()
+        )));
+    }
     let dir = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("out").join(format!(
             "{}-plan",

@@ -32,13 +32,14 @@ pub struct Config {
     /// How to validate the calibration.
     #[serde(default)]
     pub validation: Option<ValidationConfig>,
-    /// How `robocal plan` chooses poses (a run does not use it).
+    /// How `robocal plan` chooses poses (a run parses it, refusing unknown
+    /// keys, but does not use it).
     #[serde(default)]
     pub plan: Option<PlanConfig>,
 }
 
 /// `plan:` the constraints and candidates of `robocal plan`.
-#[derive(Debug, Deserialize, Default)]
+#[derive(Clone, Debug, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct PlanConfig {
     /// A CSV of candidate joint configurations (default: drawn at random
@@ -46,8 +47,8 @@ pub struct PlanConfig {
     #[serde(default)]
     pub candidates: Option<PathBuf>,
     /// The base link's pose in the measurement frame, as far as it is known
-    /// before measuring (default: the simulation's frame, else
-    /// `measurements.frame_guess`, else identity).
+    /// before measuring (default: the simulation's frame; for a file, its
+    /// known frame or the registration of the nominal model to its data).
     #[serde(default)]
     pub frame: Option<PoseConfig>,
     /// Margin kept from each revolute joint's limits (an angle).
@@ -77,7 +78,7 @@ pub struct PlanConfig {
 }
 
 /// `plan.volume:` a box or a sphere.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VolumeConfig {
     /// An axis-aligned box.
@@ -89,7 +90,7 @@ pub struct VolumeConfig {
 }
 
 /// An axis-aligned box by its corners.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoxConfig {
     /// The lowest corner.
@@ -99,7 +100,7 @@ pub struct BoxConfig {
 }
 
 /// A sphere.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SphereConfig {
     /// Its centre.

@@ -189,8 +189,9 @@ pub struct RunPlan {
     pub config_dir: PathBuf,
     /// Notes for the user (parameters left out, suspicious values, ...).
     pub notes: Vec<Note>,
-    /// `plan:` resolved, for `robocal plan` (a run does not use it).
-    pub planning: Option<crate::planning::PlanSettings>,
+    /// `plan:` as written, for `robocal plan` (checked and resolved by
+    /// [`crate::planning::prepare`]; a run does not use it).
+    pub planning: Option<config::PlanConfig>,
 }
 
 impl RunPlan {
@@ -233,10 +234,6 @@ impl RunPlan {
                 "the frames are known (measurements.frames: known, the default for simulations): a guess would not be used; set frames: estimate or remove the guess",
             ));
         }
-        let planning = match &config.plan {
-            Some(c) => Some(crate::planning::settings(&mut r, c, &dir, &robot.chain)?),
-            None => None,
-        };
         unused_settings(&mut r, &config);
         let options = solver_options(&mut r, &config, setup.noise.position_m)?;
         check_newest(&r, &options, &source, setup.kind, params.len())?;
@@ -278,7 +275,7 @@ impl RunPlan {
             output: config.output,
             config_dir: dir,
             notes: dedup(r.notes),
-            planning,
+            planning: config.plan,
         })
     }
 
@@ -332,7 +329,7 @@ impl RunPlan {
             paths.push(f.path.clone());
         }
         if let Some(f) = self.planning.as_ref().and_then(|p| p.candidates.as_ref()) {
-            paths.push(f.input.path.clone());
+            paths.push(crate::inputs::tidy(&self.config_dir.join(f)));
         }
         if let Some(Validation::File(f)) = &self.validation {
             paths.push(f.path.clone());

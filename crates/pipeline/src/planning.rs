@@ -34,6 +34,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robocal_model::{joint_jacobian, JointKind, KinematicModel, SerialChain, Workspace};
 use robocal_solver::design::{median, Candidates, Criteria, Design, DesignError, Selection};
+use robocal_solver::simulate::joint_range;
 use robocal_solver::{Estimate, Frames, MeasurementKind, Unknown};
 use serde::Serialize;
 
@@ -57,6 +58,12 @@ pub const MAX_CANDIDATES: usize = 100_000;
 /// Random configurations in the working range the I-criterion and the
 /// predicted validation RMS average over.
 pub const VALIDATION_POSES: usize = 1000;
+
+/// Most poses a plan may have (the exchange costs grow with K·N).
+pub const MAX_POSES: usize = 1000;
+
+/// Most memory (bytes) the candidates' information may take.
+pub const MAX_DESIGN_BYTES: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
 
 /// Draws per wanted configuration before giving up on the constraints.
 const ATTEMPTS: usize = 100;
@@ -145,7 +152,7 @@ fn cuboid(r: &mut Resolver, b: &BoxConfig, key: &str) -> Result<Cuboid, Error> {
 }
 
 /// Resolves `plan:` (reading `plan.candidates`).
-pub(crate) fn settings(
+fn settings(
     r: &mut Resolver,
     c: &PlanConfig,
     dir: &Path,
@@ -343,9 +350,15 @@ impl Feasibility<'_> {
         if let Some(min) = s.min_singular_value {
             let point = self.frames.markers[0].translation.vector;
             joint_jacobian(self.model, q, &point, ws, jac);
+            // Revolute columns: m/rad and rad/rad, the linear part divided
+            // by the reach; prismatic ones are m/m already.
             let mut scaled = jac.clone();
-            for r in 0..3 {
-                scaled.row_mut(r).scale_mut(1.0 / self.reach);
+            for (c, j) in self.chain.joints.iter().enumerate() {
+                if j.kind == JointKind::Revolute {
+                    for r in 0..3 {
+                        scaled[(r, c)] /= self.reach;
+                    }
+                }
             }
             let sv = scaled.singular_values();
             let smallest = sv.iter().copied().fold(f64::INFINITY, f64::min);
@@ -366,19 +379,21 @@ impl Feasibility<'_> {
         }
     }
 
-    /// A configuration drawn uniformly within the limits less the margins.
+    /// A configuration drawn uniformly within the limits less the margins
+    /// (the simulation's ranges, [`joint_range`]).
     fn draw(&self, rng: &mut ChaCha8Rng) -> Vec<f64> {
         let s = self.settings;
         self.chain
             .joints
             .iter()
             .map(|j| {
-                let (half, m) = match j.kind {
-                    JointKind::Revolute => (std::f64::consts::PI, s.joint_margin_rad),
-                    JointKind::Prismatic => (0.5, s.prismatic_margin_m),
+                let m = match j.kind {
+                    JointKind::Revolute => s.joint_margin_rad,
+                    JointKind::Prismatic => s.prismatic_margin_m,
                 };
-                let lo = j.lower.map_or(-half, |l| l + m);
-                let hi = j.upper.map_or(half, |u| u - m);
+                let (lo, hi) = joint_range(j.kind, j.lower, j.upper);
+                let lo = if j.lower == Some(lo) { lo + m } else { lo };
+                let hi = if j.upper == Some(hi) { hi - m } else { hi };
                 if hi > lo {
                     rng.random_range(lo..=hi)
                 } else {
@@ -501,11 +516,31 @@ pub struct Trade {
     pub factor: f64,
 }
 
+/// Where candidates come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CandidateSource {
+    /// Drawn uniformly within the joint limits less the margins.
+    Random,
+    /// Read from `plan.candidates`.
+    File,
+}
+
+impl CandidateSource {
+    /// `random` or `file`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CandidateSource::Random => "random",
+            CandidateSource::File => "file",
+        }
+    }
+}
+
 /// Where the candidates came from.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CandidatesReport {
-    /// `random` or `file`.
-    pub source: &'static str,
+    /// Drawn or read.
+    pub source: CandidateSource,
     /// The file, as the configuration names it.
     pub file: Option<String>,
     /// Candidates offered (drawn, or the file's rows).
@@ -629,8 +664,7 @@ pub const PLAN_FILE: &str = "plan.json";
 /// registration of the nominal model to the file's data, from
 /// `measurements.frame_guess` if given); `plan.frame` replaces the
 /// measurement frame.
-fn plan_frames(run: &RunPlan) -> Frames {
-    let settings = run.planning.as_ref();
+fn plan_frames(run: &RunPlan, settings: &PlanSettings) -> Frames {
     let id = &run.identification;
     let mut frames = match (&run.source, &id.known_frames) {
         (Source::Simulated(s), _) => s.frames.clone(),
@@ -642,7 +676,7 @@ fn plan_frames(run: &RunPlan) -> Frames {
             id.frame_guess,
         ),
     };
-    if let Some(f) = settings.and_then(|s| s.frame) {
+    if let Some(f) = settings.frame {
         frames.measurement_from_base = f;
     }
     frames
@@ -660,7 +694,7 @@ struct Pool {
     offered: usize,
     feasible: Vec<Vec<f64>>,
     rejected: Rejections,
-    source: &'static str,
+    source: CandidateSource,
     file: Option<String>,
 }
 
@@ -683,7 +717,7 @@ fn pool(
             if request.candidates.is_some() {
                 return Err(plan_error(
                     run,
-                    "--candidates draws candidates, but plan.candidates gives them: use one".into(),
+                    "a number of candidates to draw was given, but plan.candidates lists the candidates: use one or the other".into(),
                 ));
             }
             let model = feasibility.model;
@@ -701,7 +735,7 @@ fn pool(
                 offered: f.configurations.len(),
                 feasible,
                 rejected,
-                source: "file",
+                source: CandidateSource::File,
                 file: settings.candidates_named.clone(),
             }
         }
@@ -710,7 +744,7 @@ fn pool(
             if n == 0 || n > MAX_CANDIDATES {
                 return Err(plan_error(
                     run,
-                    format!("--candidates must be between 1 and {MAX_CANDIDATES}, got {n}"),
+                    format!("the number of candidates to draw must be between 1 and {MAX_CANDIDATES}, got {n}"),
                 ));
             }
             let (feasible, rejected, offered) = feasibility.sample(n, request.seed);
@@ -718,7 +752,7 @@ fn pool(
                 offered,
                 feasible,
                 rejected,
-                source: "random",
+                source: CandidateSource::Random,
                 file: None,
             }
         }
@@ -751,9 +785,15 @@ pub struct Prepared {
 /// Draws (or reads) the candidates, applies the constraints and computes
 /// their information.
 pub fn prepare(run: &RunPlan, request: &PlanRequest) -> Result<Prepared, Error> {
-    let default = PlanSettings::default();
-    let settings = run.planning.as_ref().unwrap_or(&default);
-    let frames = plan_frames(run);
+    let settings = match &run.planning {
+        Some(c) => {
+            let mut r = Resolver::new(&run.config_path);
+            settings(&mut r, c, &run.config_dir, &run.robot.chain)?
+        }
+        None => PlanSettings::default(),
+    };
+    let settings = &settings;
+    let frames = plan_frames(run, settings);
     let model = run.nominal();
     let chain = &run.robot.chain;
     let feasibility = Feasibility {
@@ -763,14 +803,28 @@ pub fn prepare(run: &RunPlan, request: &PlanRequest) -> Result<Prepared, Error> 
         frames: &frames,
         reach: chain.reach().max(1e-3),
     };
+    let unknowns = run
+        .identification
+        .unknowns(run.identification.candidates.len().saturating_sub(1));
+    let rows = run.setup().kind.equations() * frames.markers.len();
+    let wanted = match &settings.candidates {
+        Some(f) => f.configurations.len(),
+        None => request.candidates.unwrap_or(DEFAULT_CANDIDATES),
+    };
+    // The candidates' rows are held about five times (weighted, scaled, the
+    // identifiable columns, A·M⁻¹, A·H), 8 bytes a number.
+    let bytes = 5.0 * 8.0 * (wanted * rows * unknowns.len()) as f64;
+    if bytes > MAX_DESIGN_BYTES {
+        return Err(plan_error(run, format!(
+            "{wanted} candidates of {rows} rows and {} unknowns would take about {:.1} GB (at most {:.1} GB): use fewer candidates",
+            unknowns.len(), bytes / 1e9, MAX_DESIGN_BYTES / 1e9
+        )));
+    }
     let pool = pool(run, settings, &feasibility, request)?;
     let (validation, _, _) = feasibility.sample(VALIDATION_POSES, request.seed ^ VALIDATION_STREAM);
     if validation.is_empty() {
         return Err(plan_error(run, "no random configuration of the working range satisfies the constraints of plan:, so none can stand for the validation poses".into()));
     }
-    let unknowns = run
-        .identification
-        .unknowns(run.identification.candidates.len().saturating_sub(1));
     let estimate = Estimate {
         model: model.clone(),
         frames,
@@ -804,6 +858,24 @@ pub fn plan(run: &RunPlan, request: &PlanRequest) -> Result<PosePlan, Error> {
     let options = &run.identification.options;
     let tolerance = options.rank_tolerance;
     let (design, selection, target) = match (request.poses, request.target_rms_m) {
+        (Some(k), None) if k > MAX_POSES => {
+            return Err(plan_error(run, format!(
+                "{k} poses asked for: robocal plans at most {MAX_POSES} (beyond a few hundred poses random ones do nearly as well)"
+            )))
+        }
+        (Some(k), None) if k > pool.feasible.len() && pool.rejected.total() == 0 => {
+            return Err(plan_error(run, format!(
+                "{k} poses asked for, but only {} candidate configurations: offer at least {k}",
+                pool.feasible.len()
+            )))
+        }
+        (Some(k), None) if k > pool.feasible.len() => {
+            let r = &pool.rejected;
+            return Err(plan_error(run, format!(
+                "{k} poses asked for, but only {} of the {} candidates satisfy the constraints of plan: (rejected by joint margin {}, working volume {}, floor {}, keep-out boxes {}, singularity {}); offer more candidates or relax the constraints",
+                pool.feasible.len(), pool.offered, r.joint_margin, r.volume, r.floor, r.keep_out, r.singular
+            )))
+        }
         (Some(k), None) => {
             let d = candidates.design(k, tolerance).map_err(design_error(run))?;
             let sel = d.select();
@@ -816,7 +888,7 @@ pub fn plan(run: &RunPlan, request: &PlanRequest) -> Result<PosePlan, Error> {
         _ => {
             return Err(plan_error(
                 run,
-                "give --poses K or --target-rms, exactly one".into(),
+                "give a number of poses or a target RMS, exactly one".into(),
             ))
         }
     };
@@ -946,10 +1018,12 @@ const VALIDATION_STREAM: u64 = 0x005E_ED0F_7A1D;
 const RANDOM_STREAM: u64 = 0x0A1D_0C0F;
 
 /// The smallest K whose planned set's predicted validation RMS meets
-/// `target` (m): K doubles from the fewest poses that give as many
-/// equations as identifiable unknowns until one meets it, then a bisection
-/// (the predicted RMS falls with K; a planned set of K + 1 poses is
-/// assumed no worse than one of K).
+/// `target` (m) over every unknown that the candidates identify (a K too
+/// small to identify them all does not count, whatever its RMS over the
+/// rest): K doubles from the fewest poses that give as many equations as
+/// those unknowns, up to the candidates or [`MAX_POSES`], until one meets
+/// it, then a bisection (the predicted RMS falls with K: a planned set of
+/// K + 1 poses is assumed no worse than one of K).
 fn smallest_k(
     run: &RunPlan,
     candidates: &Candidates,
@@ -957,61 +1031,52 @@ fn smallest_k(
     target: f64,
 ) -> Result<(Design, Selection, TargetReport), Error> {
     let r = candidates.rows_per_pose;
-    let n = candidates.count;
+    let cap = candidates.count.min(MAX_POSES);
+    let full = candidates.identifiability(cap, tolerance).rank;
     let mut tried = Vec::new();
-    let mut attempt = |k: usize| -> Result<Option<(Design, Selection, Option<f64>)>, Error> {
+    let mut attempt = |k: usize| -> Result<Option<(Design, Selection, bool)>, Error> {
         match candidates.design(k, tolerance) {
             Ok(d) => {
                 let sel = d.select();
                 let rms = d.evaluate(&sel.chosen).predicted_rms_m;
                 tried.push((k, rms));
-                Ok(Some((d, sel, rms)))
+                let meets = d.unknowns.len() == full && rms.is_some_and(|v| v <= target);
+                Ok(Some((d, sel, meets)))
             }
             Err(DesignError::TooFewPoses { .. }) => Ok(None),
             Err(e) => Err(design_error(run)(e)),
         }
     };
-    let meets = |rms: Option<f64>| rms.is_some_and(|v| v <= target);
-    let p = candidates.identifiability(n, tolerance).rank;
-    let mut lo = p.div_ceil(r).max(1); // fails or unknown below
-    let mut best = None;
-    let mut failed_below = lo.saturating_sub(1);
-    let mut k = lo;
+    let mut k = full.div_ceil(r).clamp(1, cap);
+    let mut failed_below = k - 1;
+    let mut last = None;
     loop {
-        let k_now = k.min(n);
-        if let Some((d, sel, rms)) = attempt(k_now)? {
-            if meets(rms) {
-                best = Some((d, sel));
+        match attempt(k)? {
+            Some((d, sel, true)) => {
+                last = Some((d, sel, true));
                 break;
             }
-            failed_below = k_now;
-            if k_now == n {
-                best = Some((d, sel));
-                break;
-            }
-        } else {
-            failed_below = k_now;
+            Some((d, sel, false)) => last = Some((d, sel, false)),
+            None => {}
         }
-        if k_now == n {
+        failed_below = k;
+        if k == cap {
             break;
         }
-        k = (k_now * 2).max(k_now + 1);
+        k = (k * 2).min(cap);
     }
-    let Some((mut d, mut sel)) = best else {
-        return Err(Error::Plan {
-            path: run.config_path.clone(),
-            message: format!("no number of poses up to the {n} candidates identifies the unknowns"),
-        });
+    let Some((mut d, mut sel, met)) = last else {
+        return Err(plan_error(
+            run,
+            format!("no number of poses up to {cap} identifies the unknowns"),
+        ));
     };
-    let met = meets(d.evaluate(&sel.chosen).predicted_rms_m);
     if met {
-        // Bisect between the last K that failed and the first that met.
-        lo = failed_below + 1;
-        let mut hi = d.poses;
+        let (mut lo, mut hi) = (failed_below + 1, d.poses);
         while lo < hi {
             let mid = (lo + hi) / 2;
             match attempt(mid)? {
-                Some((dm, sm, rms)) if meets(rms) => {
+                Some((dm, sm, true)) => {
                     (d, sel) = (dm, sm);
                     hi = mid;
                 }
@@ -1068,6 +1133,46 @@ fn random_poses_matching(design: &Design, rms: f64, k: usize, seed: u64) -> Opti
     Some(hi)
 }
 
+/// The summary's table: the plan beside the random sets' median.
+fn comparison(s: &mut String, r: &PlanReport) {
+    use std::fmt::Write;
+    let mm = |v: Option<f64>| v.map_or("—".into(), |v| format!("{:.4}", v * 1e3));
+    let _ = writeln!(
+        s,
+        "{:<34}{:>14}{:>22}",
+        "",
+        "planned",
+        format!("random (median of {})", r.random_sets)
+    );
+    let row = |s: &mut String, name: &str, a: String, b: String| {
+        let _ = writeln!(s, "{name:<34}{a:>14}{b:>22}");
+    };
+    let opt = |v: Option<f64>| v.map_or("singular".into(), |v| format!("{v:.2}"));
+    let (p, q) = (&r.planned, &r.random_median);
+    row(
+        s,
+        "predicted validation RMS, mm",
+        mm(p.predicted_validation_rms_m),
+        mm(q.predicted_validation_rms_m),
+    );
+    row(
+        s,
+        "D-criterion (ln det)",
+        opt(p.d_criterion),
+        opt(q.d_criterion),
+    );
+    row(s, "rank", p.rank.to_string(), q.rank.to_string());
+    for (name, a, b) in [
+        ("O1 (Borm-Menq)", p.o1, q.o1),
+        ("O2 (1/condition)", p.o2, q.o2),
+        ("O3 (min singular value)", p.o3, q.o3),
+        ("O4 (noise amplification)", p.o4, q.o4),
+        ("O5", p.o5, q.o5),
+    ] {
+        row(s, name, format!("{a:.4e}"), format!("{b:.4e}"));
+    }
+}
+
 /// The plan's summary for a terminal (mm, mrad).
 pub fn summary(r: &PlanReport) -> String {
     use std::fmt::Write;
@@ -1082,7 +1187,7 @@ pub fn summary(r: &PlanReport) -> String {
         if r.frames_estimated { ", frames estimated" } else { "" },
         r.poses,
         r.candidates.feasible,
-        r.candidates.source,
+        r.candidates.source.as_str(),
         r.candidates.offered
     );
     let rej = &r.candidates.rejected;
@@ -1116,41 +1221,14 @@ pub fn summary(r: &PlanReport) -> String {
             }
         );
     }
-    let _ = writeln!(
-        s,
-        "{:<34}{:>14}{:>22}",
-        "",
-        "planned",
-        format!("random (median of {})", r.random_sets)
-    );
-    let row = |s: &mut String, name: &str, a: String, b: String| {
-        let _ = writeln!(s, "{name:<34}{a:>14}{b:>22}");
-    };
-    let opt = |v: Option<f64>| v.map_or("singular".into(), |v| format!("{v:.2}"));
-    let (p, q) = (&r.planned, &r.random_median);
-    row(
-        &mut s,
-        "predicted validation RMS, mm",
-        mm(p.predicted_validation_rms_m),
-        mm(q.predicted_validation_rms_m),
-    );
-    row(
-        &mut s,
-        "D-criterion (ln det)",
-        opt(p.d_criterion),
-        opt(q.d_criterion),
-    );
-    row(&mut s, "rank", p.rank.to_string(), q.rank.to_string());
-    for (name, a, b) in [
-        ("O1 (Borm-Menq)", p.o1, q.o1),
-        ("O2 (1/condition)", p.o2, q.o2),
-        ("O3 (min singular value)", p.o3, q.o3),
-        ("O4 (noise amplification)", p.o4, q.o4),
-        ("O5", p.o5, q.o5),
-    ] {
-        row(&mut s, name, format!("{a:.4e}"), format!("{b:.4e}"));
-    }
+    comparison(&mut s, r);
     match r.random_poses_matching {
+        _ if r.planned.predicted_validation_rms_m.is_none() => {
+            let _ = writeln!(
+                s,
+                "the planned set is singular: it cannot identify every identifiable unknown; plan more poses"
+            );
+        }
         Some(n) => {
             let _ = writeln!(
                 s,
@@ -1178,11 +1256,15 @@ pub fn summary(r: &PlanReport) -> String {
             }
         );
     }
-    let _ = writeln!(s, "predicted σ (mm or mrad) planned / random median:");
+    let _ = writeln!(
+        s,
+        "predicted σ at the declared noise, planned / random median:"
+    );
     for p in &r.parameters {
+        let unit = if p.unit == "rad" { "mrad" } else { "mm" };
         let _ = writeln!(
             s,
-            "  {:<22}{:>12}{:>12}",
+            "  {:<22}{:>12} {unit:<4}{:>12} {unit}",
             p.id,
             mm(p.sigma_planned),
             mm(p.sigma_random_median)

@@ -430,8 +430,10 @@ pub struct UncertaintyReport {
     /// validation or a covariance); it scales with the noise σ̂ estimated
     /// from the residuals.
     pub predicted_validation_rms_m: Option<f64>,
-    /// The same at the declared noise, m: a function of the poses alone
-    /// (what `robocal plan` predicts for them).
+    /// The same at the declared noise, m: a function of the poses alone.
+    /// For a simulation's noise-free validation poses it is the model error
+    /// alone, what `robocal plan` predicts for the poses; with measured
+    /// validation readings it adds their declared noise (3σ² a reading).
     #[serde(default)]
     pub predicted_validation_rms_declared_m: Option<f64>,
 }

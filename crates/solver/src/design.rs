@@ -19,10 +19,11 @@
 //!   ellipsoid's inverse. Maximised by a greedy start (each step adds the
 //!   pose with the largest ln det(I + A_i M⁻¹ A_iᵀ), from M = δ·I with a
 //!   ridge δ of 10⁻⁶ of a pose's mean information, so that the first poses
-//!   are chosen while M is still singular), then a DETMAX exchange in the
-//!   form of Cook and Nachtsheim (1980): for each chosen pose o in turn, the
-//!   candidate i whose swap most increases ln det is swapped in, until a
-//!   whole pass improves nothing. A swap changes M by U·C·Uᵀ with
+//!   are chosen while M is still singular), then an exchange of the DETMAX
+//!   family (Mitchell 1974), strictly the modified Fedorov exchange of Cook
+//!   and Nachtsheim (1980): for each chosen pose o in turn, the candidate i
+//!   whose swap most increases ln det is swapped in, until a whole pass
+//!   improves nothing (so no single swap improves the set). A swap changes M by U·C·Uᵀ with
 //!   U = [A_iᵀ A_oᵀ], C = diag(I, −I); with T = C + UᵀM⁻¹U (2r × 2r),
 //!   det M' = det M · det C · det T, and Woodbury's identity
 //!   M'⁻¹ = M⁻¹ − M⁻¹U T⁻¹ UᵀM⁻¹ updates the inverse in O(p²·r) instead of
@@ -34,8 +35,14 @@
 //!   position on fresh random poses, σ_p² · trace(M⁻¹ M̄), with M̄ the mean
 //!   information of one reading's position rows over random configurations
 //!   in the working range. A refinement pass swaps poses that lower it
-//!   (trace(M'⁻¹M̄) = trace(M⁻¹M̄) − trace(T⁻¹ UᵀHU), H = M⁻¹M̄M⁻¹), never
+//!   (trace(M'⁻¹M̄) = trace(M⁻¹M̄) − trace(T⁻¹ UᵀHU), H = M⁻¹M̄M⁻¹, whose
+//!   blocks A_i H A_iᵀ are updated by Woodbury's identity like G's), never
 //!   letting ln det fall below the greedy start's.
+//!
+//! M itself is formed (from the K chosen poses, at each pass's fresh start)
+//! only for these updates, over the identifiable columns scaled by their
+//! expected sizes, where it is well conditioned; the criteria reported for a
+//! set come from the SVD of its stacked rows, never from an inverse of M.
 //!
 //! The observability indices of a set (Sun and Hollerbach, "Observability
 //! index selection for robot calibration", ICRA 2008), from the singular
@@ -53,7 +60,7 @@
 //! units of the instrument's σ, of a deviation of expected size along the
 //! j-th principal direction.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 use rand::seq::index::sample;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -427,6 +434,15 @@ struct State<'a> {
     log_det: f64,
     /// G_i = A_i M⁻¹ A_iᵀ, candidate i at rows i·r..(i+1)·r (r × r).
     g: DMatrix<f64>,
+    /// Whether H = M⁻¹M̄M⁻¹, its blocks and trace(M⁻¹M̄) are kept (the I
+    /// refinement).
+    track_h: bool,
+    /// H (p × p).
+    h: DMatrix<f64>,
+    /// A_i H A_iᵀ, like `g`.
+    hb: DMatrix<f64>,
+    /// trace(M⁻¹M̄).
+    trace: f64,
 }
 
 impl<'a> State<'a> {
@@ -444,6 +460,10 @@ impl<'a> State<'a> {
             minv: DMatrix::zeros(0, 0),
             log_det: 0.0,
             g: DMatrix::zeros(0, 0),
+            track_h: false,
+            h: DMatrix::zeros(0, 0),
+            hb: DMatrix::zeros(0, 0),
+            trace: 0.0,
         };
         s.refresh()?;
         Some(s)
@@ -472,6 +492,11 @@ impl<'a> State<'a> {
                 .sum::<f64>();
         self.minv = chol.inverse();
         self.g = blocks(&self.d.a, self.d.r, &(&self.d.a * &self.minv));
+        if self.track_h {
+            self.h = &self.minv * &self.d.mean_validation * &self.minv;
+            self.hb = blocks(&self.d.a, self.d.r, &(&self.d.a * &self.h));
+            self.trace = (&self.minv * &self.d.mean_validation).trace();
+        }
         Some(())
     }
 
@@ -501,6 +526,13 @@ impl<'a> State<'a> {
             return None;
         }
         let t_inv = t.try_inverse()?;
+        // With W = M⁻¹U: H' = (M⁻¹ − W T⁻¹ Wᵀ) M̄ (M⁻¹ − W T⁻¹ Wᵀ), so
+        // A_i H' A_iᵀ = A_i H A_iᵀ − Y_i T⁻¹ Z_iᵀ − Z_i T⁻¹ Y_iᵀ
+        //              + Y_i T⁻¹ (WᵀM̄W) T⁻¹ Y_iᵀ, Y = A·W, Z = A·M⁻¹M̄W.
+        let h_terms = self.track_h.then(|| {
+            let mbar_w = &self.d.mean_validation * &mu;
+            (&self.d.a * (&self.minv * &mbar_w), mu.tr_mul(&mbar_w))
+        });
         self.minv -= &mu * &t_inv * mu.transpose();
         self.log_det += log_det_t;
         let y = &self.d.a * &mu; // N·r × q
@@ -512,6 +544,17 @@ impl<'a> State<'a> {
             let delta = yti * yi.transpose();
             let mut gi = self.g.rows_mut(i * r, r);
             gi -= delta;
+            if let Some((z, wmw)) = &h_terms {
+                let zi = z.rows(i * r, r);
+                let delta =
+                    yti * zi.transpose() + zi * yti.transpose() - yti * wmw * yti.transpose();
+                let mut hi = self.hb.rows_mut(i * r, r);
+                hi -= delta;
+            }
+        }
+        if self.track_h {
+            self.h = &self.minv * &self.d.mean_validation * &self.minv;
+            self.trace = (&self.minv * &self.d.mean_validation).trace();
         }
         for &(i, sign) in change {
             self.in_set[i] = sign > 0.0;
@@ -796,18 +839,16 @@ impl Design {
             .reduce(|| None, better)
     }
 
-    /// Swaps that lower trace(M⁻¹M̄) while ln det stays at or above `floor`.
+    /// Swaps that lower trace(M⁻¹M̄) while ln det stays at or above `floor`;
+    /// each swap updates M⁻¹ and the G and H blocks by Woodbury's identity,
+    /// and is undone if, updated, it does not keep its promise.
     fn refine(&self, s: &mut State<'_>, floor: f64, sel: &mut Selection) {
         let r = self.r;
+        s.track_h = true;
+        if s.refresh().is_none() {
+            return;
+        }
         let (mut goo, mut hoo) = (vec![0.0; r * r], vec![0.0; r * r]);
-        // H = M⁻¹M̄M⁻¹ and its blocks change only with a swap.
-        let current_h = |s: &State<'_>| {
-            let h = &s.minv * &self.mean_validation * &s.minv;
-            let hb = blocks(&self.a, r, &(&self.a * &h));
-            let trace = (&s.minv * &self.mean_validation).trace();
-            (h, hb, trace)
-        };
-        let (mut h, mut hb, mut current) = current_h(s);
         for _ in 0..MAX_PASSES {
             sel.passes += 1;
             let mut improved = false;
@@ -815,31 +856,31 @@ impl Design {
                 let o = s.chosen[slot];
                 let ao = self.a.rows(o * r, r).transpose();
                 let xs = &self.a * (&s.minv * &ao);
-                let hx = &self.a * (&h * &ao);
+                let hx = &self.a * (&s.h * &ao);
                 block_into(&xs, r, o, &mut goo);
                 block_into(&hx, r, o, &mut hoo);
-                let log_det = s.log_det;
-                let best = self.best_swap(s, &xs, &goo, Some((&hb, &hx, &hoo)), |dl, dt| {
+                let (log_det, current) = (s.log_det, s.trace);
+                let best = self.best_swap(s, &xs, &goo, Some((&s.hb, &hx, &hoo)), |dl, dt| {
                     (log_det + dl >= floor && dt < -IMPROVEMENT * current).then_some(-dt)
                 });
                 let Some((i, _)) = best else { continue };
-                s.chosen[slot] = i;
-                s.in_set[o] = false;
-                s.in_set[i] = true;
-                if s.refresh().is_some() {
+                let kept = s.update(&[(i, 1.0), (o, -1.0)]).is_some()
+                    && s.log_det >= floor
+                    && s.trace < current;
+                if kept {
+                    s.chosen[slot] = i;
                     sel.i_swaps += 1;
                     improved = true;
                 } else {
-                    s.chosen[slot] = o;
                     s.in_set[i] = false;
                     s.in_set[o] = true;
                     if s.refresh().is_none() {
                         return;
                     }
                 }
-                (h, hb, current) = current_h(s);
             }
-            if !improved {
+            // Each pass ends from scratch: no drift from the updates.
+            if s.refresh().is_none() || !improved {
                 break;
             }
         }
@@ -849,63 +890,72 @@ impl Design {
     pub fn evaluate(&self, set: &[usize]) -> Criteria {
         let s = stack(&self.a, self.r, set);
         let p = self.a.ncols();
-        let mut sv: Vec<f64> = if s.nrows() == 0 {
-            vec![0.0; p]
-        } else {
-            s.clone()
-                .svd(false, false)
-                .singular_values
-                .as_slice()
-                .to_vec()
+        // The SVD S = U·Σ·Vᵀ of the stacked rows gives everything without
+        // forming SᵀS: C = V·Σ⁻²·Vᵀ, so C_jj = Σ_k V_jk²/σ_k² and
+        // trace(C·M̄) = Σ_k v_kᵀM̄v_k / σ_k².
+        let svd = (s.nrows() >= p).then(|| s.svd(false, true));
+        let mut pairs: Vec<(f64, Option<DVector<f64>>)> = match &svd {
+            Some(svd) => match &svd.v_t {
+                Some(vt) => (0..p)
+                    .map(|k| (svd.singular_values[k], Some(vt.row(k).transpose())))
+                    .collect(),
+                None => Vec::new(),
+            },
+            None => Vec::new(),
         };
+        pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let mut sv: Vec<f64> = pairs.iter().map(|(v, _)| *v).collect();
         sv.resize(p, 0.0);
-        sv.sort_by(|a, b| b.total_cmp(a));
         let largest = sv.first().copied().unwrap_or(0.0);
         let rank = sv
             .iter()
             .filter(|&&v| v > self.rank_tolerance * largest && v >= MIN_SIGNAL)
             .count();
         let smallest = sv.last().copied().unwrap_or(0.0);
+        // Singular: a direction the set does not see at all (to rounding).
+        let regular = largest > 0.0 && smallest > 1e-14 * largest;
         let l = p as f64;
-        let log_det = if smallest > 0.0 {
+        let log_det = if regular {
             2.0 * sv.iter().map(|v| v.ln()).sum::<f64>()
         } else {
             f64::NEG_INFINITY
         };
         let geometric = (log_det / (2.0 * l)).exp();
+        let ratio = |num: f64| if largest > 0.0 { num / largest } else { 0.0 };
         let o = [
             geometric / (set.len().max(1) as f64).sqrt(),
-            if largest > 0.0 {
-                smallest / largest
-            } else {
-                0.0
-            },
+            ratio(smallest),
             smallest,
-            if largest > 0.0 {
-                smallest * smallest / largest
-            } else {
-                0.0
-            },
-            if smallest > 0.0 {
+            ratio(smallest * smallest),
+            if regular {
                 1.0 / sv.iter().map(|v| 1.0 / v).sum::<f64>()
             } else {
                 0.0
             },
         ];
-        let m = s.tr_mul(&s);
-        let inverse = if log_det.is_finite() {
-            m.cholesky().map(|c| c.inverse())
+        let (sigma, predicted_rms_m) = if regular {
+            let mut var = vec![0.0; p];
+            let mut trace = 0.0;
+            for (value, v) in &pairs {
+                let Some(v) = v else { continue };
+                let w = 1.0 / (value * value);
+                for (j, x) in v.iter().enumerate() {
+                    var[j] += w * x * x;
+                }
+                trace += w * (v.transpose() * &self.mean_validation * v)[(0, 0)];
+            }
+            let sigma = var
+                .iter()
+                .zip(&self.sizes)
+                .map(|(v, e)| v.sqrt() * e)
+                .collect();
+            (
+                Some(sigma),
+                Some(self.position_noise_m * trace.max(0.0).sqrt()),
+            )
         } else {
-            None
+            (None, None)
         };
-        let sigma = inverse.as_ref().map(|c| {
-            (0..p)
-                .map(|j| c[(j, j)].max(0.0).sqrt() * self.sizes[j])
-                .collect()
-        });
-        let predicted_rms_m = inverse
-            .as_ref()
-            .map(|c| self.position_noise_m * (c * &self.mean_validation).trace().max(0.0).sqrt());
         Criteria {
             log_det,
             singular_values: sv,
@@ -1084,12 +1134,24 @@ mod tests {
         assert!((before.log_det + dl - after.log_det).abs() < 1e-9 * after.log_det.abs());
         let trace = |c: &Criteria| (c.predicted_rms_m.unwrap() / d.position_noise_m).powi(2);
         assert!((trace(&before) + dt - trace(&after)).abs() < 1e-9 * trace(&after));
+        exact.track_h = true;
+        exact.refresh().unwrap();
         exact.update(&[(i, 1.0), (o, -1.0)]).unwrap();
         assert!((exact.log_det - after.log_det).abs() < 1e-9 * after.log_det.abs());
+        let mut fresh = State::new(&d, swapped, 0.0).unwrap();
+        fresh.track_h = true;
+        fresh.refresh().unwrap();
+        for (name, updated, recomputed) in [("G", &exact.g, &fresh.g), ("H", &exact.hb, &fresh.hb)]
+        {
+            let err = (updated - recomputed).amax() / recomputed.amax();
+            assert!(err < 1e-9, "{name} blocks after a swap: {err:e}");
+        }
+        assert!((exact.trace - trace(&after)).abs() < 1e-9 * trace(&after));
     }
 
     /// The exchange never ends below its greedy start nor below the best
-    /// of 100 random sets; the I refinement lowers the predicted error.
+    /// of 100 random sets; the I refinement lowers the predicted error of
+    /// the D-optimal set, trading ln det for it no lower than greedy's.
     #[test]
     fn the_selection_beats_greedy_and_random_sets() {
         let d = puma(15);
@@ -1105,7 +1167,12 @@ mod tests {
             .map(|s| d.evaluate(s).log_det)
             .fold(f64::NEG_INFINITY, f64::max);
         assert!(planned.log_det > best, "{} vs {best}", planned.log_det);
-        assert!(planned.predicted_rms_m.unwrap() <= greedy.predicted_rms_m.unwrap());
+        let d_optimal = d.evaluate(&d.d_optimal().chosen);
+        assert!(planned.predicted_rms_m.unwrap() <= d_optimal.predicted_rms_m.unwrap());
+        assert!(
+            planned.log_det >= greedy.log_det,
+            "the floor of the refinement"
+        );
         let mut unique = sel.chosen.clone();
         unique.sort_unstable();
         unique.dedup();

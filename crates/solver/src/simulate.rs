@@ -75,18 +75,39 @@ pub fn gaussian(rng: &mut impl Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
-/// A configuration drawn uniformly within the joint limits.
+/// Limits beyond this magnitude (rad or m) are URDF placeholders for
+/// "unbounded" (1e16 and the like), not ranges to draw from.
+pub const UNBOUNDED_LIMIT: f64 = 1e3;
+
+/// The range configurations of a joint are drawn from: its limits; where a
+/// limit is absent (or an "unbounded" placeholder beyond
+/// [`UNBOUNDED_LIMIT`]), ±π for a revolute joint and ±0.5 m for a prismatic
+/// one, or that width (2π, 1 m) on the open side of a one-sided limit.
+pub fn joint_range(
+    kind: robocal_model::JointKind,
+    lower: Option<f64>,
+    upper: Option<f64>,
+) -> (f64, f64) {
+    let half = match kind {
+        robocal_model::JointKind::Revolute => std::f64::consts::PI,
+        robocal_model::JointKind::Prismatic => 0.5,
+    };
+    let usable = |v: Option<f64>| v.filter(|v| v.abs() <= UNBOUNDED_LIMIT);
+    match (usable(lower), usable(upper)) {
+        (Some(lo), Some(hi)) => (lo, hi),
+        (Some(lo), None) => (lo, lo + 2.0 * half),
+        (None, Some(hi)) => (hi - 2.0 * half, hi),
+        (None, None) => (-half, half),
+    }
+}
+
+/// A configuration drawn uniformly within the joint limits ([`joint_range`]).
 pub fn random_configuration(model: &KinematicModel, rng: &mut impl Rng) -> Vec<f64> {
     model
         .rows
         .iter()
         .map(|r| {
-            let half = match r.kind {
-                robocal_model::JointKind::Revolute => std::f64::consts::PI,
-                robocal_model::JointKind::Prismatic => 0.5,
-            };
-            let lo = r.lower.unwrap_or(-half);
-            let hi = r.upper.unwrap_or(half);
+            let (lo, hi) = joint_range(r.kind, r.lower, r.upper);
             if hi > lo {
                 rng.random_range(lo..=hi)
             } else {
@@ -209,5 +230,33 @@ pub fn simulate(
         truth,
         batches,
         validation,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robocal_model::JointKind::{Prismatic, Revolute};
+    use std::f64::consts::PI;
+
+    /// The ranges drawn from: the limits; the defaults where a limit is
+    /// absent or an "unbounded" placeholder; the default width on the open
+    /// side of a one-sided limit.
+    #[test]
+    fn joint_ranges_follow_the_limits_and_never_overflow() {
+        assert_eq!(joint_range(Revolute, Some(-2.0), Some(1.0)), (-2.0, 1.0));
+        assert_eq!(joint_range(Revolute, None, None), (-PI, PI));
+        assert_eq!(joint_range(Prismatic, None, None), (-0.5, 0.5));
+        assert_eq!(joint_range(Revolute, Some(-1e16), Some(1e16)), (-PI, PI));
+        assert_eq!(
+            joint_range(Revolute, Some(-f64::MAX), Some(f64::MAX)),
+            (-PI, PI)
+        );
+        assert_eq!(joint_range(Prismatic, Some(0.6), None), (0.6, 1.6));
+        assert_eq!(joint_range(Prismatic, None, Some(-0.6)), (-1.6, -0.6));
+        assert_eq!(
+            joint_range(Revolute, Some(0.0), Some(1e16)),
+            (0.0, 2.0 * PI)
+        );
     }
 }
