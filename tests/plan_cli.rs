@@ -178,9 +178,9 @@ fn bad_plan_inputs_fail_clearly_and_leave_nothing() {
     assert!(missing.is_empty(), "{}", missing.join("\n"));
 }
 
-/// Settings that are not errors: a target the candidates cannot reach is
-/// reported as not met (quickly: K stops at the candidates), and a run
-/// does not read `plan:`.
+/// A target the candidates cannot reach is reported as not met, with the
+/// plan written and exit 3 (quickly: K stops at the candidates); a run does
+/// not read `plan:`.
 #[test]
 fn an_unreachable_target_is_reported_and_runs_ignore_plan() {
     let dir = tempfile::tempdir().unwrap();
@@ -190,7 +190,12 @@ fn an_unreachable_target_is_reported_and_runs_ignore_plan() {
         "",
         &["--target-rms", "1e-9mm", "--candidates", "40"],
     );
-    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not met even with 40 poses"),
+        "{}",
+        stderr(&o)
+    );
     let s = stdout(&o);
     assert!(
         s.contains("target 0.0000 mm: not met even with 40 poses"),
@@ -211,4 +216,26 @@ fn an_unreachable_target_is_reported_and_runs_ignore_plan() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// Candidates all alike identify less than random poses of the working
+/// range: the plan says which unknowns they miss.
+#[test]
+fn degenerate_candidates_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = format!("j1,j2\n{}", "0.3,0.7\n".repeat(20));
+    let o = plan_in(
+        dir.path(),
+        &config("joints", "plan: {candidates: p.csv, clearance: 5 mm}\n"),
+        &csv,
+        &["--poses", "10"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = stdout(&o);
+    assert!(s.contains("warning: the candidates identify"), "{s}");
+    assert!(s.contains("note: plan.clearance has no effect"), "{s}");
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/plan.json")).unwrap())
+            .unwrap();
+    assert_eq!(plan["notes"].as_array().unwrap().len(), 2);
 }

@@ -9,7 +9,8 @@
 //! contradictory or impossible settings, bad arguments, an output file
 //! robocal did not write in the way without `--force`); 3 a poor
 //! calibration (the report is written, the calibrated URDF only with
-//! `--allow-poor`); 130 interrupted by Ctrl-C (no output left half-written).
+//! `--allow-poor`), or a `robocal plan --target-rms` not met (the plan is
+//! written); 130 interrupted by Ctrl-C (no output left half-written).
 
 mod args;
 mod dh_cmd;

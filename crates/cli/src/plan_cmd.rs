@@ -144,5 +144,17 @@ pub fn run(args: &PlanArgs) -> Result<(), Failure> {
             println!("wrote {}", dir.join(n).display());
         }
     }
-    Ok(())
+    match &result.report.target {
+        Some(t) if !t.met => Err(Failure {
+            code: crate::failure::POOR,
+            error: anyhow!(
+                "{}: the target {} mm is not met even with {} poses; {} holds that plan",
+                args.config.display(),
+                t.rms_m * 1e3,
+                result.report.poses,
+                dir.join(PLAN_FILE).display()
+            ),
+        }),
+        _ => Ok(()),
+    }
 }

@@ -492,8 +492,7 @@ impl Folder {
             .is_some_and(|b| manifest.get(name) == Some(&content_hash(&b)))
     }
 
-    /// Checks, changing nothing (but the lock file, when a file seems in
-    /// the way and is looked at again under the lock), that
+    /// Checks, changing nothing, that
     /// [`Folder::write`] could write `names`: plain and distinct names, no
     /// folder in the way, and no file robocal did not write (unless `force`).
     pub fn check(&self, names: &[&str], force: bool) -> Result<(), Error> {
@@ -511,8 +510,12 @@ impl Folder {
         match self.check_files(names, force) {
             // A writer renames its files before its manifest: between the
             // two, a file looks changed. Look again under the lock, when
-            // no writer is half-way.
-            Err(Error::InTheWay { .. }) => {
+            // no writer is half-way. (A writer creates the lock file before
+            // anything else: without one, no robocal writer was ever here.)
+            Err(e @ Error::InTheWay { .. }) => {
+                if !self.path(LOCK).is_file() {
+                    return Err(e);
+                }
                 let _lock = self.lock()?;
                 self.check_files(names, force)
             }

@@ -134,6 +134,8 @@ pub struct PlanSettings {
     pub keep_out: Vec<Cuboid>,
     /// Clearance from floor and boxes, m.
     pub clearance_m: f64,
+    /// Settings that have no effect, said.
+    pub notes: Vec<String>,
 }
 
 fn cuboid(r: &mut Resolver, b: &BoxConfig, key: &str) -> Result<Cuboid, Error> {
@@ -242,6 +244,19 @@ fn settings(
         let by = format!("{}: plan.candidates", r.path.display());
         s.candidates = Some(configurations::read(&dir.join(named), by, chain)?);
         s.candidates_named = Some(crate::inputs::tidy(named).display().to_string());
+    }
+    let has = |k: JointKind| chain.joints.iter().any(|j| j.kind == k);
+    let mut unused = |key: &str, why: &str| {
+        s.notes.push(format!("{key} has no effect: {why}"));
+    };
+    if c.clearance.is_some() && s.floor_m.is_none() && s.keep_out.is_empty() {
+        unused("plan.clearance", "there is no plan.floor nor plan.keep_out");
+    }
+    if c.prismatic_margin.is_some() && !has(JointKind::Prismatic) {
+        unused("plan.prismatic_margin", "the chain has no prismatic joint");
+    }
+    if c.joint_margin.is_some() && !has(JointKind::Revolute) {
+        unused("plan.joint_margin", "the chain has no revolute joint");
     }
     Ok(s)
 }
@@ -512,8 +527,11 @@ pub struct Unidentifiable {
 pub struct Trade {
     /// The identifiable parameter.
     pub id: String,
-    /// The factor.
+    /// The factor, in `factor_unit`.
     pub factor: f64,
+    /// Its unit: the identifiable parameter's unit per the other's (`1`,
+    /// `m/rad` or `rad/m`).
+    pub factor_unit: &'static str,
 }
 
 /// Where candidates come from.
@@ -594,6 +612,8 @@ pub struct PlanReport {
     pub measurement: MeasurementKind,
     /// Declared position noise, m per axis.
     pub noise_position_m: f64,
+    /// Declared orientation noise, rad per axis (pose data).
+    pub noise_orientation_rad: Option<f64>,
     /// Whether the measurement frame and markers are unknown (estimated).
     pub frames_estimated: bool,
     /// Poses planned (K).
@@ -625,6 +645,9 @@ pub struct PlanReport {
     pub selection: SelectionReport,
     /// The poses file, in the output folder.
     pub poses_file: String,
+    /// Warnings and notes about the plan (settings without effect,
+    /// candidates that span less than the working range).
+    pub notes: Vec<String>,
     /// Read this before sending the poses.
     pub caution: &'static str,
 }
@@ -780,6 +803,8 @@ pub struct Prepared {
     pub configurations: Vec<Vec<f64>>,
     /// Random configurations of the working range used for the predicted RMS.
     pub validation_poses: usize,
+    /// Notes on the settings.
+    pub notes: Vec<String>,
 }
 
 /// Draws (or reads) the candidates, applies the constraints and computes
@@ -843,6 +868,7 @@ pub fn prepare(run: &RunPlan, request: &PlanRequest) -> Result<Prepared, Error> 
         candidates,
         unknowns,
         validation_poses: validation.len(),
+        notes: settings.notes.clone(),
     })
 }
 
@@ -853,11 +879,21 @@ pub fn plan(run: &RunPlan, request: &PlanRequest) -> Result<PosePlan, Error> {
         candidates,
         unknowns,
         validation_poses,
+        mut notes,
         ..
     } = prepare(run, request)?;
     let options = &run.identification.options;
     let tolerance = options.rank_tolerance;
+    // A run refuses fewer equations than unknowns, identifiable or not.
+    let least = unknowns.len().div_ceil(candidates.rows_per_pose.max(1));
     let (design, selection, target) = match (request.poses, request.target_rms_m) {
+        (Some(k), None) if k < least => {
+            return Err(plan_error(run, format!(
+                "{k} poses give {} equations, but the calibration has {} unknowns and a run needs as many equations: plan at least {least} poses",
+                k * candidates.rows_per_pose,
+                unknowns.len()
+            )))
+        }
         (Some(k), None) if k > MAX_POSES => {
             return Err(plan_error(run, format!(
                 "{k} poses asked for: robocal plans at most {MAX_POSES} (beyond a few hundred poses random ones do nearly as well)"
@@ -882,7 +918,7 @@ pub fn plan(run: &RunPlan, request: &PlanRequest) -> Result<PosePlan, Error> {
             (d, sel, None)
         }
         (None, Some(target)) => {
-            let (d, sel, report) = smallest_k(run, &candidates, tolerance, target)?;
+            let (d, sel, report) = smallest_k(run, &candidates, tolerance, target, least)?;
             (d, sel, Some(report))
         }
         _ => {
@@ -892,7 +928,27 @@ pub fn plan(run: &RunPlan, request: &PlanRequest) -> Result<PosePlan, Error> {
             ))
         }
     };
-    let report = report(
+    // Candidates that span less than the working range identify less than
+    // its random poses would, and the predicted RMS leaves the rest out.
+    let reference = candidates.working_range_identifiability(design.poses, tolerance);
+    let missing: Vec<String> = reference
+        .identifiable
+        .iter()
+        .filter(|j| !design.columns.contains(j))
+        .map(|&j| unknowns[j].id(run.nominal()))
+        .collect();
+    // Of redundant unknowns either may stand for the group: the ranks say
+    // whether something is lost, the names only what it likely is.
+    if design.unknowns.len() < reference.rank {
+        notes.push(format!(
+            "warning: the candidates identify {} unknowns, {} random poses of the working range {}; among those the candidates miss: {}. What they miss stays nominal in a calibration from these poses, and the predicted validation RMS leaves out its error: offer candidates that move every joint",
+            design.unknowns.len(),
+            design.poses,
+            reference.rank,
+            missing.join(", ")
+        ));
+    }
+    let mut report = report(
         run,
         request,
         &pool,
@@ -902,6 +958,7 @@ pub fn plan(run: &RunPlan, request: &PlanRequest) -> Result<PosePlan, Error> {
         &selection,
         target,
     );
+    report.notes = notes;
     Ok(PosePlan {
         configurations: selection
             .chosen
@@ -967,6 +1024,11 @@ fn report(
                 .map(|&(i, factor)| Trade {
                     id: id(unknowns[i]),
                     factor,
+                    factor_unit: match (unknowns[i].is_angle(), unknowns[u.index].is_angle()) {
+                        (false, true) => "m/rad",
+                        (true, false) => "rad/m",
+                        _ => "1",
+                    },
                 })
                 .collect(),
         })
@@ -979,6 +1041,8 @@ fn report(
         joints: chain.joint_names().iter().map(|s| s.to_string()).collect(),
         measurement: run.setup().kind,
         noise_position_m: run.setup().noise.position_m,
+        noise_orientation_rad: (run.setup().kind == MeasurementKind::Pose)
+            .then_some(run.setup().noise.orientation_rad),
         frames_estimated: run.frames_estimated(),
         poses: k,
         seed: request.seed,
@@ -1009,6 +1073,7 @@ fn report(
             passes: selection.passes,
         },
         poses_file: POSES_FILE.into(),
+        notes: Vec::new(),
         caution: NO_BODY_MODEL,
     }
 }
@@ -1020,8 +1085,8 @@ const RANDOM_STREAM: u64 = 0x0A1D_0C0F;
 /// The smallest K whose planned set's predicted validation RMS meets
 /// `target` (m) over every unknown that the candidates identify (a K too
 /// small to identify them all does not count, whatever its RMS over the
-/// rest): K doubles from the fewest poses that give as many equations as
-/// those unknowns, up to the candidates or [`MAX_POSES`], until one meets
+/// rest): K doubles from `least` (the fewest poses a run accepts: as many
+/// equations as unknowns), up to the candidates or [`MAX_POSES`], until one meets
 /// it, then a bisection (the predicted RMS falls with K: a planned set of
 /// K + 1 poses is assumed no worse than one of K).
 fn smallest_k(
@@ -1029,6 +1094,7 @@ fn smallest_k(
     candidates: &Candidates,
     tolerance: f64,
     target: f64,
+    least: usize,
 ) -> Result<(Design, Selection, TargetReport), Error> {
     let r = candidates.rows_per_pose;
     let cap = candidates.count.min(MAX_POSES);
@@ -1047,7 +1113,7 @@ fn smallest_k(
             Err(e) => Err(design_error(run)(e)),
         }
     };
-    let mut k = full.div_ceil(r).clamp(1, cap);
+    let mut k = full.div_ceil(r).max(least).clamp(1, cap);
     let mut failed_below = k - 1;
     let mut last = None;
     loop {
@@ -1151,7 +1217,7 @@ fn comparison(s: &mut String, r: &PlanReport) {
     let (p, q) = (&r.planned, &r.random_median);
     row(
         s,
-        "predicted validation RMS, mm",
+        "predicted validation RMS, mm (3-D)",
         mm(p.predicted_validation_rms_m),
         mm(q.predicted_validation_rms_m),
     );
@@ -1167,10 +1233,14 @@ fn comparison(s: &mut String, r: &PlanReport) {
         ("O2 (1/condition)", p.o2, q.o2),
         ("O3 (min singular value)", p.o3, q.o3),
         ("O4 (noise amplification)", p.o4, q.o4),
-        ("O5", p.o5, q.o5),
+        ("O5 (Sun-Hollerbach)", p.o5, q.o5),
     ] {
         row(s, name, format!("{a:.4e}"), format!("{b:.4e}"));
     }
+    let _ = writeln!(
+        s,
+        "(the predicted RMS is of the marker positions on fresh random poses of the working range, model error alone, at the declared noise; ln det and O1–O5 are dimensionless: the Jacobian in units of the noise σ per expected deviation size)"
+    );
 }
 
 /// The plan's summary for a terminal (mm, mrad).
@@ -1180,15 +1250,28 @@ pub fn summary(r: &PlanReport) -> String {
     let mm = |v: Option<f64>| v.map_or("—".into(), |v| format!("{:.4}", v * 1e3));
     let _ = writeln!(
         s,
-        "plan for {} ({} measurements, {} unknowns{}): {} poses from {} feasible candidates ({}, {} offered)",
+        "plan for {} ({} measurements, {} unknowns{}): {} poses from {} feasible candidates ({})",
         r.robot,
         r.measurement.as_str(),
         r.unknowns,
-        if r.frames_estimated { ", frames estimated" } else { "" },
+        if r.frames_estimated {
+            ", frames estimated"
+        } else {
+            ""
+        },
         r.poses,
         r.candidates.feasible,
-        r.candidates.source.as_str(),
-        r.candidates.offered
+        match r.candidates.source {
+            CandidateSource::Random => format!(
+                "drawn within the joint limits until as many satisfied the constraints: {} drawn",
+                r.candidates.offered
+            ),
+            CandidateSource::File => format!(
+                "{} rows of {}",
+                r.candidates.offered,
+                r.candidates.file.as_deref().unwrap_or("plan.candidates")
+            ),
+        }
     );
     let rej = &r.candidates.rejected;
     if rej.total() > 0 {
@@ -1208,7 +1291,10 @@ pub fn summary(r: &PlanReport) -> String {
         let with: Vec<String> = u
             .trades_with
             .iter()
-            .map(|t| format!("{:+.3}·{}", t.factor, t.id))
+            .map(|t| match t.factor_unit {
+                "1" => format!("{:+.3}·{}", t.factor, t.id),
+                unit => format!("{:+.3} {unit}·{}", t.factor, t.id),
+            })
             .collect();
         let _ = writeln!(
             s,
@@ -1222,6 +1308,13 @@ pub fn summary(r: &PlanReport) -> String {
         );
     }
     comparison(&mut s, r);
+    for n in &r.notes {
+        if n.starts_with("warning:") {
+            let _ = writeln!(s, "{n}");
+        } else {
+            let _ = writeln!(s, "note: {n}");
+        }
+    }
     match r.random_poses_matching {
         _ if r.planned.predicted_validation_rms_m.is_none() => {
             let _ = writeln!(

@@ -132,6 +132,11 @@ pub struct Candidates {
     scaled: DMatrix<f64>,
     /// R factor of the weighted (unscaled) rows of all candidates.
     r: DMatrix<f64>,
+    /// The same of the validation configurations (random poses of the
+    /// working range), for comparison.
+    validation_r: DMatrix<f64>,
+    /// Their number.
+    validation_count: usize,
     /// Mean scaled information of one validation reading's position rows
     /// (per σ_p²), every unknown.
     mean_validation: DMatrix<f64>,
@@ -221,6 +226,7 @@ impl Candidates {
                 orientation_rad: setup.noise.orientation_rad,
             },
         };
+        let validation_r = r_factor(&weighted_rows(estimate, setup, unknowns, validation));
         let mut v = weighted_rows(estimate, &position, unknowns, validation);
         for (j, &e) in sizes.iter().enumerate() {
             v.column_mut(j).scale_mut(e);
@@ -234,6 +240,8 @@ impl Candidates {
             count: candidates.len(),
             scaled,
             r,
+            validation_r,
+            validation_count: validation.len(),
             mean_validation,
             position_noise_m: setup.noise.position_m,
         }
@@ -245,6 +253,18 @@ impl Candidates {
     pub fn identifiability(&self, poses: usize, rank_tolerance: f64) -> Identifiability {
         let f = (poses as f64 / self.count.max(1) as f64).sqrt();
         analyze(&(&self.r * f), &self.sizes, rank_tolerance)
+    }
+
+    /// The same analysis for `poses` random poses of the working range
+    /// (the validation configurations): what the candidates could identify
+    /// if they spanned it.
+    pub fn working_range_identifiability(
+        &self,
+        poses: usize,
+        rank_tolerance: f64,
+    ) -> Identifiability {
+        let f = (poses as f64 / self.validation_count.max(1) as f64).sqrt();
+        analyze(&(&self.validation_r * f), &self.sizes, rank_tolerance)
     }
 
     /// The design problem of `poses` poses over the unknowns that many
