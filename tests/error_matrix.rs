@@ -4,17 +4,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
+mod support;
 use std::process::Command;
 
-const GOOD_URDF: &str = r#"<robot name="r">
-  <link name="base"/><link name="l1"/><link name="l2"/><link name="tip"/>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
-    <origin xyz="0 0 0.4" rpy="1.5707963267948966 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <joint name="t" type="fixed"><parent link="l2"/><child link="tip"/><origin xyz="0.5 0 0"/></joint>
-</robot>
-"#;
+use support::TWO_JOINT_URDF as GOOD_URDF;
 
 fn config(urdf: &str, measurements: &str, extra: &str) -> String {
     format!("robot: {{urdf: {urdf}}}\nparameters: {{identify: [joints.theta]}}\nmeasurements:\n{measurements}\n{extra}")

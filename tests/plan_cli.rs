@@ -87,15 +87,7 @@ fn a_planned_poses_file_feeds_a_run() {
     );
 }
 
-const URDF: &str = r#"<robot name="r">
-  <link name="base"/><link name="l1"/><link name="l2"/><link name="tip"/>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
-    <origin xyz="0 0 0.4" rpy="1.5707963267948966 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <joint name="t" type="fixed"><parent link="l2"/><child link="tip"/><origin xyz="0.5 0 0"/></joint>
-</robot>
-"#;
+use support::TWO_JOINT_URDF as URDF;
 
 fn config(identify: &str, plan: &str) -> String {
     format!(

@@ -7,6 +7,18 @@ use std::path::{Path, PathBuf};
 
 use robocal_pipeline::{ConfigFile, Run, RunPlan, Silent};
 
+/// A two-joint arm (revolute, revolute, a fixed tip 0.5 m out): the
+/// robot of the bad-input tables.
+pub const TWO_JOINT_URDF: &str = r#"<robot name="r">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.4" rpy="1.5707963267948966 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="t" type="fixed"><parent link="l2"/><child link="tip"/><origin xyz="0.5 0 0"/></joint>
+</robot>
+"#;
+
 /// The repository root.
 pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
