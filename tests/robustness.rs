@@ -385,3 +385,25 @@ fn cross_validation_works_with_known_frames() {
     assert!(before > 2e-3, "{before}");
     assert!(after < 3.0 * 1e-5 * 3f64.sqrt(), "{after}");
 }
+
+/// Ctrl-C just after a first run took its folder's lock (the window where
+/// only the folder and the lock file exist): nothing is left, not even the
+/// folders the run created.
+#[test]
+fn ctrl_c_after_the_lock_of_a_first_run_leaves_no_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("new/o");
+    let child = spawn_run("configs/puma.yaml", &out, &[("ROBOCAL_TEST_PAUSE_AT", "1")]);
+    let t0 = std::time::Instant::now();
+    while !out.join(".robocal-lock").exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the lock never appeared"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    interrupt(child.id());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(!dir.path().join("new").exists(), "{:?} left", names(&out));
+}

@@ -180,6 +180,10 @@ pub fn content_hash(bytes: &[u8]) -> String {
 static IN_FLIGHT: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 /// Set once a transaction's journal is written: it will complete.
 static COMMITTED: AtomicBool = AtomicBool::new(false);
+/// What taking the lock created where nothing was (the lock file, then the
+/// folders, innermost first), removed by [`abandon`] too: an interrupted
+/// first run leaves no folder behind.
+static CREATED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
 fn in_flight() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     IN_FLIGHT.lock().unwrap_or_else(|e| e.into_inner())
@@ -199,6 +203,15 @@ pub fn abandon() -> bool {
     }
     for tmp in guard.iter() {
         let _ = std::fs::remove_file(tmp);
+    }
+    let created = CREATED.lock().unwrap_or_else(|e| e.into_inner());
+    for p in created.iter() {
+        // A folder goes only if empty: nothing but what this run made.
+        let _ = if p.is_dir() {
+            std::fs::remove_dir(p)
+        } else {
+            std::fs::remove_file(p)
+        };
     }
     true
 }
@@ -349,8 +362,22 @@ impl Folder {
                 dir: self.dir.clone(),
             });
         }
+        let mut fresh = Vec::new();
+        let mut d = self.dir.as_path();
+        while !d.as_os_str().is_empty() && !d.exists() {
+            fresh.push(d.to_path_buf());
+            match d.parent() {
+                Some(parent) => d = parent,
+                None => break,
+            }
+        }
         std::fs::create_dir_all(&self.dir).map_err(io("create folder", &self.dir))?;
         let path = self.path(LOCK);
+        if !fresh.is_empty() {
+            let mut created = CREATED.lock().unwrap_or_else(|e| e.into_inner());
+            created.push(path.clone());
+            created.extend(fresh);
+        }
         if path.is_dir() {
             return Err(Error::IsAFolder { path });
         }
