@@ -443,6 +443,7 @@ fn run_writes_report_and_calibrated_urdf() {
             ".robocal-lock",
             ".robocal-manifest.json",
             "puma560_calibrated.urdf",
+            "report.html",
             "report.json",
             "residuals.csv",
             "timing.json"

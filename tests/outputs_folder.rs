@@ -127,14 +127,14 @@ fn new_outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     contents(&reference)
 }
 
-/// SIGKILL at each of the 20 steps of the write phase (4 outputs and the
-/// manifest: lock, clean-up, 5 temporaries created, 5 written, journal,
-/// 5 renames, withdrawals, journal removed), each followed by a rerun.
+/// SIGKILL at each of the 23 steps of the write phase (5 outputs and the
+/// manifest: lock, clean-up, 6 temporaries created, 6 written, journal,
+/// 6 renames, withdrawals, journal removed), each followed by a rerun.
 #[test]
 fn sigkill_at_every_step_of_the_write_phase_loses_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let new = new_outputs(dir.path());
-    for step in 1..=20 {
+    for step in 1..=23 {
         let out = dir.path().join(format!("o{step}"));
         assert!(run("configs/puma.yaml", &out, &[]).status.success());
         let old = contents(&out);
@@ -180,6 +180,7 @@ fn sigkill_at_every_step_of_the_write_phase_loses_nothing() {
                 ".robocal-lock",
                 ".robocal-manifest.json",
                 "puma560_calibrated.urdf",
+                "report.html",
                 "report.json",
                 "residuals.csv",
                 "timing.json"
@@ -200,10 +201,10 @@ fn sigkill_at_every_step_of_the_write_phase_loses_nothing() {
 fn ctrl_c_before_the_commit_abandons_after_it_finishes() {
     let dir = tempfile::tempdir().unwrap();
     let new = new_outputs(dir.path());
-    // 4 outputs and the manifest: step 3 is the first temporary created,
-    // 10 the third written, 13 the journal written (the commit), 16 the
+    // 5 outputs and the manifest: step 3 is the first temporary created,
+    // 11 the third written, 15 the journal written (the commit), 18 the
     // third rename.
-    for (step, committed) in [(3, false), (10, false), (13, true), (16, true)] {
+    for (step, committed) in [(3, false), (11, false), (15, true), (18, true)] {
         let out = dir.path().join(format!("o{step}"));
         assert!(run("configs/puma.yaml", &out, &[]).status.success());
         let old = contents(&out);

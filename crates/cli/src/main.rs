@@ -19,6 +19,7 @@ mod files;
 mod fk_cmd;
 mod plan_cmd;
 mod progress;
+mod report_cmd;
 mod run_cmd;
 mod sim_cmd;
 
@@ -42,6 +43,8 @@ enum Command {
     Run(run_cmd::RunArgs),
     /// Choose the poses to measure for a configuration's calibration; write poses.csv and plan.json.
     Plan(plan_cmd::PlanArgs),
+    /// Render report.html again from a saved report.json and its residuals.csv.
+    Report(report_cmd::ReportArgs),
     /// Write a simulated campaign as a measurement file (and its truth as JSON).
     Simulate(sim_cmd::SimulateArgs),
     /// Print the DH/Hayati table of a URDF chain (mm and deg; --json: SI units).
@@ -80,6 +83,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run_cmd::run(args),
         Command::Simulate(args) => sim_cmd::run(args),
         Command::Plan(args) => plan_cmd::run(args),
+        Command::Report(args) => report_cmd::run(args),
         Command::Dh(args) => dh_cmd::run(args).input(),
         Command::Fk(args) => fk_cmd::run(args).input(),
     };

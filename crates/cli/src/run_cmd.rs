@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::anyhow;
-use robocal_pipeline::plan::{RESIDUALS_FILE, TIMING_FILE};
+use robocal_pipeline::plan::{HTML_FILE, RESIDUALS_FILE, TIMING_FILE};
 use robocal_pipeline::report::Outputs;
 use robocal_pipeline::{summary, ConfigFile, RunPlan};
 
@@ -46,6 +46,7 @@ struct OutputPaths {
     urdf: String,
     residuals: String,
     timing: String,
+    html: String,
 }
 
 impl OutputPaths {
@@ -66,11 +67,18 @@ impl OutputPaths {
             urdf: plan.urdf_name(),
             residuals: RESIDUALS_FILE.into(),
             timing: TIMING_FILE.into(),
+            html: HTML_FILE.into(),
         }
     }
 
-    fn names(&self) -> [&str; 4] {
-        [&self.urdf, &self.report, &self.residuals, &self.timing]
+    fn names(&self) -> [&str; 5] {
+        [
+            &self.urdf,
+            &self.report,
+            &self.residuals,
+            &self.timing,
+            &self.html,
+        ]
     }
 
     fn path(&self, name: &str) -> PathBuf {
@@ -118,10 +126,12 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         calibrated_urdf: accepted.then(|| paths.urdf.clone()),
         residuals: paths.residuals.clone(),
         timing: paths.timing.clone(),
+        html: Some(paths.html.clone()),
     });
     let t1 = Instant::now();
     let report_json = report.to_json().into_bytes();
     let residuals = run.residuals_csv().into_bytes();
+    let html = run.report_html(&report).into_bytes();
     // Every stage, then everything but the writing itself (which holds
     // this file).
     let mut timing = serde_json::to_value(run.outcome.timing).unwrap_or_default();
@@ -130,6 +140,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let mut outputs = vec![
         (paths.report.clone(), report_json),
         (paths.residuals.clone(), residuals),
+        (paths.html.clone(), html),
         (paths.timing.clone(), format!("{timing:#}\n").into_bytes()),
     ];
     let withdraw = if accepted {

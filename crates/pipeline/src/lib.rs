@@ -27,6 +27,7 @@ pub mod config;
 pub mod configurations;
 pub mod error;
 pub mod execute;
+pub mod html;
 pub mod inputs;
 pub mod limits;
 pub mod measured;
@@ -41,6 +42,7 @@ mod resolve;
 pub mod sources;
 pub mod stats;
 pub mod summary;
+mod svg;
 pub mod truth;
 pub mod units;
 pub mod validation;
@@ -76,6 +78,12 @@ impl Run {
     /// residuals.csv's text.
     pub fn residuals_csv(&self) -> String {
         residuals::csv(&residuals::rows(&self.plan, &self.outcome))
+    }
+
+    /// report.html's text for `report` (this run's report, perhaps with
+    /// its output names filled in).
+    pub fn report_html(&self, report: &Report) -> String {
+        html::render(report, &residuals::rows(&self.plan, &self.outcome))
     }
 }
 

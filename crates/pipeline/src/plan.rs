@@ -39,6 +39,9 @@ pub const RESIDUALS_FILE: &str = "residuals.csv";
 /// that the same configuration and seed give byte-identical reports).
 pub const TIMING_FILE: &str = "timing.json";
 
+/// The HTML page written beside the report.
+pub const HTML_FILE: &str = "report.html";
+
 /// Most iterations `solver.max_iterations` may ask for.
 pub const MAX_ITERATIONS: usize = 10_000;
 
@@ -377,6 +380,7 @@ fn check_output_names(r: &Resolver, output: &config::OutputConfig) -> Result<(),
     let mut taken = vec![
         ("residuals", RESIDUALS_FILE.to_string()),
         ("timing", TIMING_FILE.to_string()),
+        ("HTML report", HTML_FILE.to_string()),
     ];
     for (key, name) in [
         ("output.report", &output.report),

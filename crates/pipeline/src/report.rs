@@ -239,6 +239,11 @@ pub struct IdentifiabilityReport {
     pub rank_tolerance: f64,
     /// Weak when σ > this × the expected size.
     pub weak_ratio: f64,
+    /// Singular values of the scaled identification Jacobian at the
+    /// final estimate (every unknown asked for, largest first; units of the
+    /// instrument's σ per expected deviation size).
+    #[serde(default)]
+    pub singular_values: Vec<f64>,
 }
 
 /// The covariance of the estimated parameters.
@@ -345,6 +350,12 @@ pub struct ValidationReport {
     pub max_after_m: f64,
     /// Cross-validation: the robot parameters each fold's selection kept.
     pub parameters_per_fold: Vec<usize>,
+    /// Cross-validation: each fold's held-out RMS before calibration, m.
+    #[serde(default)]
+    pub fold_rms_before_m: Vec<f64>,
+    /// Cross-validation: each fold's held-out RMS after calibration, m.
+    #[serde(default)]
+    pub fold_rms_after_m: Vec<f64>,
     /// A validation file: its path, sha256, rows and markers.
     pub source: Option<SourceReport>,
 }
@@ -554,6 +565,9 @@ pub struct Outputs {
     pub residuals: String,
     /// Wall-clock timings.
     pub timing: String,
+    /// The HTML page.
+    #[serde(default)]
+    pub html: Option<String>,
 }
 
 /// Everything a run knows, SI units throughout.
@@ -784,6 +798,7 @@ fn identifiability(plan: &RunPlan, cal: &Calibration) -> IdentifiabilityReport {
         },
         rank_tolerance: opts.rank_tolerance,
         weak_ratio: opts.weak_ratio,
+        singular_values: cal.identifiability.singular_values.clone(),
     }
 }
 
@@ -887,7 +902,37 @@ fn validation(plan: &RunPlan, outcome: &Outcome) -> Option<ValidationReport> {
     let (ra, ma) = rms_max(&v.held_out.after_errors());
     let poses: std::collections::BTreeSet<usize> =
         v.held_out.readings.iter().map(|r| r.pose).collect();
+    let folds = v
+        .held_out
+        .readings
+        .iter()
+        .map(|r| r.fold + 1)
+        .max()
+        .unwrap_or(0);
+    let cross = !matches!(
+        v.kind,
+        crate::validation::ValidationKind::Simulated | crate::validation::ValidationKind::File
+    );
+    let fold_rms = |after: bool| -> Vec<f64> {
+        if !cross {
+            return Vec::new();
+        }
+        (0..folds)
+            .map(|k| {
+                let e: Vec<f64> = v
+                    .held_out
+                    .readings
+                    .iter()
+                    .filter(|r| r.fold == k)
+                    .map(|r| (r.measured - if after { r.after } else { r.before }).norm())
+                    .collect();
+                rms_max(&e).0
+            })
+            .collect()
+    };
     Some(ValidationReport {
+        fold_rms_before_m: fold_rms(false),
+        fold_rms_after_m: fold_rms(true),
         kind: v.kind,
         poses: poses.len(),
         readings: v.held_out.readings.len(),

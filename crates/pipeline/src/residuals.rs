@@ -176,3 +176,55 @@ fn csv_line(s: &mut String, digits: &mut ryu::Buffer, r: &Residual) {
     }
     s.push('\n');
 }
+
+/// The rows of a residuals.csv text (as [`csv`] writes it): for
+/// re-rendering a saved run. The error says the line and column.
+pub fn parse(text: &str) -> Result<Vec<Residual>, robocal_solver::TableError> {
+    use robocal_solver::csv::Table;
+    use robocal_solver::TableError;
+    let mut table = Table::new(text)?;
+    let col = |name: &str| {
+        table.column(name).ok_or_else(|| TableError::Malformed {
+            line: 1,
+            message: format!("no column '{name}' (a residuals.csv has: {HEADER})"),
+        })
+    };
+    let names: Vec<&str> = HEADER.split(',').collect();
+    let cols: Vec<usize> = names.iter().map(|n| col(n)).collect::<Result<_, _>>()?;
+    let mut out = Vec::new();
+    for row in table.rows() {
+        let row = row?;
+        let set = match row.text(cols[0]) {
+            "fit" => Set::Fit,
+            "validation" => Set::Validation,
+            other => {
+                return Err(TableError::Malformed {
+                    line: row.line(),
+                    message: format!("set '{other}' is neither fit nor validation"),
+                })
+            }
+        };
+        let num = |k: usize| row.number(cols[k], names[k]);
+        let opt = |k: usize| -> Result<Option<f64>, TableError> {
+            if row.text(cols[k]).is_empty() {
+                Ok(None)
+            } else {
+                num(k).map(Some)
+            }
+        };
+        let xyz =
+            |k: usize| -> Result<[f64; 3], TableError> { Ok([num(k)?, num(k + 1)?, num(k + 2)?]) };
+        let whole = |v: f64| v as usize;
+        out.push(Residual {
+            set,
+            pose: whole(num(1)?),
+            line: opt(2)?.map(whole),
+            marker: whole(num(3)?),
+            measured: xyz(4)?,
+            before: xyz(7)?,
+            after: xyz(10)?,
+            weight: opt(15)?,
+        });
+    }
+    Ok(out)
+}

@@ -29,6 +29,19 @@ pub enum ValidationKind {
     File,
 }
 
+impl ValidationKind {
+    /// `simulated`, `loo`, `kfold`, `holdout` or `file`, as in the report.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ValidationKind::Simulated => "simulated",
+            ValidationKind::Loo => "loo",
+            ValidationKind::Kfold => "kfold",
+            ValidationKind::Holdout => "holdout",
+            ValidationKind::File => "file",
+        }
+    }
+}
+
 /// The held-out readings of the validation.
 #[derive(Clone, Debug)]
 pub struct Validated {

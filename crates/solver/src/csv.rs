@@ -256,6 +256,11 @@ impl Row<'_> {
         self.line
     }
 
+    /// Cell `col` as text, trimmed (empty when missing).
+    pub fn text(&self, col: usize) -> &str {
+        self.cells.get(col).map_or("", |c| c.as_ref())
+    }
+
     /// Cell `col` as a finite number; `name` is its column, for messages.
     pub fn number(&self, col: usize, name: &str) -> Result<f64, TableError> {
         let value = self.cells.get(col).map_or("", |c| c.as_ref());

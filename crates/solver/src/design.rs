@@ -1032,6 +1032,7 @@ mod tests {
                 unidentified: Vec::new(),
                 rank: 2,
                 condition_number: 1.0,
+                singular_values: vec![3.0, 2.0],
             },
             poses,
             r: 1,

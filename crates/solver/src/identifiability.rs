@@ -95,6 +95,9 @@ pub struct Identifiability {
     pub rank: usize,
     /// 2-norm condition number of the scaled Jacobian's identifiable columns.
     pub condition_number: f64,
+    /// Singular values of the whole scaled Jacobian (every column), largest
+    /// first, in units of the instrument's σ per expected deviation size.
+    pub singular_values: Vec<f64>,
 }
 
 /// Below this fraction of the largest scaled column norm a column counts as
@@ -244,11 +247,19 @@ pub fn analyze_with(
         let min = sv.iter().copied().fold(f64::INFINITY, f64::min);
         max / min
     };
+    let mut singular_values: Vec<f64> = if scaled.nrows() == 0 || scaled.ncols() == 0 {
+        Vec::new()
+    } else {
+        scaled.singular_values().iter().copied().collect()
+    };
+    singular_values.resize(sizes.len(), 0.0);
+    singular_values.sort_by(|a, b| b.total_cmp(a));
     Identifiability {
         identifiable,
         unidentified,
         rank,
         condition_number,
+        singular_values,
     }
 }
 

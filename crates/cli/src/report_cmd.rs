@@ -1,0 +1,92 @@
+//! `robocal report`: report.html again, from a saved report.json and the
+//! residuals.csv beside it.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, Context};
+use robocal_pipeline::plan::{HTML_FILE, RESIDUALS_FILE};
+use robocal_pipeline::{html, residuals, Report};
+
+use robocal_outputs::Folder;
+
+use crate::failure::{FailExt, Failure};
+use crate::files;
+
+/// Most bytes of a report.json or residuals.csv read back.
+const MAX_BYTES: u64 = 4 * 1024 * 1024 * 1024;
+
+/// Arguments of `robocal report`.
+#[derive(clap::Args, Debug)]
+pub struct ReportArgs {
+    /// A report.json written by `robocal run` (its residuals.csv beside it).
+    report: PathBuf,
+    /// The page to write (default: report.html beside the report).
+    #[arg(long, short = 'o', value_name = "FILE.html")]
+    out: Option<PathBuf>,
+    /// Overwrite an output file that robocal did not write (or that was changed since).
+    #[arg(long)]
+    force: bool,
+}
+
+fn read(path: &Path) -> anyhow::Result<String> {
+    let size = std::fs::metadata(path)
+        .with_context(|| format!("cannot read {}", path.display()))?
+        .len();
+    if size > MAX_BYTES {
+        return Err(anyhow!(
+            "{}: {size} bytes is more than the {MAX_BYTES} accepted",
+            path.display()
+        ));
+    }
+    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+}
+
+/// Runs `robocal report`.
+pub fn run(args: &ReportArgs) -> Result<(), Failure> {
+    let text = read(&args.report).input()?;
+    let report: Report = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a robocal report.json", args.report.display()))
+        .input()?;
+    let dir = match args.report.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let residuals_name = report
+        .outputs
+        .as_ref()
+        .map_or(RESIDUALS_FILE.to_string(), |o| o.residuals.clone());
+    robocal_outputs::check_name(&residuals_name)
+        .map_err(|e| anyhow!("{}: outputs.residuals: {e}", args.report.display()))
+        .input()?;
+    let residuals_path = dir.join(&residuals_name);
+    let rows = residuals::parse(&read(&residuals_path).input()?)
+        .map_err(|e| anyhow!("{}: {e}", residuals_path.display()))
+        .input()?;
+    let page = html::render(&report, &rows);
+    let out = args.out.clone().unwrap_or_else(|| {
+        dir.join(
+            report
+                .outputs
+                .as_ref()
+                .and_then(|o| o.html.clone())
+                .unwrap_or_else(|| HTML_FILE.into()),
+        )
+    });
+    files::check_not_inputs(&[&out], &[&args.report, &residuals_path]).input()?;
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .ok_or_else(|| anyhow!("{}: not a file name", out.display()))
+        .input()?;
+    let folder = Folder::new(match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    });
+    folder.recover().input()?;
+    folder.check(&[&name], args.force).input()?;
+    folder
+        .write(&[(name, page.into_bytes())], &[], args.force)
+        .input()?;
+    println!("wrote {}", out.display());
+    Ok(())
+}

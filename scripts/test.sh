@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The whole test suite: the Rust tests of every crate, with the report
+# pages checked in headless Chromium (installed here from Debian's packages
+# when missing: the browser test fails rather than skips without it).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if ! command -v chromium >/dev/null 2>&1; then
+    echo "installing chromium for the browser tests of report.html" >&2
+    apt-get install -y -qq chromium >/dev/null 2>&1 \
+        || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq chromium >/dev/null; }
+fi
+export CHROMIUM="${CHROMIUM:-$(command -v chromium)}"
+export ROBOCAL_REQUIRE_BROWSER=1
+cargo test --workspace
