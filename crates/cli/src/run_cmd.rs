@@ -130,8 +130,10 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     });
     let t1 = Instant::now();
     let report_json = report.to_json().into_bytes();
-    let residuals = run.residuals_csv().into_bytes();
-    let html = run.report_html(&report).into_bytes();
+    // The readings' predictions once, for residuals.csv and the page.
+    let rows = robocal_pipeline::residuals::rows(&run.plan, &run.outcome);
+    let residuals = robocal_pipeline::residuals::csv(&rows).into_bytes();
+    let html = robocal_pipeline::html::render(&report, &rows).into_bytes();
     // Every stage, then everything but the writing itself (which holds
     // this file).
     let mut timing = serde_json::to_value(run.outcome.timing).unwrap_or_default();

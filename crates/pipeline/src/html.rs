@@ -665,4 +665,31 @@ mod tests {
         assert!(!page.contains("//") && !page.contains("NaN"));
         assert!(page.contains("truth (equivalent)"));
     }
+
+    /// Poses the robust loss down-weighted are marked, one triangle each.
+    #[test]
+    fn down_weighted_poses_are_marked() {
+        let dir = std::env::temp_dir().join(format!("robocal-html-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let urdf =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/puma560.urdf");
+        let text = format!(
+            "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a]}}\nmeasurements:\n  type: position\n  point: 50 0 100 mm\n  noise: {{position: 0.01 mm}}\n  source:\n    simulate: {{seed: 4, poses: 80, random: {{length: 1 mm, angle: 1 mrad}}, outliers: {{fraction: 0.05, size: 5 mm}}}}\nsolver: {{robust: {{loss: huber, scale: 3}}}}\n",
+            urdf.display()
+        );
+        let path = dir.join("robust.yaml");
+        std::fs::write(&path, text).unwrap();
+        let run = crate::calibrate(&path, &crate::Silent).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        let marked = run.report.robust.down_weighted.len();
+        assert!(marked > 0);
+        let page = render(
+            &run.report,
+            &crate::residuals::rows(&run.plan, &run.outcome),
+        );
+        let errors =
+            &page[page.find("id=\"errors\"").unwrap()..page.find("id=\"distribution\"").unwrap()];
+        assert_eq!(errors.matches("<path d=").count(), marked);
+        assert!(errors.contains("down-weighted"));
+    }
 }
