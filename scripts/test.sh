@@ -6,8 +6,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 if ! command -v chromium >/dev/null 2>&1; then
     echo "installing chromium for the browser tests of report.html" >&2
-    apt-get install -y -qq chromium >/dev/null 2>&1 \
-        || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq chromium >/dev/null; }
+    log=$(mktemp)
+    if ! apt-get install -y -qq chromium >"$log" 2>&1 \
+        && ! { apt-get update -qq >>"$log" 2>&1 && apt-get install -y -qq chromium >>"$log" 2>&1; }; then
+        cat "$log" >&2
+        echo "error: could not install chromium (needs root and Debian's package registry); cargo test --workspace runs the tests without the browser check" >&2
+        exit 1
+    fi
+    rm -f "$log"
 fi
 export CHROMIUM="${CHROMIUM:-$(command -v chromium)}"
 export ROBOCAL_REQUIRE_BROWSER=1

@@ -221,6 +221,24 @@ fn report_bad_inputs_fail_clearly() {
         assert_eq!(o.status.code(), Some(2), "{all:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(words), "{all:?}: {}", stderr(&o));
     }
+    // Not over the run's own outputs, and only as .html.
+    let run = d.join("own");
+    page_of("configs/puma.yaml", &run);
+    for (target, words) in [
+        ("report.json", "one of the run's own outputs"),
+        ("page.txt", "a .html file"),
+    ] {
+        let before = std::fs::read(run.join("report.json")).unwrap();
+        let o = robocal(&[
+            "report",
+            run.join("report.json").to_str().unwrap(),
+            "-o",
+            run.join(target).to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{target}: {}", stderr(&o));
+        assert!(stderr(&o).contains(words), "{target}: {}", stderr(&o));
+        assert_eq!(std::fs::read(run.join("report.json")).unwrap(), before);
+    }
     // A report whose residuals.csv is gone.
     let out = d.join("ok");
     page_of("configs/puma.yaml", &out);

@@ -63,15 +63,53 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         .map_err(|e| anyhow!("{}: {e}", residuals_path.display()))
         .input()?;
     let page = html::render(&report, &rows);
-    let out = args.out.clone().unwrap_or_else(|| {
-        dir.join(
-            report
+    let out = match &args.out {
+        Some(o) => o.clone(),
+        None => {
+            let name = report
                 .outputs
                 .as_ref()
                 .and_then(|o| o.html.clone())
-                .unwrap_or_else(|| HTML_FILE.into()),
-        )
-    });
+                .unwrap_or_else(|| HTML_FILE.into());
+            robocal_outputs::check_name(&name)
+                .map_err(|e| anyhow!("{}: outputs.html: {e}", args.report.display()))
+                .input()?;
+            dir.join(name)
+        }
+    };
+    // The run's other outputs are robocal's too: never an HTML page over them.
+    if let Some(o) = &report.outputs {
+        let others = [
+            Some(&o.report),
+            o.calibrated_urdf.as_ref(),
+            Some(&o.residuals),
+            Some(&o.timing),
+        ];
+        let same_dir = |p: &Path| {
+            let parent = match p.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            files::same_file(parent, &dir)
+        };
+        if same_dir(&out)
+            && others
+                .iter()
+                .flatten()
+                .any(|n| out.file_name() == Some(std::ffi::OsStr::new(n.as_str())))
+        {
+            return Err(Failure::input(anyhow!(
+                "{}: that is one of the run's own outputs, not its page; choose another -o",
+                out.display()
+            )));
+        }
+    }
+    if out.extension().and_then(|e| e.to_str()) != Some("html") {
+        return Err(Failure::input(anyhow!(
+            "{}: the page is written to a .html file",
+            out.display()
+        )));
+    }
     files::check_not_inputs(&[&out], &[&args.report, &residuals_path]).input()?;
     let name = out
         .file_name()

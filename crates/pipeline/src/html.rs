@@ -218,12 +218,15 @@ fn per_pose(residuals: &[Residual], set: Set) -> Vec<(usize, f64, f64)> {
 fn pose_chart(title: &str, poses: &[(usize, f64, f64)], marked: &[usize]) -> String {
     // Groups of consecutive poses past MAX_BARS.
     let group = poses.len().div_ceil(MAX_BARS).max(1);
-    let bins: Vec<(f64, f64, f64)> = poses
+    // (centre pose, before RMS mm, after RMS mm, any pose marked).
+    let bins: Vec<(f64, f64, f64, bool)> = poses
         .chunks(group)
         .map(|c| {
             let b: Vec<f64> = c.iter().map(|p| p.1).collect();
             let a: Vec<f64> = c.iter().map(|p| p.2).collect();
-            (c[0].0 as f64, rms(&b) * 1e3, rms(&a) * 1e3)
+            let centre = c.iter().map(|p| p.0 as f64).sum::<f64>() / c.len() as f64;
+            let marked = c.iter().any(|p| marked.binary_search(&p.0).is_ok());
+            (centre, rms(&b) * 1e3, rms(&a) * 1e3, marked)
         })
         .collect();
     let x_title = if group > 1 {
@@ -268,10 +271,10 @@ fn pose_chart(title: &str, poses: &[(usize, f64, f64)], marked: &[usize]) -> Str
     c.legend("before", COLOURS[0]);
     c.legend("after", COLOURS[1]);
     if !marked.is_empty() {
-        let pts: Vec<(f64, f64)> = poses
+        let pts: Vec<(f64, f64)> = bins
             .iter()
-            .filter(|p| marked.contains(&p.0))
-            .map(|p| (p.0 as f64, p.1.max(p.2) * 1e3))
+            .filter(|b| b.3)
+            .map(|b| (b.0, b.1.max(b.2)))
             .collect();
         c.marks(&pts, "#000");
         c.legend("down-weighted", "#000");
@@ -281,16 +284,13 @@ fn pose_chart(title: &str, poses: &[(usize, f64, f64)], marked: &[usize]) -> Str
 
 fn errors(s: &mut String, r: &Report, residuals: &[Residual]) {
     s.push_str("<section id=\"errors\"><h2>Error at every pose</h2>");
-    let marked: Vec<usize> = r.robust.down_weighted.iter().map(|d| d.pose).collect();
+    let mut marked: Vec<usize> = r.robust.down_weighted.iter().map(|d| d.pose).collect();
+    marked.sort_unstable();
     let fit = per_pose(residuals, Set::Fit);
     if fit.is_empty() {
         s.push_str("<p class=\"note\">no residuals</p>");
     } else {
-        s.push_str(&pose_chart(
-            "Fitted poses: position error before and after calibration",
-            &fit,
-            &marked,
-        ));
+        s.push_str(&pose_chart("Fitted poses: position error", &fit, &marked));
     }
     let validation = per_pose(residuals, Set::Validation);
     if !validation.is_empty() {
@@ -299,7 +299,7 @@ fn errors(s: &mut String, r: &Report, residuals: &[Residual]) {
             .as_ref()
             .map_or("validation", |v| v.kind.as_str());
         s.push_str(&pose_chart(
-            &format!("Validation poses ({kind}): position error before and after"),
+            &format!("Validation poses ({kind}): position error"),
             &validation,
             &[],
         ));
@@ -479,11 +479,20 @@ fn identifiability(s: &mut String, r: &Report) {
             y,
         );
         c.line(&sv, COLOURS[1], true);
-        c.hline(0.1, "0.1: least signal to identify");
         s.push_str(&c.render());
+        let zeros = sv.iter().filter(|p| p.1 <= 0.0).count();
+        let _ = write!(
+            s,
+            "<p class=\"note\">Every unknown asked for, frozen ones included{}. The rank is decided on the pivots of the column-pivoted QR (a pivot above 10⁻⁶ of the largest and above 0.1 σ), not on these values: a singular value can be small while every pivot passes.</p>",
+            if zeros > 0 { format!("; {zeros} exactly zero, not drawn on the log axis") } else { String::new() }
+        );
     }
     match &r.covariance {
-        Some(cov) if !cov.ids.is_empty() => {
+        Some(cov)
+            if !cov.ids.is_empty()
+                && cov.matrix.len() == cov.ids.len()
+                && cov.matrix.iter().all(|row| row.len() == cov.ids.len()) =>
+        {
             let n = cov.ids.len().min(MAX_HEAT);
             let rho: Vec<Vec<f64>> = (0..n)
                 .map(|i| {
@@ -574,7 +583,9 @@ fn cross_validation(s: &mut String, r: &Report) {
     } else {
         let (unit, scale) = match ms.criterion {
             Some(crate::report::Criterion::CvRmsM) => ("cross-validated RMS (mm)", 1e3),
-            _ => ("BIC (dimensionless, lower is better)", 1.0),
+            Some(crate::report::Criterion::Bic) | None => {
+                ("BIC (dimensionless, lower is better)", 1.0)
+            }
         };
         let pts: Vec<(f64, f64)> = path.iter().map(|&(k, v)| (k, v * scale)).collect();
         let x = Axis::fit(
@@ -664,6 +675,55 @@ mod tests {
         assert!(page.matches("<svg").count() >= 5);
         assert!(!page.contains("//") && !page.contains("NaN"));
         assert!(page.contains("truth (equivalent)"));
+    }
+
+    /// The page's numbers against second formulas, on a 5-fold
+    /// cross-validated run: the folds' RMS pooled (by their readings) is the
+    /// validation RMS; each correlation heat map's diagonal is ρ = 1 (pure
+    /// red); the distribution ends at the largest error.
+    #[test]
+    fn the_page_numbers_agree_with_second_formulas() {
+        let dir = std::env::temp_dir().join(format!("robocal-html-cv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let urdf =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/puma560.urdf");
+        let text = format!(
+            "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a]}}\nmeasurements:\n  type: position\n  point: 50 0 100 mm\n  noise: {{position: 0.01 mm}}\n  source:\n    simulate: {{seed: 2, poses: 40, random: {{length: 1 mm, angle: 1 mrad}}}}\nvalidation: {{kfold: 5, seed: 3}}\n",
+            urdf.display()
+        );
+        let path = dir.join("cv.yaml");
+        std::fs::write(&path, text).unwrap();
+        let run = crate::calibrate(&path, &crate::Silent).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        let v = run.report.validation.as_ref().unwrap();
+        assert_eq!(v.fold_rms_after_m.len(), 5);
+        // 40 poses in 5 folds of 8: equal weights.
+        let pooled = (v.fold_rms_after_m.iter().map(|e| e * e).sum::<f64>() / 5.0).sqrt();
+        assert!(
+            (pooled - v.rms_after_m).abs() < 1e-12 * v.rms_after_m,
+            "{pooled} vs {}",
+            v.rms_after_m
+        );
+        let rows = crate::residuals::rows(&run.plan, &run.outcome);
+        let page = render(&run.report, &rows);
+        let n = run.report.covariance.as_ref().unwrap().ids.len();
+        let heat = &page[page.find("Correlations of").unwrap()..];
+        assert!(
+            heat.matches("fill=\"rgb(255,0,0)\"").count() >= n,
+            "the diagonal"
+        );
+        let biggest = rows
+            .iter()
+            .filter(|r| r.set == Set::Validation)
+            .map(|r| r.error_after())
+            .fold(0.0, f64::max);
+        assert!((biggest - v.max_after_m).abs() < 1e-15);
+        let last = cdf(rows
+            .iter()
+            .filter(|r| r.set == Set::Validation)
+            .map(|r| r.error_after())
+            .collect());
+        assert_eq!(last.last().copied(), Some((biggest * 1e3, 1.0)));
     }
 
     /// Poses the robust loss down-weighted are marked, one triangle each.

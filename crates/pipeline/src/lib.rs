@@ -79,12 +79,6 @@ impl Run {
     pub fn residuals_csv(&self) -> String {
         residuals::csv(&residuals::rows(&self.plan, &self.outcome))
     }
-
-    /// report.html's text for `report` (this run's report, perhaps with
-    /// its output names filled in).
-    pub fn report_html(&self, report: &Report) -> String {
-        html::render(report, &residuals::rows(&self.plan, &self.outcome))
-    }
 }
 
 /// Executes, judges and reports a plan.

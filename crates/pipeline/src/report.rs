@@ -913,20 +913,24 @@ fn validation(plan: &RunPlan, outcome: &Outcome) -> Option<ValidationReport> {
         v.kind,
         crate::validation::ValidationKind::Simulated | crate::validation::ValidationKind::File
     );
+    // One pass: each fold's sum of squared errors and its readings.
     let fold_rms = |after: bool| -> Vec<f64> {
         if !cross {
             return Vec::new();
         }
-        (0..folds)
-            .map(|k| {
-                let e: Vec<f64> = v
-                    .held_out
-                    .readings
-                    .iter()
-                    .filter(|r| r.fold == k)
-                    .map(|r| (r.measured - if after { r.after } else { r.before }).norm())
-                    .collect();
-                rms_max(&e).0
+        let mut sums = vec![(0.0, 0usize); folds];
+        for r in &v.held_out.readings {
+            let e = (r.measured - if after { r.after } else { r.before }).norm();
+            sums[r.fold].0 += e * e;
+            sums[r.fold].1 += 1;
+        }
+        sums.iter()
+            .map(|&(s, n)| {
+                if n > 0 {
+                    (s / n as f64).sqrt()
+                } else {
+                    f64::NAN
+                }
             })
             .collect()
     };

@@ -214,12 +214,25 @@ pub fn parse(text: &str) -> Result<Vec<Residual>, robocal_solver::TableError> {
         };
         let xyz =
             |k: usize| -> Result<[f64; 3], TableError> { Ok([num(k)?, num(k + 1)?, num(k + 2)?]) };
-        let whole = |v: f64| v as usize;
+        let whole = |k: usize, v: f64| -> Result<usize, TableError> {
+            if v.fract() == 0.0 && (1.0..1e12).contains(&v) {
+                Ok(v as usize)
+            } else {
+                Err(TableError::Malformed {
+                    line: row.line(),
+                    message: format!("{} = {v} is not a positive whole number", names[k]),
+                })
+            }
+        };
+        let line = match opt(2)? {
+            Some(v) => Some(whole(2, v)?),
+            None => None,
+        };
         out.push(Residual {
             set,
-            pose: whole(num(1)?),
-            line: opt(2)?.map(whole),
-            marker: whole(num(3)?),
+            pose: whole(1, num(1)?)?,
+            line,
+            marker: whole(3, num(3)?)?,
             measured: xyz(4)?,
             before: xyz(7)?,
             after: xyz(10)?,

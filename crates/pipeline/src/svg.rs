@@ -67,7 +67,11 @@ pub fn label(v: f64) -> String {
     if v == 0.0 {
         "0".into()
     } else if !(1e-3..1e5).contains(&a) {
-        format!("{v:.0e}")
+        // Mantissa to 3 decimals, trailing zeros dropped: 1.2e5, 2.5e-4.
+        let s = format!("{v:.3e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = m.trim_end_matches('0').trim_end_matches('.');
+        format!("{m}e{e}")
     } else {
         let s = format!("{v:.4}");
         let s = s.trim_end_matches('0').trim_end_matches('.');
@@ -275,19 +279,6 @@ impl Chart {
         }
     }
 
-    /// A horizontal reference line at y = `v`, dashed, with a label.
-    pub fn hline(&mut self, v: f64, text: &str) {
-        let Some(y) = self.py(v) else { return };
-        let _ = write!(
-            self.body,
-            r##"<line x1="{ML}" x2="{:.1}" y1="{y:.1}" y2="{y:.1}" stroke="#555" stroke-dasharray="4 3"/><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="end" fill="#555">{}</text>"##,
-            W - MR,
-            W - MR - 2.0,
-            y - 3.0,
-            escape(text)
-        );
-    }
-
     /// The SVG element.
     pub fn render(&self) -> String {
         let mut s = String::new();
@@ -451,7 +442,12 @@ pub fn heat_map(title: &str, labels: &[String], matrix: &[Vec<f64>]) -> String {
     let n = labels.len();
     let cell = (460.0 / n.max(1) as f64).clamp(6.0, 28.0);
     let left = 150.0;
-    let top = 40.0;
+    // Room for the column labels, written upwards.
+    let top = 40.0
+        + 6.5
+            * labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64
+            * (cell * 0.8).min(11.0)
+            / 11.0;
     let size = (left + cell * n as f64 + 20.0).max(left + 500.0);
     let height = top + cell * n as f64 + 60.0;
     let mut s = String::new();
@@ -462,6 +458,15 @@ pub fn heat_map(title: &str, labels: &[String], matrix: &[Vec<f64>]) -> String {
         escape(title)
     );
     let font = (cell * 0.8).min(11.0);
+    for (j, name) in labels.iter().enumerate() {
+        let x = left + cell * j as f64 + cell * 0.7;
+        let _ = write!(
+            s,
+            r#"<text transform="translate({x:.1} {:.1}) rotate(-90)" font-size="{font:.1}">{}</text>"#,
+            top - 4.0,
+            escape(name)
+        );
+    }
     for (i, row) in matrix.iter().enumerate().take(n) {
         let y = top + cell * i as f64;
         let _ = write!(
@@ -535,7 +540,9 @@ mod tests {
             "{t:?}"
         );
         assert_eq!(label(0.30000000000000004), "0.3");
-        assert_eq!(label(2.5e-7), "2e-7");
+        assert_eq!(label(2.5e-7), "2.5e-7");
+        assert_eq!(label(120000.0), "1.2e5");
+        assert_eq!(label(100000.0), "1e5");
         assert_eq!(label(0.0), "0");
         let a = Axis::fit("e (mm)", [0.013, 4.4].into_iter(), true, false);
         assert!(a.lo <= 0.0 && a.hi >= 4.4);

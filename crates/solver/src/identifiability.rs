@@ -23,6 +23,10 @@
 //! parameter j looks like changes k_i·δ of the parameters i. All of them come
 //! from one QR of the identifiable columns.
 //!
+//! The singular values of the whole scaled matrix are kept for the report
+//! (a picture of how close to redundant the unknowns are); the rank
+//! decision itself is the pivot rule above.
+//!
 //! Identification passes the reduced problem (the R factor of the weighted
 //! Jacobian, [`crate::problem::Reduced`]) in place of the Jacobian: every
 //! quantity here depends on the columns only through their inner products,
