@@ -677,24 +677,35 @@ mod tests {
         assert!(page.contains("truth (equivalent)"));
     }
 
+    /// The PUMA's paper parameters, an off-axis point, simulated with
+    /// `simulate` (its keys), and the configuration's `rest`.
+    fn puma_run(name: &str, simulate: &str, rest: &str) -> crate::Run {
+        let dir = std::env::temp_dir().join(format!("robocal-html-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let urdf =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/puma560.urdf");
+        let text = format!(
+            "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a]}}\nmeasurements:\n  type: position\n  point: 50 0 100 mm\n  noise: {{position: 0.01 mm}}\n  source:\n    simulate: {{{simulate}}}\n{rest}\n",
+            urdf.display()
+        );
+        let path = dir.join(format!("{name}.yaml"));
+        std::fs::write(&path, text).unwrap();
+        let run = crate::calibrate(&path, &crate::Silent).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        run
+    }
+
     /// The page's numbers against second formulas, on a 5-fold
     /// cross-validated run: the folds' RMS pooled (by their readings) is the
     /// validation RMS; each correlation heat map's diagonal is ρ = 1 (pure
     /// red); the distribution ends at the largest error.
     #[test]
     fn the_page_numbers_agree_with_second_formulas() {
-        let dir = std::env::temp_dir().join(format!("robocal-html-cv-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let urdf =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/puma560.urdf");
-        let text = format!(
-            "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a]}}\nmeasurements:\n  type: position\n  point: 50 0 100 mm\n  noise: {{position: 0.01 mm}}\n  source:\n    simulate: {{seed: 2, poses: 40, random: {{length: 1 mm, angle: 1 mrad}}}}\nvalidation: {{kfold: 5, seed: 3}}\n",
-            urdf.display()
+        let run = puma_run(
+            "cv",
+            "seed: 2, poses: 40, random: {length: 1 mm, angle: 1 mrad}",
+            "validation: {kfold: 5, seed: 3}",
         );
-        let path = dir.join("cv.yaml");
-        std::fs::write(&path, text).unwrap();
-        let run = crate::calibrate(&path, &crate::Silent).unwrap();
-        let _ = std::fs::remove_dir_all(&dir);
         let v = run.report.validation.as_ref().unwrap();
         assert_eq!(v.fold_rms_after_m.len(), 5);
         // 40 poses in 5 folds of 8: equal weights.
@@ -729,18 +740,11 @@ mod tests {
     /// Poses the robust loss down-weighted are marked, one triangle each.
     #[test]
     fn down_weighted_poses_are_marked() {
-        let dir = std::env::temp_dir().join(format!("robocal-html-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let urdf =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/puma560.urdf");
-        let text = format!(
-            "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a]}}\nmeasurements:\n  type: position\n  point: 50 0 100 mm\n  noise: {{position: 0.01 mm}}\n  source:\n    simulate: {{seed: 4, poses: 80, random: {{length: 1 mm, angle: 1 mrad}}, outliers: {{fraction: 0.05, size: 5 mm}}}}\nsolver: {{robust: {{loss: huber, scale: 3}}}}\n",
-            urdf.display()
+        let run = puma_run(
+            "robust",
+            "seed: 4, poses: 80, random: {length: 1 mm, angle: 1 mrad}, outliers: {fraction: 0.05, size: 5 mm}",
+            "solver: {robust: {loss: huber, scale: 3}}",
         );
-        let path = dir.join("robust.yaml");
-        std::fs::write(&path, text).unwrap();
-        let run = crate::calibrate(&path, &crate::Silent).unwrap();
-        let _ = std::fs::remove_dir_all(&dir);
         let marked = run.report.robust.down_weighted.len();
         assert!(marked > 0);
         let page = render(
