@@ -239,6 +239,23 @@ fn report_bad_inputs_fail_clearly() {
         assert!(stderr(&o).contains(words), "{target}: {}", stderr(&o));
         assert_eq!(std::fs::read(run.join("report.json")).unwrap(), before);
     }
+    // Another run's residuals.
+    let other = d.join("other");
+    page_of("configs/ur5e-sim.yaml", &other);
+    std::fs::copy(other.join("residuals.csv"), run.join("residuals.csv")).unwrap();
+    let o = robocal(&[
+        "report",
+        run.join("report.json").to_str().unwrap(),
+        "-o",
+        d.join("y.html").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not from the same run"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!d.join("y.html").exists());
     // A report whose residuals.csv is gone.
     let out = d.join("ok");
     page_of("configs/puma.yaml", &out);

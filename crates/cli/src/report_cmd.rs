@@ -62,6 +62,19 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     let rows = residuals::parse(&read(&residuals_path).input()?)
         .map_err(|e| anyhow!("{}: {e}", residuals_path.display()))
         .input()?;
+    // The residuals must be this report's: as many readings in each set.
+    let count = |set| rows.iter().filter(|r| r.set == set).count();
+    let fit = count(residuals::Set::Fit);
+    let validation = count(residuals::Set::Validation);
+    let expected = report.validation.as_ref().map_or(0, |v| v.readings);
+    if fit != report.fit.readings || validation != expected {
+        return Err(Failure::input(anyhow!(
+            "{} has {fit} fit and {validation} validation readings, but {} reports {} and {expected}: they are not from the same run",
+            residuals_path.display(),
+            args.report.display(),
+            report.fit.readings
+        )));
+    }
     let page = html::render(&report, &rows);
     let out = match &args.out {
         Some(o) => o.clone(),

@@ -544,19 +544,30 @@ fn cross_validation(s: &mut String, r: &Report) {
     match folds {
         Some(v) => {
             let n = v.fold_rms_after_m.len();
-            let b: Vec<(f64, f64)> = v
-                .fold_rms_before_m
-                .iter()
-                .enumerate()
-                .map(|(k, e)| ((k + 1) as f64 - 0.2, e * 1e3))
-                .collect();
-            let a: Vec<(f64, f64)> = v
-                .fold_rms_after_m
-                .iter()
-                .enumerate()
-                .map(|(k, e)| ((k + 1) as f64 + 0.2, e * 1e3))
-                .collect();
-            let x = Axis::fit("fold", [0.0, n as f64 + 1.0].into_iter(), false, false);
+            // Past MAX_BARS folds (leave-one-out of many poses), the RMS of
+            // groups of consecutive folds (equal weights: folds of equal size).
+            let group = n.div_ceil(MAX_BARS).max(1);
+            let grouped = |e: &[f64], shift: f64| -> Vec<(f64, f64)> {
+                e.chunks(group)
+                    .enumerate()
+                    .map(|(k, c)| {
+                        (
+                            (k * group + 1) as f64
+                                + (group as f64 - 1.0) / 2.0
+                                + shift * group as f64,
+                            rms(c) * 1e3,
+                        )
+                    })
+                    .collect()
+            };
+            let b = grouped(&v.fold_rms_before_m, -0.2);
+            let a = grouped(&v.fold_rms_after_m, 0.2);
+            let x_title = if group > 1 {
+                format!("fold (RMS of groups of {group})")
+            } else {
+                "fold".into()
+            };
+            let x = Axis::fit(&x_title, [0.0, n as f64 + 1.0].into_iter(), false, false);
             let y = Axis::fit(
                 "held-out position RMS (mm)",
                 b.iter().chain(&a).map(|p| p.1),
@@ -564,8 +575,9 @@ fn cross_validation(s: &mut String, r: &Report) {
                 false,
             );
             let mut c = Chart::new(&format!("Error of each fold ({})", v.kind.as_str()), x, y);
-            c.bars(&b, 0.4, COLOURS[0]);
-            c.bars(&a, 0.4, COLOURS[1]);
+            let width = 0.4 * group as f64;
+            c.bars(&b, width, COLOURS[0]);
+            c.bars(&a, width, COLOURS[1]);
             c.legend("frames only", COLOURS[0]);
             c.legend("calibrated", COLOURS[1]);
             s.push_str(&c.render());
