@@ -51,15 +51,17 @@ pub struct PlanArgs {
 pub fn run(args: &PlanArgs) -> Result<(), Failure> {
     let target_rms_m = match &args.target_rms {
         Some(t) => {
-            let q = Quantity::parse(t)
-                .and_then(|q| q.get(Dimension::Length))
+            let parsed =
+                Quantity::parse(t).map_err(|e| Failure::input(anyhow!("--target-rms {t}: {e}")))?;
+            let q = parsed
+                .get(Dimension::Length)
                 .map_err(|e| Failure::input(anyhow!("--target-rms {t}: {e}")))?;
             if q.is_nan() || q <= 0.0 {
                 return Err(Failure::input(anyhow!(
                     "--target-rms {t}: must be a positive length, e.g. 0.02mm"
                 )));
             }
-            if Quantity::parse(t).is_ok_and(|q| q.unitless()) {
+            if parsed.unitless() {
                 return Err(Failure::input(anyhow!(
                     "--target-rms {t}: give the unit, e.g. 0.02mm (a bare number would be metres)"
                 )));

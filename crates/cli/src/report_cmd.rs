@@ -28,22 +28,14 @@ pub struct ReportArgs {
     force: bool,
 }
 
-fn read(path: &Path) -> anyhow::Result<String> {
-    let size = std::fs::metadata(path)
-        .with_context(|| format!("cannot read {}", path.display()))?
-        .len();
-    if size > MAX_BYTES {
-        return Err(anyhow!(
-            "{}: {size} bytes is more than the {MAX_BYTES} accepted",
-            path.display()
-        ));
-    }
-    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+/// A file's text, size-limited and UTF-8 checked (the run's own reader).
+fn read(path: &Path) -> Result<String, Failure> {
+    Ok(robocal_pipeline::inputs::read_text(path, MAX_BYTES, None)?.text)
 }
 
 /// Runs `robocal report`.
 pub fn run(args: &ReportArgs) -> Result<(), Failure> {
-    let text = read(&args.report).input()?;
+    let text = read(&args.report)?;
     let report: Report = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a robocal report.json", args.report.display()))
         .input()?;
@@ -59,7 +51,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         .map_err(|e| anyhow!("{}: outputs.residuals: {e}", args.report.display()))
         .input()?;
     let residuals_path = dir.join(&residuals_name);
-    let rows = residuals::parse(&read(&residuals_path).input()?)
+    let rows = residuals::parse(&read(&residuals_path)?)
         .map_err(|e| anyhow!("{}: {e}", residuals_path.display()))
         .input()?;
     // The residuals must be this report's: as many readings in each set.

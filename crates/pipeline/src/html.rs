@@ -16,6 +16,8 @@
 
 use std::fmt::Write;
 
+use robocal_solver::calibrate::rms;
+
 use crate::report::{ParameterReport, Report, SourceReport, Unit};
 use crate::residuals::{Residual, Set};
 use crate::svg::{escape, hbars, heat_map, Axis, Chart, COLOURS};
@@ -35,8 +37,8 @@ table{border-collapse:collapse;font-size:13px;margin:8px 0}td,th{border:1px soli
 th{background:#f3f3f3}td.l,th.l{text-align:left}.poor{color:#b00;font-weight:bold}.good{color:#070;font-weight:bold}\
 .note{color:#555;font-size:13px}svg.chart{display:block;margin:10px 0;max-width:100%;height:auto;font-family:inherit}";
 
-/// A length in mm (4 decimals), or "—".
-fn mm(v: Option<f64>) -> String {
+/// A length in mm (4 decimals), or "—" (also mm and mrad of an angle).
+pub(crate) fn mm(v: Option<f64>) -> String {
     v.filter(|v| v.is_finite())
         .map_or("—".into(), |v| format!("{:.4}", v * 1e3))
 }
@@ -48,13 +50,6 @@ fn value(v: Option<f64>, unit: Unit) -> String {
         (Some(v), Unit::Radian) => format!("{:.4} mrad", v * 1e3),
         (None, _) => "—".into(),
     }
-}
-
-fn rms(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
 }
 
 /// The page.

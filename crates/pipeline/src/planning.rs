@@ -41,6 +41,7 @@ use serde::Serialize;
 use crate::config::{BoxConfig, PlanConfig};
 use crate::configurations::{self, ConfigurationFile};
 use crate::error::Error;
+use crate::html::mm;
 use crate::plan::RunPlan;
 use crate::resolve::Resolver;
 use crate::sources::{pose, Source};
@@ -326,12 +327,17 @@ impl Feasibility<'_> {
                 return Some(Failed::Margin);
             }
         }
-        let markers: Vec<Vector3<f64>> = self
-            .frames
-            .markers
-            .iter()
-            .map(|mk| robocal_model::point_position(self.model, q, &mk.translation.vector, ws))
-            .collect();
+        // The measured points, only for the constraints that look at them.
+        let placed = s.volume.is_some() || s.floor_m.is_some() || !s.keep_out.is_empty();
+        let markers: Vec<Vector3<f64>> = if placed {
+            self.frames
+                .markers
+                .iter()
+                .map(|mk| robocal_model::point_position(self.model, q, &mk.translation.vector, ws))
+                .collect()
+        } else {
+            Vec::new()
+        };
         if let Some(v) = &s.volume {
             let w = &self.frames.measurement_from_base;
             if markers
@@ -799,12 +805,17 @@ pub struct Prepared {
     pub candidates: Candidates,
     /// The unknowns of the calibration.
     pub unknowns: Vec<Unknown>,
-    /// The feasible candidate configurations (the columns' order).
-    pub configurations: Vec<Vec<f64>>,
     /// Random configurations of the working range used for the predicted RMS.
     pub validation_poses: usize,
     /// Notes on the settings.
     pub notes: Vec<String>,
+}
+
+impl Prepared {
+    /// The feasible candidate configurations, in the candidates' order.
+    pub fn configurations(&self) -> &[Vec<f64>] {
+        &self.pool.feasible
+    }
 }
 
 /// Draws (or reads) the candidates, applies the constraints and computes
@@ -863,7 +874,6 @@ pub fn prepare(run: &RunPlan, request: &PlanRequest) -> Result<Prepared, Error> 
         &validation,
     );
     Ok(Prepared {
-        configurations: pool.feasible.clone(),
         pool,
         candidates,
         unknowns,
@@ -1202,7 +1212,6 @@ fn random_poses_matching(design: &Design, rms: f64, k: usize, seed: u64) -> Opti
 /// The summary's table: the plan beside the random sets' median.
 fn comparison(s: &mut String, r: &PlanReport) {
     use std::fmt::Write;
-    let mm = |v: Option<f64>| v.map_or("—".into(), |v| format!("{:.4}", v * 1e3));
     let _ = writeln!(
         s,
         "{:<34}{:>14}{:>22}",
@@ -1247,7 +1256,6 @@ fn comparison(s: &mut String, r: &PlanReport) {
 pub fn summary(r: &PlanReport) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let mm = |v: Option<f64>| v.map_or("—".into(), |v| format!("{:.4}", v * 1e3));
     let _ = writeln!(
         s,
         "plan for {} ({} measurements, {} unknowns{}): {} poses from {} feasible candidates ({})",

@@ -67,9 +67,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::identifiability::{analyze, ExpectedSize, Identifiability, MIN_SIGNAL};
-use crate::linalg::r_factor_in_place;
+use crate::linalg::r_factor;
 use crate::measurement::{MarkerReading, MeasurementKind, MeasurementSetup, Noise, Observation};
-use crate::problem::{Estimate, Linearizer, Unknown};
+use crate::problem::{linearize, Estimate, Unknown};
 
 /// Ridge of the greedy start, relative to a pose's mean information.
 const RIDGE: f64 = 1e-6;
@@ -169,18 +169,12 @@ fn weighted_rows(
 ) -> DMatrix<f64> {
     let r = setup.kind.equations() * estimate.frames.markers.len();
     let p = unknowns.len();
+    let markers = estimate.frames.markers.len();
     let parts: Vec<DMatrix<f64>> = configurations
         .par_chunks(CHUNK)
         .map(|chunk| {
-            let markers = estimate.frames.markers.len();
             let obs: Vec<Observation> = chunk.iter().map(|q| observation(markers, q)).collect();
-            let mut m = DMatrix::zeros(chunk.len() * r, p);
-            Linearizer::new(estimate, setup, unknowns).fill(&obs, None, |i, j, v| {
-                if j < p {
-                    m[(i, j)] = v;
-                }
-            });
-            m
+            linearize(estimate, setup, &obs, unknowns, None).jacobian
         })
         .collect();
     let mut out = DMatrix::zeros(configurations.len() * r, p);
@@ -190,13 +184,6 @@ fn weighted_rows(
         row += part.nrows();
     }
     out
-}
-
-/// The R factor of `a` (min(m, p) × p), by faer's QR.
-fn r_factor(a: &DMatrix<f64>) -> DMatrix<f64> {
-    let m = faer::Mat::<f64>::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)]);
-    let r = r_factor_in_place(m);
-    DMatrix::from_fn(r.nrows(), r.ncols(), |i, j| r[(i, j)])
 }
 
 impl Candidates {
@@ -536,16 +523,15 @@ impl<'a> State<'a> {
         for k in 0..q {
             t[(k, k)] += c[k];
         }
-        let (log_det_t, sign_t) = {
-            let mut lu: Vec<f64> = t.transpose().as_slice().to_vec();
-            let mut none: Vec<f64> = Vec::new();
-            lu_solve(&mut lu, q, &mut none, 0)?
-        };
+        // One LU of T gives det T (the change of det M) and T⁻¹.
+        let lu = t.lu();
+        let det_t = lu.determinant();
         let sign_c: f64 = c.iter().product();
-        if sign_t * sign_c <= 0.0 {
+        if !det_t.is_finite() || det_t * sign_c <= 0.0 {
             return None;
         }
-        let t_inv = t.try_inverse()?;
+        let log_det_t = det_t.abs().ln();
+        let t_inv = lu.try_inverse()?;
         // With W = M⁻¹U: H' = (M⁻¹ − W T⁻¹ Wᵀ) M̄ (M⁻¹ − W T⁻¹ Wᵀ), so
         // A_i H' A_iᵀ = A_i H A_iᵀ − Y_i T⁻¹ Z_iᵀ − Z_i T⁻¹ Y_iᵀ
         //              + Y_i T⁻¹ (WᵀM̄W) T⁻¹ Y_iᵀ, Y = A·W, Z = A·M⁻¹M̄W.

@@ -75,6 +75,12 @@ pub(crate) fn r_factor_in_place(mut a: Mat<f64>) -> Mat<f64> {
     Mat::from_fn(k, n, |i, j| if i <= j { a[(i, j)] } else { 0.0 })
 }
 
+/// The R factor (min(m, n) × n) of `a`, by [`r_factor_in_place`] on a copy.
+pub(crate) fn r_factor(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let r = r_factor_in_place(to_faer(a));
+    DMatrix::from_fn(r.nrows(), r.ncols(), |i, j| r[(i, j)])
+}
+
 /// Least-squares solutions of A·X ≈ B, column by column of B, from one QR
 /// of A (full column rank).
 pub(crate) fn least_squares_many(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
