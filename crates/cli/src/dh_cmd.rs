@@ -3,7 +3,7 @@
 use std::io::Write;
 
 use robocal_model::{Convention, KinematicModel, XyzRpy};
-use serde::Serialize;
+use robocal_pipeline::tables::DhTable;
 
 use crate::args::ChainArgs;
 
@@ -17,71 +17,9 @@ pub struct DhArgs {
     json: bool,
 }
 
-#[derive(Serialize)]
-struct FrameJson {
-    xyz: [f64; 3],
-    rpy: [f64; 3],
-}
-
-#[derive(Serialize)]
-struct RowJson<'a> {
-    joint: &'a str,
-    kind: &'static str,
-    convention: &'static str,
-    theta: f64,
-    d: Option<f64>,
-    a: f64,
-    alpha: f64,
-    beta: Option<f64>,
-    lower: Option<f64>,
-    upper: Option<f64>,
-}
-
-#[derive(Serialize)]
-struct ModelJson<'a> {
-    robot: &'a str,
-    base_link: &'a str,
-    tip_link: &'a str,
-    units: &'static str,
-    base: FrameJson,
-    rows: Vec<RowJson<'a>>,
-    tool: FrameJson,
-}
-
-fn frame_json(f: &XyzRpy) -> FrameJson {
-    FrameJson {
-        xyz: f.xyz,
-        rpy: f.rpy,
-    }
-}
-
 /// The model as JSON, SI units; `d` is null on hayati rows, `beta` on dh rows.
 fn to_json(model: &KinematicModel) -> serde_json::Result<String> {
-    let rows = model
-        .rows
-        .iter()
-        .map(|r| RowJson {
-            joint: &r.joint,
-            kind: r.kind.as_str(),
-            convention: r.convention.as_str(),
-            theta: r.theta,
-            d: (r.convention == Convention::Dh).then_some(r.d),
-            a: r.a,
-            alpha: r.alpha,
-            beta: (r.convention == Convention::Hayati).then_some(r.beta),
-            lower: r.lower,
-            upper: r.upper,
-        })
-        .collect();
-    serde_json::to_string_pretty(&ModelJson {
-        robot: &model.robot,
-        base_link: &model.base_link,
-        tip_link: &model.tip_link,
-        units: "m, rad",
-        base: frame_json(&model.base),
-        rows,
-        tool: frame_json(&model.tool),
-    })
+    serde_json::to_string_pretty(&DhTable::of(model))
 }
 
 /// `v` with 4 decimals in `width` columns, never "-0.0000".

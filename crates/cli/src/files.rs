@@ -81,3 +81,26 @@ pub fn check_not_inputs(outputs: &[&Path], inputs: &[&Path]) -> anyhow::Result<(
     }
     Ok(())
 }
+
+/// Writes one file atomically (robocal's output folder transaction, in
+/// the file's folder), never over one of `inputs`, nor over a file robocal
+/// did not write unless `force`.
+pub fn write_one(
+    out: &Path,
+    bytes: Vec<u8>,
+    inputs: &[&Path],
+    force: bool,
+) -> Result<(), crate::failure::Failure> {
+    use crate::failure::FailExt;
+    check_not_inputs(&[out], inputs).input()?;
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .ok_or_else(|| anyhow::anyhow!("{}: not a file name", out.display()))
+        .input()?;
+    let folder = robocal_outputs::Folder::new(&folder_of(out));
+    folder.recover().input()?;
+    folder.check(&[&name], force).input()?;
+    folder.write(&[(name, bytes)], &[], force).input()?;
+    Ok(())
+}

@@ -9,10 +9,12 @@
 //! contradictory or impossible settings, bad arguments, an output file
 //! robocal did not write in the way without `--force`); 3 a poor
 //! calibration (the report is written, the calibrated URDF only with
-//! `--allow-poor`), or a `robocal plan --target-rms` not met (the plan is
-//! written); 130 interrupted by Ctrl-C (no output left half-written).
+//! `--allow-poor`), a `robocal plan --target-rms` not met (the plan is
+//! written), or a `robocal compensate` with rows that have no usable
+//! command (the output is written, those rows flagged); 130 interrupted by Ctrl-C (no output left half-written).
 
 mod args;
+mod compensate_cmd;
 mod dh_cmd;
 mod failure;
 mod files;
@@ -43,6 +45,8 @@ enum Command {
     Run(run_cmd::RunArgs),
     /// Choose the poses to measure for a configuration's calibration; write poses.csv and plan.json.
     Plan(plan_cmd::PlanArgs),
+    /// Correct the joints of a whole program (Cartesian targets or a joint trajectory) with a saved calibration.
+    Compensate(compensate_cmd::CompensateArgs),
     /// Render report.html again from a saved report.json and its residuals.csv.
     Report(report_cmd::ReportArgs),
     /// Write a simulated campaign as a measurement file (and its truth as JSON).
@@ -84,6 +88,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => sim_cmd::run(args),
         Command::Plan(args) => plan_cmd::run(args),
         Command::Report(args) => report_cmd::run(args),
+        Command::Compensate(args) => compensate_cmd::run(args),
         Command::Dh(args) => dh_cmd::run(args).input(),
         Command::Fk(args) => fk_cmd::run(args).input(),
     };

@@ -7,8 +7,6 @@ use anyhow::{anyhow, Context};
 use robocal_pipeline::plan::{HTML_FILE, RESIDUALS_FILE};
 use robocal_pipeline::{html, residuals, Report};
 
-use robocal_outputs::Folder;
-
 use crate::failure::{FailExt, Failure};
 use crate::files;
 
@@ -115,21 +113,12 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
             out.display()
         )));
     }
-    files::check_not_inputs(&[&out], &[&args.report, &residuals_path]).input()?;
-    let name = out
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .ok_or_else(|| anyhow!("{}: not a file name", out.display()))
-        .input()?;
-    let folder = Folder::new(match out.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    });
-    folder.recover().input()?;
-    folder.check(&[&name], args.force).input()?;
-    folder
-        .write(&[(name, page.into_bytes())], &[], args.force)
-        .input()?;
+    files::write_one(
+        &out,
+        page.into_bytes(),
+        &[&args.report, &residuals_path],
+        args.force,
+    )?;
     println!("wrote {}", out.display());
     Ok(())
 }

@@ -1,7 +1,9 @@
-//! Compensation of the configured targets, judged honestly.
+//! Compensation, judged honestly: of the configured targets during a run
+//! ([`compensate_all`]), and of whole programs from a saved calibration
+//! ([`crate::program`]), both through one [`Compensator`].
 //!
-//! The controlled point is marker 1 (the first marker measured: the one at
-//! `measurements.point` with known frames, the first of
+//! The controlled point is marker 1 by default (the first marker measured:
+//! the one at `measurements.point` with known frames, the first of
 //! `measurements.source.file.markers` otherwise). With known frames the
 //! targets are in the base link frame. With estimated frames they are in
 //! the measurement frame: the base link's placement trades with the
@@ -14,20 +16,287 @@
 //! Each target reports the error the identified model predicts at the
 //! corrected joints, and the 1σ uncertainty of that position from the
 //! parameter covariance, √trace(J·C·Jᵀ): what the correction is worth on
-//! real data, where no truth exists. Simulations add the true robot's
+//! real data, where no truth exists. For base-frame targets the frame's
+//! unknowns are left out of C (a point in the base link frame does not
+//! depend on where the instrument stood). Simulations add the true robot's
 //! error before and after.
+//!
+//! A position target leaves the orientation free: the correction is the
+//! smallest joint step (damped least squares from the nominal joints) that
+//! brings the point onto the target, so a 6-joint arm may tilt its tool by
+//! a few mrad to do it. Holding the nominal orientation instead was tried:
+//! near a wrist singularity it takes joint steps of a radian, and the
+//! position calibration says nothing of orientation errors anyway. To keep
+//! the orientation, calibrate with pose data and give pose targets.
+//!
+//! A solution is flagged when it should not be used as it is ([`Flag`]):
+//! `unreached` when the identified model does not reach the target within
+//! the IK tolerance (1e-10 m, 1e-10 rad), `limits` when a joint limit is why,
+//! `singular` when it is reached but the Jacobian of the moving joints is
+//! close to singular there (smallest over largest singular value below
+//! [`SINGULAR_RATIO`]; rows in m, rotation rows times the reach), where a
+//! small Cartesian correction takes a large joint motion.
 
 use nalgebra::Isometry3;
+use robocal_model::KinematicModel;
 use robocal_solver::calibrate::Fit;
 use robocal_solver::compensate::{
-    compensate, target_error, Compensation, IkOptions, Placement, Target,
+    at_limit, conditioning, inverse_kinematics, reached, solve_from, target_error, Compensation,
+    IkError, IkOptions, Placement, Target,
 };
-use robocal_solver::uncertainty::{orientation_variances, position_variances};
-use robocal_solver::{Estimate, Frames, MarkerReading, Observation};
+use robocal_solver::uncertainty::variances_at;
+use robocal_solver::{Covariance, Estimate, MarkerReading, Observation, Unknown};
 
 use crate::error::Error;
 use crate::measured::Truth;
 use crate::plan::{RunPlan, TargetFrame};
+
+/// Smallest over largest singular value of the moving joints' Jacobian
+/// below which a solution is flagged `singular` (a condition number of 1000).
+pub const SINGULAR_RATIO: f64 = 1e-3;
+
+/// Why a compensated command should not be used as it is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Flag {
+    /// The row could not be read (its message says why).
+    Invalid,
+    /// A joint limit stops the identified model short of the target, or the
+    /// nominal joints given are outside the limits.
+    Limits,
+    /// The identified model does not reach the target (out of reach, or no
+    /// nominal IK solution).
+    Unreached,
+    /// Reached, but close to a singularity.
+    Singular,
+}
+
+impl Flag {
+    /// The flag as the output CSV writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Flag::Invalid => "invalid",
+            Flag::Limits => "limits",
+            Flag::Unreached => "unreached",
+            Flag::Singular => "singular",
+        }
+    }
+}
+
+/// The frame on the tip link that targets are of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Controlled {
+    /// A marker (0-based index in the frames): a measured point.
+    Marker(usize),
+    /// The tip link's own frame (the chain's tool frame).
+    Tip,
+}
+
+/// One target's solution on the identified model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Solution {
+    /// The nominal joints it started from.
+    pub q_nominal: Vec<f64>,
+    /// The corrected joints.
+    pub q_corrected: Vec<f64>,
+    /// Position (m) and orientation (rad) error of the identified model at
+    /// the corrected joints.
+    pub predicted_error: (f64, f64),
+    /// Why it should not be used as it is, if it should not.
+    pub flag: Option<Flag>,
+}
+
+/// Compensation with a calibration: the nominal and identified models seen
+/// from the target frame, the joints that may move, and the covariance the
+/// uncertainties come from.
+#[derive(Clone, Debug)]
+pub struct Compensator<'a> {
+    nominal: Placement<'a>,
+    identified: Placement<'a>,
+    /// The identified estimate with the controlled frame added as its last
+    /// marker: the probe of the uncertainties.
+    probe: Estimate,
+    /// The covariance as the target frame sees it.
+    covariance: Option<Covariance>,
+    joints: Vec<usize>,
+    /// The IK settings.
+    pub options: IkOptions,
+    reach: f64,
+}
+
+/// A model's reach (m): its links' lengths, base and tool added.
+fn reach(model: &KinematicModel) -> f64 {
+    let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    model.rows.iter().map(|r| r.a.hypot(r.d)).sum::<f64>()
+        + norm(&model.base.xyz)
+        + norm(&model.tool.xyz)
+}
+
+/// Joint values an IK starts from without a seed: 0, or the value nearest
+/// 0 within the limits (mid-range when both exist and exclude 0).
+pub fn default_start(model: &KinematicModel) -> Vec<f64> {
+    model
+        .rows
+        .iter()
+        .map(|r| match (r.lower, r.upper) {
+            (Some(lo), Some(hi)) if lo <= 0.0 && hi >= 0.0 => 0.0,
+            (Some(lo), Some(hi)) => 0.5 * (lo + hi),
+            (Some(lo), None) => lo.max(0.0),
+            (None, Some(hi)) => hi.min(0.0),
+            (None, None) => 0.0,
+        })
+        .collect()
+}
+
+impl<'a> Compensator<'a> {
+    /// A compensator of `controlled` in `frame`, moving `joints` (indices),
+    /// from the nominal estimate (the model and the frames fitted to it) to
+    /// the identified one, whose unknowns have covariance `covariance`.
+    pub fn new(
+        nominal: &'a Estimate,
+        identified: &'a Estimate,
+        covariance: Option<&Covariance>,
+        frame: TargetFrame,
+        controlled: Controlled,
+        joints: Vec<usize>,
+    ) -> Compensator<'a> {
+        let place = |e: &'a Estimate| Placement {
+            model: &e.model,
+            base: match frame {
+                TargetFrame::Base => Isometry3::identity(),
+                TargetFrame::Measurement => e.frames.measurement_from_base,
+            },
+            marker: match controlled {
+                Controlled::Marker(k) => e.frames.markers.get(k).copied().unwrap_or_default(),
+                Controlled::Tip => Isometry3::identity(),
+            },
+        };
+        let identified_place = place(identified);
+        let mut probe = identified.clone();
+        probe.frames.markers.push(identified_place.marker);
+        if frame == TargetFrame::Base {
+            probe.frames.measurement_from_base = Isometry3::identity();
+        }
+        let covariance = covariance.map(|c| {
+            let mut c = c.clone();
+            if frame == TargetFrame::Base {
+                for (i, u) in c.unknowns.iter().enumerate() {
+                    if matches!(u, Unknown::Frame(_)) {
+                        c.matrix.row_mut(i).fill(0.0);
+                        c.matrix.column_mut(i).fill(0.0);
+                    }
+                }
+            }
+            c
+        });
+        Compensator {
+            reach: reach(&identified.model),
+            nominal: place(nominal),
+            identified: identified_place,
+            probe,
+            covariance,
+            joints,
+            options: IkOptions::default(),
+        }
+    }
+
+    /// The nominal model.
+    pub fn nominal_model(&self) -> &KinematicModel {
+        self.nominal.model
+    }
+
+    /// The nominal model's IK of `target` from `start`, random restarts
+    /// after it.
+    pub fn nominal_ik(&self, target: &Target, start: &[f64]) -> Result<Vec<f64>, IkError> {
+        let seen = target.seen_from(&self.nominal.base.inverse());
+        inverse_kinematics(
+            self.nominal.model,
+            &self.nominal.marker,
+            &seen,
+            start,
+            &self.options,
+        )
+    }
+
+    /// Where the nominal model puts the controlled frame at `q`, as a target
+    /// of `pose` or position kind.
+    pub fn nominal_target(&self, q: &[f64], pose: bool) -> Target {
+        let mut ws = robocal_model::Workspace::new(self.nominal.model);
+        let frame = self.nominal.pose(q, &mut ws);
+        if pose {
+            Target::Pose(frame)
+        } else {
+            Target::Position(frame.translation.vector)
+        }
+    }
+
+    /// Corrects `q_nominal` on the identified model until it reaches
+    /// `target`, starting from `seed` (by default `q_nominal`), and flags the
+    /// result.
+    pub fn correct(&self, target: &Target, q_nominal: &[f64], seed: Option<&[f64]>) -> Solution {
+        let seen = target.seen_from(&self.identified.base.inverse());
+        let (q, e) = solve_from(
+            self.identified.model,
+            &self.identified.marker,
+            &seen,
+            seed.unwrap_or(q_nominal),
+            &self.joints,
+            &self.options,
+        );
+        let pose = matches!(target, Target::Pose(_));
+        let flag = if !reached(&e, &self.options) {
+            Some(if at_limit(self.identified.model, &q, &self.joints) {
+                Flag::Limits
+            } else {
+                Flag::Unreached
+            })
+        } else {
+            let c = conditioning(
+                self.identified.model,
+                &self.identified.marker,
+                &q,
+                &self.joints,
+                pose,
+                self.reach,
+            );
+            (c < SINGULAR_RATIO).then_some(Flag::Singular)
+        };
+        Solution {
+            predicted_error: target_error(&self.identified, target, &q),
+            q_nominal: q_nominal.to_vec(),
+            q_corrected: q,
+            flag,
+        }
+    }
+
+    /// 1σ position (m) and, for `orientation`, orientation (rad)
+    /// uncertainty of the controlled frame at each configuration (3-D RMS);
+    /// `None` without a covariance.
+    pub fn uncertainties(
+        &self,
+        configurations: &[&[f64]],
+        orientation: bool,
+    ) -> Option<(Vec<f64>, Option<Vec<f64>>)> {
+        let c = self.covariance.as_ref()?;
+        let marker = self.probe.frames.markers.len() - 1;
+        let probes: Vec<Observation> = configurations
+            .iter()
+            .map(|q| Observation {
+                q: q.to_vec(),
+                readings: vec![MarkerReading {
+                    marker,
+                    position: nalgebra::Vector3::zeros(),
+                    orientation: None,
+                }],
+                line: None,
+            })
+            .collect();
+        let root = |v: Vec<f64>| v.into_iter().map(|x| x.max(0.0).sqrt()).collect();
+        let position = root(variances_at(&self.probe, c, &probes, false));
+        let turn = orientation.then(|| root(variances_at(&self.probe, c, &probes, true)));
+        Some((position, turn))
+    }
+}
 
 /// One compensated target, judged.
 #[derive(Clone, Debug)]
@@ -50,19 +319,17 @@ pub struct Compensated {
     pub true_after: Option<(f64, f64)>,
 }
 
-/// A model seen from the compensation frame through `frames`.
-fn placement<'a>(
-    model: &'a robocal_model::KinematicModel,
-    frames: &Frames,
-    frame: TargetFrame,
-) -> Placement<'a> {
+/// A model seen from the compensation frame through `frames`, controlling
+/// marker 1.
+fn placement<'a>(estimate: &'a Estimate, frame: TargetFrame) -> Placement<'a> {
     Placement {
-        model,
+        model: &estimate.model,
         base: match frame {
             TargetFrame::Base => Isometry3::identity(),
-            TargetFrame::Measurement => frames.measurement_from_base,
+            TargetFrame::Measurement => estimate.frames.measurement_from_base,
         },
-        marker: frames
+        marker: estimate
+            .frames
             .markers
             .first()
             .copied()
@@ -81,48 +348,50 @@ pub fn compensate_all(
         return Ok(Vec::new());
     };
     let cal = &fit.calibration;
-    let identified = &cal.estimate;
-    let nominal = placement(&baseline.model, &baseline.frames, c.frame);
-    let calibrated = placement(&identified.model, &identified.frames, c.frame);
-    let true_robot = truth.map(|t| placement(&t.model, &t.frames, c.frame));
+    let compensator = Compensator::new(
+        baseline,
+        &cal.estimate,
+        cal.covariance.as_ref(),
+        c.frame,
+        Controlled::Marker(0),
+        c.joints.clone(),
+    );
+    let truth = truth.map(|t| Estimate {
+        model: t.model.clone(),
+        frames: t.frames.clone(),
+    });
+    let true_robot = truth.as_ref().map(|t| placement(t, c.frame));
+    let start = default_start(plan.nominal());
     let mut out = Vec::new();
     for target in &c.targets {
-        let done = compensate(
-            &nominal,
-            &calibrated,
-            target,
-            &c.joints,
-            &IkOptions::default(),
-        )
-        .map_err(|cause| Error::Unreachable {
-            path: plan.config_path.clone(),
-            target_m: target.position().into(),
-            cause,
-        })?;
-        // The position's covariance at the corrected joints, through the
-        // identified frames (a trace: the same in any rotated frame).
-        let probe = Observation {
-            q: done.q_corrected.clone(),
-            readings: vec![MarkerReading {
-                marker: 0,
-                position: target.position(),
-                orientation: None,
-            }],
-            line: None,
-        };
-        let probe = std::slice::from_ref(&probe);
-        let variance = position_variances(cal, probe).and_then(|v| v.first().copied());
-        let turn = match target {
-            Target::Pose(_) => orientation_variances(cal, probe).and_then(|v| v.first().copied()),
-            Target::Position(_) => None,
-        };
+        let q_nominal =
+            compensator
+                .nominal_ik(target, &start)
+                .map_err(|cause| Error::Unreachable {
+                    path: plan.config_path.clone(),
+                    target_m: target.position().into(),
+                    cause,
+                })?;
+        let solution = compensator.correct(target, &q_nominal, None);
+        let pose = matches!(target, Target::Pose(_));
+        let q = solution.q_corrected.as_slice();
+        let (position, turn) = compensator
+            .uncertainties(&[q], pose)
+            .map_or((None, None), |(p, t)| {
+                (p.first().copied(), t.and_then(|t| t.first().copied()))
+            });
         out.push(Compensated {
-            predicted_error: target_error(&calibrated, target, &done.q_corrected),
-            uncertainty_m: variance.map(|v| v.max(0.0).sqrt()),
-            orientation_uncertainty_rad: turn.map(|v| v.max(0.0).sqrt()),
-            true_before: true_robot.map(|t| target_error(&t, target, &done.q_nominal)),
-            true_after: true_robot.map(|t| target_error(&t, target, &done.q_corrected)),
-            solved: done,
+            predicted_error: solution.predicted_error,
+            uncertainty_m: position,
+            orientation_uncertainty_rad: turn,
+            true_before: true_robot.map(|t| target_error(&t, target, &q_nominal)),
+            true_after: true_robot.map(|t| target_error(&t, target, q)),
+            solved: Compensation {
+                target: *target,
+                residual_m: solution.predicted_error.0,
+                q_nominal,
+                q_corrected: solution.q_corrected,
+            },
         });
     }
     Ok(out)

@@ -139,6 +139,16 @@ pub enum Error {
         /// Why.
         cause: IkError,
     },
+    /// A saved report that cannot be used.
+    #[error("{}: {key}: {message}", path.display())]
+    Saved {
+        /// The report file.
+        path: PathBuf,
+        /// The key (or line) to blame.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
     /// The identified model cannot be written into the URDF.
     #[error("{}: {cause}", path.display())]
     Export {

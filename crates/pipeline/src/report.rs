@@ -11,8 +11,8 @@ use robocal_solver::calibrate::{rms, ModelSelection};
 use robocal_solver::compensate::Target;
 use robocal_solver::measurement::{orientation_errors, position_errors, rms_max};
 use robocal_solver::{
-    Calibration, Dependence, Loss, MeasurementKind, RobustScale, Scheme, Status, Termination,
-    Unknown,
+    Calibration, Dependence, Frames, Loss, MeasurementKind, RobustScale, Scheme, Status,
+    Termination, Unknown,
 };
 use serde::{Deserialize, Serialize};
 
@@ -23,6 +23,7 @@ use crate::plan::{RunPlan, TargetFrame};
 use crate::quality::{overfitting, Overfitting, Problem};
 use crate::sources::Source;
 use crate::stats::{paper_check, strong_correlations, Correlation, PaperCheck};
+use crate::tables::{DhTable, UrdfJointTable};
 use crate::validation::ValidationKind;
 
 /// Most per-reading errors of all iterations together that a report holds;
@@ -79,6 +80,10 @@ pub struct ChainReport {
     pub tip_link: String,
     /// The moving joints, base to tip.
     pub joints: Vec<String>,
+    /// Every URDF joint of the path, fixed ones included, base to tip, as
+    /// the URDF wrote it (what the exports rewrite).
+    #[serde(default)]
+    pub urdf_joints: Vec<UrdfJointTable>,
 }
 
 /// Where the measurements came from.
@@ -395,6 +400,95 @@ pub struct FramesReport {
     pub marker_numbers: Vec<usize>,
 }
 
+/// A rigid transform, exactly: translation (m) and unit quaternion.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RigidReport {
+    /// Translation, m.
+    pub translation_m: [f64; 3],
+    /// Rotation as a unit quaternion (w, x, y, z).
+    pub quaternion_wxyz: [f64; 4],
+}
+
+impl RigidReport {
+    /// The transform's report.
+    pub fn of(t: &nalgebra::Isometry3<f64>) -> RigidReport {
+        let q = t.rotation.quaternion();
+        RigidReport {
+            translation_m: t.translation.vector.into(),
+            quaternion_wxyz: [q.w, q.i, q.j, q.k],
+        }
+    }
+
+    /// The transform, or why it is not one (a quaternion whose norm is not 1
+    /// within 1e-9, or a number that is not finite).
+    pub fn to_isometry(&self) -> Result<nalgebra::Isometry3<f64>, String> {
+        let [w, x, y, z] = self.quaternion_wxyz;
+        let q = nalgebra::Quaternion::new(w, x, y, z);
+        if !self
+            .translation_m
+            .iter()
+            .chain(&self.quaternion_wxyz)
+            .all(|v| v.is_finite())
+            || (q.norm() - 1.0).abs() > 1e-9
+        {
+            return Err(format!(
+                "translation {:?} m, quaternion {:?} is not a rigid transform",
+                self.translation_m, self.quaternion_wxyz
+            ));
+        }
+        Ok(nalgebra::Isometry3::from_parts(
+            nalgebra::Vector3::from(self.translation_m).into(),
+            nalgebra::UnitQuaternion::new_normalize(q),
+        ))
+    }
+}
+
+/// Measurement frame and markers, exactly.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ExactFrames {
+    /// The base link's pose in the measurement frame.
+    pub measurement_from_base: RigidReport,
+    /// Each marker's pose on the tip link.
+    pub markers: Vec<RigidReport>,
+}
+
+impl ExactFrames {
+    /// The frames' report.
+    pub fn of(f: &Frames) -> ExactFrames {
+        ExactFrames {
+            measurement_from_base: RigidReport::of(&f.measurement_from_base),
+            markers: f.markers.iter().map(RigidReport::of).collect(),
+        }
+    }
+
+    /// The frames.
+    pub fn to_frames(&self) -> Result<Frames, String> {
+        Ok(Frames {
+            measurement_from_base: self.measurement_from_base.to_isometry()?,
+            markers: self
+                .markers
+                .iter()
+                .map(RigidReport::to_isometry)
+                .collect::<Result<_, _>>()?,
+        })
+    }
+}
+
+/// The models and frames a later tool needs (`robocal compensate`,
+/// `robocal export`), exactly: every number reads back bit for bit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelsReport {
+    /// The nominal model, as converted from the URDF.
+    pub nominal: DhTable,
+    /// The identified model.
+    pub calibrated: DhTable,
+    /// The frames fitted to the nominal geometry (the "before" errors' frames;
+    /// with known frames, the known ones).
+    pub nominal_frames: ExactFrames,
+    /// The identified frames.
+    pub calibrated_frames: ExactFrames,
+}
+
 /// The noise estimated from the residuals: σ̂ × the declared noise.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NoiseEstimate {
@@ -609,6 +703,10 @@ pub struct Report {
     pub validation: Option<ValidationReport>,
     /// The frames, as identified.
     pub frames: FramesReport,
+    /// The models and frames exactly, for later tools (absent from reports
+    /// written before `robocal compensate` existed).
+    #[serde(default)]
+    pub models: Option<ModelsReport>,
     /// How the parameters were chosen.
     pub model_selection: ModelSelectionReport,
     /// Propagated uncertainty.
@@ -644,6 +742,12 @@ impl Report {
                 base_link: chain.base_link.clone(),
                 tip_link: chain.tip_link.clone(),
                 joints: chain.joint_names().iter().map(|s| s.to_string()).collect(),
+                urdf_joints: chain
+                    .path
+                    .iter()
+                    .filter_map(|name| plan.robot.tree.joint(name))
+                    .map(UrdfJointTable::of)
+                    .collect(),
             },
             measurement: measurement(plan),
             notes: notes(plan, cal),
@@ -667,6 +771,12 @@ impl Report {
             fit: fit(plan, outcome),
             validation: validation(plan, outcome),
             frames: frames(plan, cal),
+            models: Some(ModelsReport {
+                nominal: DhTable::of(plan.nominal()),
+                calibrated: DhTable::of(&cal.estimate.model),
+                nominal_frames: ExactFrames::of(&outcome.baseline.frames),
+                calibrated_frames: ExactFrames::of(&cal.estimate.frames),
+            }),
             model_selection: model_selection(plan, outcome),
             uncertainty: UncertaintyReport {
                 correlations_above_0_95: strong_correlations(cal),

@@ -83,7 +83,21 @@ pub enum IkError {
     Unreachable {
         /// Smallest remaining position error, m.
         distance_m: f64,
+        /// The configuration that came closest.
+        closest: Vec<f64>,
     },
+}
+
+impl IkError {
+    /// The configuration that came closest, and its position error (m).
+    pub fn closest(&self) -> (&[f64], f64) {
+        match self {
+            IkError::Unreachable {
+                distance_m,
+                closest,
+            } => (closest, *distance_m),
+        }
+    }
 }
 
 /// IK settings.
@@ -213,7 +227,7 @@ pub fn inverse_kinematics(
 ) -> Result<Vec<f64>, IkError> {
     let joints: Vec<usize> = (0..model.dof()).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-    let mut best = f64::INFINITY;
+    let mut best = (f64::INFINITY, start.to_vec());
     for attempt in 0..=opts.restarts {
         let seed_q = if attempt == 0 {
             start.to_vec()
@@ -224,9 +238,66 @@ pub fn inverse_kinematics(
         if converged(target, &e, opts) {
             return Ok(q);
         }
-        best = best.min(e.rows(0, 3).norm());
+        if e.rows(0, 3).norm() < best.0 {
+            best = (e.rows(0, 3).norm(), q);
+        }
     }
-    Err(IkError::Unreachable { distance_m: best })
+    Err(IkError::Unreachable {
+        distance_m: best.0,
+        closest: best.1,
+    })
+}
+
+/// Whether the IK error `e` (3 or 6 rows) is within `opts`' tolerances.
+pub fn reached(e: &DVector<f64>, opts: &IkOptions) -> bool {
+    e.rows(0, 3).norm() <= opts.tolerance_m
+        && (e.len() < 6 || e.rows(3, 3).norm() <= opts.tolerance_rad)
+}
+
+/// How far from singular the controlled frame's motion is at `q`: the
+/// smallest singular value of the Jacobian of the moving `joints` over its
+/// largest, 1 when well conditioned, 0 at a singularity. Rows are the
+/// position (m) and, for `pose`, the rotation times `reach` (m), so that both
+/// weigh alike; the joint columns of prismatic joints are scaled by 1/reach
+/// for the same reason.
+pub fn conditioning(
+    model: &KinematicModel,
+    marker: &Isometry3<f64>,
+    q: &[f64],
+    joints: &[usize],
+    pose: bool,
+    reach: f64,
+) -> f64 {
+    let mut ws = Workspace::new(model);
+    let mut jac = DMatrix::zeros(6, model.dof());
+    joint_jacobian(model, q, &marker.translation.vector, &mut ws, &mut jac);
+    let rows = if pose { 6 } else { 3 };
+    let j = DMatrix::from_fn(rows, joints.len(), |r, c| {
+        let k = joints[c];
+        let row = if r >= 3 { reach } else { 1.0 };
+        let col = match model.rows[k].kind {
+            robocal_model::JointKind::Revolute => 1.0,
+            robocal_model::JointKind::Prismatic => reach,
+        };
+        jac[(r, k)] * row * col
+    });
+    let sv = j.singular_values();
+    let (lo, hi) = sv.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &v| {
+        (lo.min(v), hi.max(v))
+    });
+    if hi > 0.0 && sv.len() >= rows {
+        lo / hi
+    } else {
+        0.0
+    }
+}
+
+/// Whether any of `joints` sits on one of its limits at `q` (within 1e-12).
+pub fn at_limit(model: &KinematicModel, q: &[f64], joints: &[usize]) -> bool {
+    joints.iter().any(|&k| {
+        let r = &model.rows[k];
+        r.lower.is_some_and(|lo| q[k] <= lo + 1e-12) || r.upper.is_some_and(|hi| q[k] >= hi - 1e-12)
+    })
 }
 
 /// The outcome of compensating one target.

@@ -76,6 +76,31 @@ impl Unknown {
             Unknown::Marker(k, c) => format!("marker{}.{}", k + 1, c.as_str()),
         }
     }
+
+    /// The unknown with this id (the inverse of [`Unknown::id`]).
+    pub fn from_id(id: &str, model: &KinematicModel) -> Result<Unknown, String> {
+        let coord = |name: &str| {
+            FrameCoord::ALL
+                .iter()
+                .copied()
+                .find(|c| c.as_str() == name)
+                .ok_or_else(|| format!("'{id}': a frame has coordinates x, y, z, rx, ry, rz"))
+        };
+        if let Some(c) = id.strip_prefix("frame.") {
+            return Ok(Unknown::Frame(coord(c)?));
+        }
+        if let Some((k, c)) = id
+            .strip_prefix("marker")
+            .and_then(|rest| rest.split_once('.'))
+            .and_then(|(k, c)| Some((k.parse::<usize>().ok().filter(|&k| k >= 1)?, c)))
+        {
+            return Ok(Unknown::Marker(k - 1, coord(c)?));
+        }
+        model
+            .param_by_id(id)
+            .map(Unknown::Model)
+            .map_err(|e| e.to_string())
+    }
 }
 
 /// A point in the unknowns' space: the model and the frames.
@@ -555,6 +580,23 @@ mod tests {
     use crate::measurement::Noise;
     use crate::simulate::{simulate, SimulationSpec};
     use robocal_model::{reference, RowParam};
+
+    #[test]
+    fn every_unknown_reads_back_from_its_id() {
+        let model = reference::puma560();
+        let mut all: Vec<Unknown> = model.parameters().into_iter().map(Unknown::Model).collect();
+        for c in FrameCoord::ALL {
+            all.push(Unknown::Frame(c));
+            all.push(Unknown::Marker(0, c));
+            all.push(Unknown::Marker(11, c));
+        }
+        for u in all {
+            assert_eq!(Unknown::from_id(&u.id(&model), &model), Ok(u));
+        }
+        for bad in ["frame.q", "marker0.x", "markerx.y", "joint_9.a", "nothing"] {
+            assert!(Unknown::from_id(bad, &model).is_err(), "{bad}");
+        }
+    }
 
     /// The reduced problem against the m rows it stands for (a second
     /// formula: the Gram matrix and the least-squares solution of the full

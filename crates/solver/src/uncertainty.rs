@@ -7,8 +7,9 @@
 //! Each trace is Σ_rows (J_r·C)·J_rᵀ, O(p²) a row: the m × m matrix J·C·Jᵀ
 //! is never formed.
 
-use crate::identify::Calibration;
+use crate::identify::{Calibration, Covariance};
 use crate::measurement::{MeasurementKind, MeasurementSetup, Noise, Observation};
+use crate::problem::Estimate;
 use std::ops::Range;
 
 use nalgebra::DMatrix;
@@ -20,24 +21,42 @@ use crate::problem::{blocks, rows, Linearizer};
 /// observation, in the frame the calibration's estimate predicts in; `None`
 /// when the calibration has no covariance (no redundancy).
 pub fn position_variances(cal: &Calibration, data: &[Observation]) -> Option<Vec<f64>> {
-    traces(cal, data, MeasurementKind::Position, 0)
+    let c = cal.covariance.as_ref()?;
+    Some(traces(&cal.estimate, c, data, MeasurementKind::Position, 0))
 }
 
 /// The same for the orientation of each reading's marker frame (rad²): the
 /// trace of the covariance of its small rotation.
 pub fn orientation_variances(cal: &Calibration, data: &[Observation]) -> Option<Vec<f64>> {
-    traces(cal, data, MeasurementKind::Pose, 3)
+    let c = cal.covariance.as_ref()?;
+    Some(traces(&cal.estimate, c, data, MeasurementKind::Pose, 3))
+}
+
+/// [`position_variances`] (`orientation` false) or
+/// [`orientation_variances`] at `estimate`, with covariance `covariance` of
+/// its unknowns (a calibration read back from its report).
+pub fn variances_at(
+    estimate: &Estimate,
+    covariance: &Covariance,
+    data: &[Observation],
+    orientation: bool,
+) -> Vec<f64> {
+    if orientation {
+        traces(estimate, covariance, data, MeasurementKind::Pose, 3)
+    } else {
+        traces(estimate, covariance, data, MeasurementKind::Position, 0)
+    }
 }
 
 /// trace of the 3 × 3 block of J·C·Jᵀ at rows `offset..offset + 3` of each
 /// reading (of 3 rows for position, 6 for pose).
 fn traces(
-    cal: &Calibration,
+    estimate: &Estimate,
+    covariance: &Covariance,
     data: &[Observation],
     kind: MeasurementKind,
     offset: usize,
-) -> Option<Vec<f64>> {
-    let covariance = cal.covariance.as_ref()?;
+) -> Vec<f64> {
     let unknowns = &covariance.unknowns;
     // Unit noise: the Jacobian rows are then plain ∂p/∂ζ and ∂r/∂ζ.
     let setup = MeasurementSetup {
@@ -47,7 +66,7 @@ fn traces(
             orientation_rad: 1.0,
         },
     };
-    let lin = Linearizer::new(&cal.estimate, &setup, unknowns);
+    let lin = Linearizer::new(estimate, &setup, unknowns);
     let d = kind.equations();
     let p = unknowns.len();
     // Block by block of rows (in parallel; each trace is its own sum, so
@@ -69,7 +88,7 @@ fn traces(
             .collect::<Vec<f64>>()
     };
     let parts: Vec<Vec<f64>> = blocks(&setup, data).par_iter().map(block).collect();
-    Some(parts.concat())
+    parts.concat()
 }
 
 #[cfg(test)]

@@ -1,0 +1,216 @@
+//! Compensation of whole programs from a saved calibration, against the
+//! simulation's truth (an independent robot the calibration never sees):
+//! PUMA targets reached by the true robot, the uncertainty against the
+//! true errors' spread over several calibrations, and a UR5e trajectory
+//! that stays on its branch and on its Cartesian path.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
+
+mod support;
+use std::path::Path;
+
+use nalgebra::{Isometry3, Point3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use robocal_model::{tip_pose, Workspace};
+use robocal_pipeline::compensation::{Controlled, Flag};
+use robocal_pipeline::program::{self, Input, Program, Settings};
+use robocal_pipeline::saved::Saved;
+use robocal_pipeline::{run_plan, ConfigFile, Report, Run, RunPlan, Silent};
+use robocal_solver::simulate::random_configuration;
+use robocal_solver::Estimate;
+use support::repo;
+
+/// A run of `config` with simulation seed `seed`.
+fn run_seeded(config: &str, seed: u64) -> Run {
+    let mut plan = RunPlan::new(ConfigFile::read(&repo().join(config)).unwrap()).unwrap();
+    plan.simulation_mut().unwrap().spec.seed = seed;
+    run_plan(plan, &Silent).unwrap()
+}
+
+/// The run's calibration as `robocal compensate` reads it: through report.json's text.
+fn saved(run: &Run) -> Saved {
+    let json = run.report.to_json();
+    let report: Report = serde_json::from_str(&json).unwrap();
+    Saved::from_report(report, Path::new("report.json")).unwrap()
+}
+
+/// The simulation's true robot.
+fn truth(run: &Run) -> Estimate {
+    let t = run.outcome.measured.truth.as_ref().unwrap();
+    Estimate {
+        model: t.model.clone(),
+        frames: t.frames.clone(),
+    }
+}
+
+/// Marker 1's position at `q` in the measurement frame (`in_measurement`)
+/// or the base link frame.
+fn marker_at(e: &Estimate, q: &[f64], in_measurement: bool) -> nalgebra::Vector3<f64> {
+    let mut ws = Workspace::new(&e.model);
+    let base = if in_measurement {
+        e.frames.measurement_from_base
+    } else {
+        Isometry3::identity()
+    };
+    (base * tip_pose(&e.model, q, &mut ws) * e.frames.markers[0] * Point3::origin()).coords
+}
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+}
+
+fn settings(input: Input) -> Settings {
+    Settings {
+        input,
+        frame: None,
+        controlled: Controlled::Marker(0),
+        joints: None,
+        seed: None,
+    }
+}
+
+/// 200 PUMA targets a program would hold: where the nominal model puts
+/// the tool point at random joints 0.05 rad or more inside the limits (so
+/// that the true robot reaches them), with those joints (the branch).
+fn puma_program(saved: &Saved, seed: u64) -> (String, Vec<Vec<f64>>) {
+    let model = &saved.nominal.model;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut text = format!("point,x,y,z,{}\n", model.joint_names().join(","));
+    let mut qs = Vec::new();
+    for k in 0..200 {
+        let q: Vec<f64> = random_configuration(model, &mut rng)
+            .iter()
+            .zip(&model.rows)
+            .map(|(v, r)| {
+                let (lo, hi) = (r.lower.unwrap() + 0.05, r.upper.unwrap() - 0.05);
+                lo + (v - r.lower.unwrap()) / (r.upper.unwrap() - r.lower.unwrap()) * (hi - lo)
+            })
+            .collect();
+        let p = marker_at(&saved.nominal, &q, false);
+        let joints: Vec<String> = q.iter().map(|v| v.to_string()).collect();
+        text += &format!("{k},{},{},{},{}\n", p.x, p.y, p.z, joints.join(","));
+        qs.push(q);
+    }
+    (text, qs)
+}
+
+/// configs/puma-tool.yaml, 200 random targets: the true robot reaches
+/// every unflagged one within 0.05 mm after compensation and misses by
+/// millimetres with the nominal commands; over 8 calibrations (noise and
+/// pose draws) the true errors' RMS is 0.7–1.4 × the reported 1σ.
+#[test]
+fn puma_targets_are_reached_by_the_true_robot() {
+    let (mut errors, mut sigmas, mut before) = (Vec::new(), Vec::new(), Vec::new());
+    for seed in 1..=8 {
+        let run = run_seeded("configs/puma-tool.yaml", seed);
+        let saved = saved(&run);
+        let truth = truth(&run);
+        let (text, qs) = puma_program(&saved, 100 + seed);
+        let program: Program =
+            program::compensate(&saved, &text, Path::new("t.csv"), &settings(Input::Targets))
+                .unwrap();
+        assert_eq!(program.rows.len(), 200);
+        let mut used = 0;
+        for (row, q) in program.rows.iter().zip(&qs) {
+            let target = marker_at(&saved.nominal, q, false);
+            let s = row.solution.as_ref().unwrap();
+            before.push((marker_at(&truth, q, false) - target).norm());
+            assert!(
+                !matches!(
+                    row.flag,
+                    Some(Flag::Limits | Flag::Unreached | Flag::Invalid)
+                ),
+                "seed {seed} line {}: {:?} {}",
+                row.line,
+                row.flag,
+                row.message
+            );
+            used += usize::from(row.flag.is_none());
+            let after = (marker_at(&truth, &s.q_corrected, false) - target).norm();
+            assert!(after < 0.05e-3, "seed {seed} line {}: {after} m", row.line);
+            assert!(s.predicted_error.0 < 1e-9, "{:?}", s.predicted_error);
+            errors.push(after);
+            sigmas.push(row.uncertainty_m.unwrap());
+        }
+        assert!(
+            used >= 190,
+            "seed {seed}: {} of 200 rows singular",
+            200 - used
+        );
+    }
+    let ratio = rms(&errors) / rms(&sigmas);
+    println!(
+        "nominal RMS {:.3} mm, compensated RMS {:.5} mm, 1σ RMS {:.5} mm, ratio {ratio:.3}",
+        rms(&before) * 1e3,
+        rms(&errors) * 1e3,
+        rms(&sigmas) * 1e3
+    );
+    assert!(rms(&before) > 1e-3, "nominal misses by {} m", rms(&before));
+    assert!((0.7..=1.4).contains(&ratio), "actual/predicted {ratio}");
+}
+
+/// configs/ur5e-sim.yaml (frames estimated: targets in the measurement
+/// frame), a smooth 500-row nominal trajectory: no joint step over 10× the
+/// median step, and the true robot within 0.05 mm of the nominal
+/// Cartesian path.
+#[test]
+fn a_ur5e_trajectory_stays_on_its_branch_and_path() {
+    let run = run_seeded("configs/ur5e-sim.yaml", 7);
+    let saved = saved(&run);
+    let truth = truth(&run);
+    let model = &saved.nominal.model;
+    let names = model.joint_names();
+    let mut text = format!("time_s,{}\n", names.join(","));
+    let mut qs = Vec::new();
+    for k in 0..500 {
+        let t = k as f64 / 499.0;
+        let q: Vec<f64> = (0..6)
+            .map(|i| {
+                0.4 + 0.9 * (std::f64::consts::TAU * t * (1.0 + 0.3 * i as f64) + i as f64).sin()
+            })
+            .collect();
+        let cells: Vec<String> = q.iter().map(|v| v.to_string()).collect();
+        text += &format!("{},{}\n", t * 10.0, cells.join(","));
+        qs.push(q);
+    }
+    let program = program::compensate(
+        &saved,
+        &text,
+        Path::new("traj.csv"),
+        &settings(Input::Trajectory),
+    )
+    .unwrap();
+    assert_eq!(program.carried, ["time_s"]);
+    let corrected: Vec<&Vec<f64>> = program
+        .rows
+        .iter()
+        .map(|r| &r.solution.as_ref().unwrap().q_corrected)
+        .collect();
+    let steps: Vec<f64> = corrected
+        .windows(2)
+        .map(|w| {
+            w[0].iter()
+                .zip(w[1])
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let mut sorted = steps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let largest = sorted[sorted.len() - 1];
+    assert!(
+        largest <= 10.0 * median,
+        "step {largest} rad, median {median} rad"
+    );
+    let mut worst = 0.0_f64;
+    for (row, q) in program.rows.iter().zip(&qs) {
+        assert_eq!(row.flag, None, "line {}: {}", row.line, row.message);
+        let path = marker_at(&saved.nominal, q, true);
+        let reached = marker_at(&truth, &row.solution.as_ref().unwrap().q_corrected, true);
+        worst = worst.max((reached - path).norm());
+    }
+    println!("largest step {largest:.5} rad (median {median:.5}); true robot off the path by at most {:.4} mm", worst * 1e3);
+    assert!(worst < 0.05e-3, "{worst} m");
+}
