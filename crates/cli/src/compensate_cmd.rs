@@ -59,6 +59,9 @@ pub struct CompensateArgs {
         allow_hyphen_values = true
     )]
     seed_joints: Option<Vec<f64>>,
+    /// Use a calibration its run judged poor.
+    #[arg(long)]
+    allow_poor: bool,
     /// Overwrite an output file that robocal did not write (or that was changed since).
     #[arg(long)]
     force: bool,
@@ -109,6 +112,7 @@ pub fn run(args: &CompensateArgs) -> Result<(), Failure> {
     let report = report_path(&args.calibration);
     files::check_not_inputs(&[&args.out], &[path, &report]).map_err(Failure::input)?;
     let saved = Saved::read(&args.calibration)?;
+    files::refuse_poor(&saved, args.allow_poor)?;
     let text = read_text(path, MAX_MEASUREMENT_BYTES, None)?;
     let program = program::compensate(&saved, &text.text, path, &settings)?;
     files::write_one(

@@ -104,3 +104,27 @@ pub fn write_one(
     folder.write(&[(name, bytes)], &[], force).input()?;
     Ok(())
 }
+
+/// Refuses a calibration its run judged poor, unless `allow`: exit 3, the
+/// problems listed.
+pub fn refuse_poor(
+    saved: &robocal_pipeline::saved::Saved,
+    allow: bool,
+) -> Result<(), crate::failure::Failure> {
+    let q = &saved.report.quality;
+    if !q.poor || allow {
+        return Ok(());
+    }
+    let list: String = q
+        .problems
+        .iter()
+        .map(|p| format!("\n  - {}", p.message))
+        .collect();
+    Err(crate::failure::Failure {
+        code: crate::failure::POOR,
+        error: anyhow::anyhow!(
+            "{}: the run judged this calibration poor:{list}\n--allow-poor uses it anyway",
+            saved.path.display()
+        ),
+    })
+}

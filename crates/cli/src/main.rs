@@ -16,6 +16,7 @@
 mod args;
 mod compensate_cmd;
 mod dh_cmd;
+mod export_cmd;
 mod failure;
 mod files;
 mod fk_cmd;
@@ -47,6 +48,8 @@ enum Command {
     Plan(plan_cmd::PlanArgs),
     /// Correct the joints of a whole program (Cartesian targets or a joint trajectory) with a saved calibration.
     Compensate(compensate_cmd::CompensateArgs),
+    /// Write a saved calibration as a DH table, joint origins for xacro, or UR's kinematics YAML.
+    Export(export_cmd::ExportArgs),
     /// Render report.html again from a saved report.json and its residuals.csv.
     Report(report_cmd::ReportArgs),
     /// Write a simulated campaign as a measurement file (and its truth as JSON).
@@ -89,6 +92,7 @@ fn main() -> ExitCode {
         Command::Plan(args) => plan_cmd::run(args),
         Command::Report(args) => report_cmd::run(args),
         Command::Compensate(args) => compensate_cmd::run(args),
+        Command::Export(args) => export_cmd::run(args),
         Command::Dh(args) => dh_cmd::run(args).input(),
         Command::Fk(args) => fk_cmd::run(args).input(),
     };

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::anyhow;
+use robocal_pipeline::exports::FORMATS;
 use robocal_pipeline::plan::{HTML_FILE, RESIDUALS_FILE, TIMING_FILE};
 use robocal_pipeline::report::Outputs;
 use robocal_pipeline::{summary, ConfigFile, RunPlan};
@@ -47,6 +48,7 @@ struct OutputPaths {
     residuals: String,
     timing: String,
     html: String,
+    exports: Vec<String>,
 }
 
 impl OutputPaths {
@@ -68,17 +70,25 @@ impl OutputPaths {
             residuals: RESIDUALS_FILE.into(),
             timing: TIMING_FILE.into(),
             html: HTML_FILE.into(),
+            exports: plan
+                .formats
+                .iter()
+                .flat_map(|f| f.files())
+                .map(|n| n.to_string())
+                .collect(),
         }
     }
 
-    fn names(&self) -> [&str; 5] {
-        [
-            &self.urdf,
+    fn names(&self) -> Vec<&str> {
+        let mut names = vec![
+            self.urdf.as_str(),
             &self.report,
             &self.residuals,
             &self.timing,
             &self.html,
-        ]
+        ];
+        names.extend(self.exports.iter().map(String::as_str));
+        names
     }
 
     fn path(&self, name: &str) -> PathBuf {
@@ -127,6 +137,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         residuals: paths.residuals.clone(),
         timing: paths.timing.clone(),
         html: Some(paths.html.clone()),
+        exports: if accepted {
+            run.outcome.exports.iter().map(|(n, _)| n.clone()).collect()
+        } else {
+            Vec::new()
+        },
     });
     let t1 = Instant::now();
     let report_json = report.to_json().into_bytes();
@@ -145,7 +160,14 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         (paths.html.clone(), html),
         (paths.timing.clone(), format!("{timing:#}\n").into_bytes()),
     ];
-    let withdraw = if accepted {
+    // Exports of an earlier run that this one does not write are withdrawn:
+    // they would describe another calibration.
+    let mut withdraw: Vec<String> = FORMATS
+        .iter()
+        .flat_map(|f| f.files())
+        .map(|n| n.to_string())
+        .collect();
+    if accepted {
         outputs.insert(
             0,
             (
@@ -153,10 +175,13 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
                 run.outcome.calibrated_urdf.clone().into_bytes(),
             ),
         );
-        Vec::new()
+        for (name, text) in &run.outcome.exports {
+            outputs.push((name.clone(), text.clone().into_bytes()));
+        }
+        withdraw.retain(|n| !outputs.iter().any(|(o, _)| o == n));
     } else {
-        vec![paths.urdf.clone()]
-    };
+        withdraw.push(paths.urdf.clone());
+    }
     let removed = paths
         .folder
         .write(&outputs, &withdraw, args.force)
@@ -181,7 +206,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         }
         for name in &removed {
             println!(
-                "removed {} (the previous run's, superseded by this poor one)",
+                "removed {} (the previous run's, superseded by this one)",
                 paths.path(name).display()
             );
         }

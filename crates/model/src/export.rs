@@ -45,7 +45,7 @@ pub enum ExportError {
         reason: String,
     },
     /// The rewritten file does not reproduce the calibrated model.
-    #[error("internal check failed: the calibrated URDF differs from the calibrated model by {position_m:e} m, {rotation_rad:e} rad")]
+    #[error("internal check failed: the export read back differs from the calibrated model by {position_m:e} m, {rotation_rad:e} rad")]
     Mismatch {
         /// Position difference, m.
         position_m: f64,
@@ -141,15 +141,16 @@ fn origin_element(t: &Isometry3<f64>) -> String {
 /// Origins that differ by less than this (m, rad) are left as written.
 const UNCHANGED: f64 = 1e-15;
 
-/// Writes the calibrated URDF: `source` (the text `tree` was parsed from)
-/// with the joint origins of `chain` rewritten for `calibrated`.
-pub fn calibrated_urdf(
-    source: &str,
+/// The new `<origin>` of every joint of `chain`'s path whose origin the
+/// calibration changes, in path order: what the calibrated URDF writes
+/// (and the `joint-origins` export lists). An error when a change has no
+/// origin to go into.
+pub fn changed_origins(
     tree: &RobotTree,
     chain: &SerialChain,
     nominal: &KinematicModel,
     calibrated: &KinematicModel,
-) -> Result<String, ExportError> {
+) -> Result<Vec<(String, Isometry3<f64>)>, ExportError> {
     let n = chain.dof();
     let zero = vec![0.0; n];
     let nominal_joints = chain.joint_frames(&zero);
@@ -205,6 +206,19 @@ pub fn calibrated_urdf(
         });
     }
 
+    Ok(rewrites)
+}
+
+/// Writes the calibrated URDF: `source` (the text `tree` was parsed from)
+/// with the joint origins of `chain` rewritten for `calibrated`.
+pub fn calibrated_urdf(
+    source: &str,
+    tree: &RobotTree,
+    chain: &SerialChain,
+    nominal: &KinematicModel,
+    calibrated: &KinematicModel,
+) -> Result<String, ExportError> {
+    let rewrites = changed_origins(tree, chain, nominal, calibrated)?;
     // Splice the new origins into the text, back to front.
     let mut edits: Vec<(std::ops::Range<usize>, String)> = rewrites
         .iter()
@@ -241,6 +255,19 @@ fn line_indent(source: &str, at: usize) -> String {
 fn verify(text: &str, chain: &SerialChain, model: &KinematicModel) -> Result<(), ExportError> {
     let tree = urdf::parse_str(text)?;
     let again = SerialChain::from_tree(&tree, Some(&chain.base_link), Some(&chain.tip_link))?;
+    check_fk(|q| chain_fk(&again, q), model)
+}
+
+/// Most a rebuilt model may differ from the one it was written from, m and rad.
+pub const FK_TOLERANCE: f64 = 1e-9;
+
+/// Compares `fk` with `model`'s forward kinematics at 16 well spread
+/// configurations (q = 0 among them): an error when they differ by more
+/// than [`FK_TOLERANCE`] in position (m) or rotation (rad).
+pub fn check_fk(
+    mut fk: impl FnMut(&[f64]) -> Isometry3<f64>,
+    model: &KinematicModel,
+) -> Result<(), ExportError> {
     let mut ws = Workspace::new(model);
     let mut worst = (0.0_f64, 0.0_f64);
     for k in 0..16 {
@@ -254,10 +281,10 @@ fn verify(text: &str, chain: &SerialChain, model: &KinematicModel) -> Result<(),
                 }
             })
             .collect();
-        let (dp, dr) = pose_distance(&chain_fk(&again, &q), &tip_pose(model, &q, &mut ws));
+        let (dp, dr) = pose_distance(&fk(&q), &tip_pose(model, &q, &mut ws));
         worst = (worst.0.max(dp), worst.1.max(dr));
     }
-    if worst.0 > 1e-9 || worst.1 > 1e-9 {
+    if !(worst.0 <= FK_TOLERANCE && worst.1 <= FK_TOLERANCE) {
         return Err(ExportError::Mismatch {
             position_m: worst.0,
             rotation_rad: worst.1,

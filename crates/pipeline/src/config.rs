@@ -511,6 +511,9 @@ pub struct OutputConfig {
     /// Calibrated URDF file name (default `<robot>_calibrated.urdf`).
     #[serde(default)]
     pub urdf: Option<String>,
+    /// Exports to write beside it: `dh`, `joint-origins`, `ur-kinematics`.
+    #[serde(default)]
+    pub formats: Vec<String>,
 }
 
 /// Largest configuration file accepted (no real one comes near it).

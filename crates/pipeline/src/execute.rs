@@ -14,6 +14,7 @@ use robocal_solver::{Estimate, IdentifyError, Observation};
 
 use crate::compensation::{compensate_all, Compensated};
 use crate::error::Error;
+use crate::exports::{export, Exportable};
 use crate::measured::{measure, Measured};
 use crate::plan::RunPlan;
 use crate::validation::{validate, Validated};
@@ -41,6 +42,8 @@ pub struct Outcome {
     pub compensation: Vec<Compensated>,
     /// The calibrated URDF text.
     pub calibrated_urdf: String,
+    /// The exports `output.formats` asks for: file name and text.
+    pub exports: Vec<(String, String)>,
     /// Wall-clock time of each stage (not part of the report: it changes
     /// from run to run).
     pub timing: Timing,
@@ -159,6 +162,19 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
         path: urdf.urdf.path.clone(),
         cause,
     })?;
+    let exportable = Exportable {
+        tree: &urdf.tree,
+        chain: &urdf.chain,
+        nominal: plan.nominal(),
+        calibrated: &fit.calibration.estimate.model,
+    };
+    let mut exports = Vec::new();
+    for &format in &plan.formats {
+        exports.extend(export(&exportable, format).map_err(|cause| Error::Export {
+            path: urdf.urdf.path.clone(),
+            cause,
+        })?);
+    }
     timing.compensate_s = lap();
     Ok(Outcome {
         measured,
@@ -170,6 +186,7 @@ pub fn execute(plan: &RunPlan, progress: &dyn Progress) -> Result<Outcome, Error
         predicted_validation_rms_declared_m,
         compensation,
         calibrated_urdf,
+        exports,
         timing,
     })
 }

@@ -27,6 +27,7 @@ pub mod config;
 pub mod configurations;
 pub mod error;
 pub mod execute;
+pub mod exports;
 pub mod html;
 pub mod inputs;
 pub mod limits;

@@ -22,6 +22,7 @@ use robocal_solver::{
 
 use crate::config::{self, Config, KindConfig};
 use crate::error::Error;
+use crate::exports::{Format, FORMATS};
 use crate::inputs::{read_text, sha256_hex, tidy, InputText};
 use crate::notes::Note;
 use crate::params::{is_shorthand, param_set};
@@ -192,6 +193,8 @@ pub struct RunPlan {
     pub config_dir: PathBuf,
     /// Notes for the user (parameters left out, suspicious values, ...).
     pub notes: Vec<Note>,
+    /// The exports to write (`output.formats`), each once.
+    pub formats: Vec<Format>,
     /// `plan:` as written, for `robocal plan` (checked and resolved by
     /// [`crate::planning::prepare`]; a run does not use it).
     pub planning: Option<config::PlanConfig>,
@@ -265,7 +268,9 @@ impl RunPlan {
         };
         crate::limits::check(&r, &identification, &source, validation.as_ref())?;
         let compensation = compensation(&mut r, &config, &identification, estimate_frames)?;
+        let formats = formats(&r, &config.output, &robot.chain)?;
         Ok(RunPlan {
+            formats,
             config_path: path,
             config_sha256: sha256,
             robot,
@@ -382,6 +387,11 @@ fn check_output_names(r: &Resolver, output: &config::OutputConfig) -> Result<(),
         ("timing", TIMING_FILE.to_string()),
         ("HTML report", HTML_FILE.to_string()),
     ];
+    for f in FORMATS {
+        for name in f.files() {
+            taken.push((f.as_str(), name.to_string()));
+        }
+    }
     for (key, name) in [
         ("output.report", &output.report),
         ("output.urdf", &output.urdf),
@@ -396,6 +406,32 @@ fn check_output_names(r: &Resolver, output: &config::OutputConfig) -> Result<(),
         taken.push((key, name.clone()));
     }
     Ok(())
+}
+
+/// `output.formats`, each known, applicable to the chain, and once.
+fn formats(
+    r: &Resolver,
+    output: &config::OutputConfig,
+    chain: &SerialChain,
+) -> Result<Vec<Format>, Error> {
+    let mut out = Vec::new();
+    for name in &output.formats {
+        let f = Format::parse(name).ok_or_else(|| {
+            r.error(
+                "output.formats",
+                format!(
+                    "unknown format '{name}' (known: {})",
+                    FORMATS.map(Format::as_str).join(", ")
+                ),
+            )
+        })?;
+        f.applies_to(chain)
+            .map_err(|e| r.error("output.formats", format!("{name}: {e}")))?;
+        if !out.contains(&f) {
+            out.push(f);
+        }
+    }
+    Ok(out)
 }
 
 /// The notes in the order they arose, each once (a validation file that

@@ -662,6 +662,9 @@ pub struct Outputs {
     /// The HTML page.
     #[serde(default)]
     pub html: Option<String>,
+    /// The exports (`output.formats`), if written (not for a poor calibration).
+    #[serde(default)]
+    pub exports: Vec<String>,
 }
 
 /// Everything a run knows, SI units throughout.

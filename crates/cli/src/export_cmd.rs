@@ -1,0 +1,88 @@
+//! `robocal export`: a saved calibration in the forms other tools read
+//! (robocal-pipeline's `exports`), each checked before it is written.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use robocal_pipeline::exports::{export, Exportable, Format, FORMATS};
+use robocal_pipeline::saved::{report_path, Saved};
+
+use robocal_outputs::Folder;
+
+use crate::failure::{FailExt, Failure, CALIBRATION_FAILED};
+use crate::files;
+
+/// Arguments of `robocal export`.
+#[derive(clap::Args, Debug)]
+pub struct ExportArgs {
+    /// The calibration: a run's output folder, or its report.json.
+    calibration: PathBuf,
+    /// What to write: dh (DH table as YAML, JSON, CSV), joint-origins (YAML for xacro), ur-kinematics (UR's kinematics YAML); repeat or separate by commas.
+    #[arg(
+        long,
+        short,
+        value_name = "FORMAT",
+        value_delimiter = ',',
+        required = true
+    )]
+    format: Vec<String>,
+    /// Output folder (default: the calibration's folder).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Export a calibration its run judged poor.
+    #[arg(long)]
+    allow_poor: bool,
+    /// Overwrite output files that robocal did not write (or that were changed since).
+    #[arg(long)]
+    force: bool,
+}
+
+/// Runs `robocal export`.
+pub fn run(args: &ExportArgs) -> Result<(), Failure> {
+    let mut formats: Vec<Format> = Vec::new();
+    for name in &args.format {
+        let f = Format::parse(name).ok_or_else(|| {
+            Failure::input(anyhow!(
+                "--format {name}: unknown (known: {})",
+                FORMATS.map(Format::as_str).join(", ")
+            ))
+        })?;
+        if !formats.contains(&f) {
+            formats.push(f);
+        }
+    }
+    let report = report_path(&args.calibration);
+    let saved = Saved::read(&args.calibration)?;
+    files::refuse_poor(&saved, args.allow_poor)?;
+    let exportable = Exportable {
+        tree: &saved.tree,
+        chain: &saved.chain,
+        nominal: &saved.nominal.model,
+        calibrated: &saved.calibrated.model,
+    };
+    let mut outputs = Vec::new();
+    for &f in &formats {
+        let files = export(&exportable, f).map_err(|e| Failure {
+            code: CALIBRATION_FAILED,
+            error: anyhow!("{}: {}: {e}", report.display(), f.as_str()),
+        })?;
+        outputs.extend(files.into_iter().map(|(n, t)| (n, t.into_bytes())));
+    }
+    let dir = match &args.out {
+        Some(d) => d.clone(),
+        None => match report.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        },
+    };
+    let paths: Vec<PathBuf> = outputs.iter().map(|(n, _)| dir.join(n)).collect();
+    let refs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
+    files::check_not_inputs(&refs, &[&report]).input()?;
+    let folder = Folder::new(&dir);
+    folder.recover().input()?;
+    folder.write(&outputs, &[], args.force).input()?;
+    for p in &paths {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
