@@ -214,3 +214,69 @@ fn a_ur5e_trajectory_stays_on_its_branch_and_path() {
     println!("largest step {largest:.5} rad (median {median:.5}); true robot off the path by at most {:.4} mm", worst * 1e3);
     assert!(worst < 0.05e-3, "{worst} m");
 }
+
+/// The UR10 motion-capture calibration (pose data, frames and marker
+/// estimated): 50 pose targets (qw..qz) where the nominal model puts the
+/// marker frame at random joints (the elbow bent by 0.3 rad or more: a
+/// stretched arm's targets may lie beyond the identified arm's reach,
+/// which is flagged `unreached`), given with those joints. The identified
+/// model, evaluated here through its own frames, reaches each position and
+/// orientation; the 1σ of both is reported.
+#[test]
+fn ur10_pose_targets_are_reached_by_the_identified_model() {
+    let run = support::run_config("ur10-mocap.yaml");
+    let saved = saved(&run);
+    let model = &saved.nominal.model;
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut text = format!("x,y,z,qw,qx,qy,qz,{}\n", model.joint_names().join(","));
+    let mut targets = Vec::new();
+    while targets.len() < 50 {
+        let q: Vec<f64> = random_configuration(model, &mut rng)
+            .iter()
+            .map(|v| v * 0.5)
+            .collect();
+        if q[2].abs() < 0.3 {
+            continue;
+        }
+        let mut ws = Workspace::new(model);
+        let f = saved.nominal.frames.measurement_from_base
+            * tip_pose(model, &q, &mut ws)
+            * saved.nominal.frames.markers[0];
+        let (p, r) = (f.translation.vector, f.rotation.quaternion());
+        let joints: Vec<String> = q.iter().map(|v| v.to_string()).collect();
+        text += &format!(
+            "{},{},{},{},{},{},{},{}\n",
+            p.x,
+            p.y,
+            p.z,
+            r.w,
+            r.i,
+            r.j,
+            r.k,
+            joints.join(",")
+        );
+        targets.push(f);
+    }
+    let program =
+        program::compensate(&saved, &text, Path::new("t.csv"), &settings(Input::Targets)).unwrap();
+    assert!(program.pose);
+    assert!(program
+        .header()
+        .contains(&"orientation_uncertainty_rad".to_string()));
+    let cal = &saved.calibrated;
+    for (row, target) in program.rows.iter().zip(&targets) {
+        if row.flag == Some(Flag::Singular) {
+            continue;
+        }
+        assert_eq!(row.flag, None, "line {}: {}", row.line, row.message);
+        let q = &row.solution.as_ref().unwrap().q_corrected;
+        let mut ws = Workspace::new(&cal.model);
+        let f = cal.frames.measurement_from_base
+            * tip_pose(&cal.model, q, &mut ws)
+            * cal.frames.markers[0];
+        let (dp, dr) = robocal_model::frame::pose_distance(&f, target);
+        assert!(dp < 1e-9 && dr < 1e-9, "{dp} m, {dr} rad");
+        assert!(row.uncertainty_m.unwrap() > 0.0);
+        assert!(row.orientation_uncertainty_rad.unwrap() > 0.0);
+    }
+}

@@ -132,6 +132,22 @@ fn reach(model: &KinematicModel) -> f64 {
         + norm(&model.tool.xyz)
 }
 
+/// An upper bound (m) of the distance from the base link's origin to the
+/// tip link's at any configuration: the links' lengths, base and tool added,
+/// and the travel of prismatic joints (infinite when unbounded).
+fn reach_bound(model: &KinematicModel) -> f64 {
+    let travel: f64 = model
+        .rows
+        .iter()
+        .filter(|r| r.kind == robocal_model::JointKind::Prismatic)
+        .map(|r| match (r.lower, r.upper) {
+            (Some(lo), Some(hi)) => lo.abs().max(hi.abs()),
+            _ => f64::INFINITY,
+        })
+        .sum();
+    reach(model) + travel
+}
+
 /// Joint values an IK starts from without a seed: 0, or the value nearest
 /// 0 within the limits (mid-range when both exist and exclude 0).
 pub fn default_start(model: &KinematicModel) -> Vec<f64> {
@@ -205,16 +221,34 @@ impl<'a> Compensator<'a> {
         self.nominal.model
     }
 
-    /// The nominal model's IK of `target` from `start`, random restarts
-    /// after it.
-    pub fn nominal_ik(&self, target: &Target, start: &[f64]) -> Result<Vec<f64>, IkError> {
+    /// The nominal model's IK of `target` from `start`, then (`restarts`)
+    /// from random configurations when that fails.
+    pub fn nominal_ik(
+        &self,
+        target: &Target,
+        start: &[f64],
+        restarts: bool,
+    ) -> Result<Vec<f64>, IkError> {
         let seen = target.seen_from(&self.nominal.base.inverse());
+        // Beyond every configuration's reach (a target in mm, say): no IK.
+        let bound = reach_bound(self.nominal.model) + self.nominal.marker.translation.vector.norm();
+        let distance = seen.position().norm();
+        if distance > bound {
+            return Err(IkError::Unreachable {
+                distance_m: distance - bound,
+                closest: start.to_vec(),
+            });
+        }
+        let options = IkOptions {
+            restarts: if restarts { self.options.restarts } else { 0 },
+            ..self.options
+        };
         inverse_kinematics(
             self.nominal.model,
             &self.nominal.marker,
             &seen,
             start,
-            &self.options,
+            &options,
         )
     }
 
@@ -364,14 +398,13 @@ pub fn compensate_all(
     let start = default_start(plan.nominal());
     let mut out = Vec::new();
     for target in &c.targets {
-        let q_nominal =
-            compensator
-                .nominal_ik(target, &start)
-                .map_err(|cause| Error::Unreachable {
-                    path: plan.config_path.clone(),
-                    target_m: target.position().into(),
-                    cause,
-                })?;
+        let q_nominal = compensator
+            .nominal_ik(target, &start, true)
+            .map_err(|cause| Error::Unreachable {
+                path: plan.config_path.clone(),
+                target_m: target.position().into(),
+                cause,
+            })?;
         let solution = compensator.correct(target, &q_nominal, None);
         let pose = matches!(target, Target::Pose(_));
         let q = solution.q_corrected.as_slice();

@@ -17,10 +17,12 @@
 //! point number). A column group given in part (`qw` without `qx`, some joints
 //! but not all) is refused.
 //!
-//! Branches. A target row with joints starts the nominal IK there. A row
-//! without starts from the previous row's nominal solution (the first one
-//! from `seed` or [`default_start`]), so a program stays on one branch; where
-//! that does not converge, random restarts follow. A trajectory row's
+//! Branches. A target row with joints starts the nominal IK there, and
+//! only there: a target the nominal model does not reach from its own
+//! joints is flagged rather than solved on another branch. A row without
+//! joints starts from the previous row's nominal solution (the first one
+//! from `seed` or [`default_start`]), so a program stays on one branch;
+//! where that does not converge, 20 random restarts follow. A trajectory row's
 //! correction starts from its nominal joints plus the previous row's
 //! correction, so the corrected trajectory is as continuous as the nominal
 //! one.
@@ -453,8 +455,10 @@ fn solve_row(
         }
         Input::Targets => {
             let target = target.unwrap_or(Target::Position(Vector3::zeros()));
+            // Given joints choose the branch: no random restarts onto another.
+            let restarts = given.is_none();
             let start = given.unwrap_or_else(|| seed.clone());
-            match compensator.nominal_ik(&target, &start) {
+            match compensator.nominal_ik(&target, &start, restarts) {
                 Ok(q_nominal) => {
                     seed.clone_from(&q_nominal);
                     (
