@@ -12,22 +12,19 @@ use std::collections::BTreeMap;
 use std::path::Path;
 #[path = "support/binary.rs"]
 mod binary;
-use binary::{robocal, stderr, stdout};
+use binary::{robocal, run_into, stderr, stdout};
 use robocal_model::frame::pose_distance;
 use robocal_model::urdf::parse_str;
 use robocal_model::{chain_fk, tip_pose, SerialChain, Workspace};
 use robocal_pipeline::tables::DhTable;
 use support::repo;
 
-fn run_into(config: &str, out: &Path) {
-    let o = robocal(&[
-        "run",
-        repo().join(config).to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+/// A temporary folder holding `config`'s run in its `cal` subfolder.
+fn calibrated(config: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("cal");
+    run_into(config, &cal);
+    (dir, cal)
 }
 
 fn read(p: &Path) -> String {
@@ -60,9 +57,7 @@ fn csv_rows(text: &str) -> Vec<BTreeMap<String, String>> {
 /// 3; the input file is unchanged.
 #[test]
 fn bad_targets_are_flagged_row_by_row() {
-    let dir = tempfile::tempdir().unwrap();
-    let cal = dir.path().join("cal");
-    run_into("configs/puma-tool.yaml", &cal);
+    let (dir, cal) = calibrated("configs/puma-tool.yaml");
     let targets = dir.path().join("targets.csv");
     let text = "id,x,y,z\n\
                 a,0.5,0.1,0.2\n\
@@ -117,9 +112,7 @@ fn bad_targets_are_flagged_row_by_row() {
 /// file, column or setting, exit code 2, and no output.
 #[test]
 fn bad_programs_and_settings_are_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let cal = dir.path().join("cal");
-    run_into("configs/puma-tool.yaml", &cal);
+    let (dir, cal) = calibrated("configs/puma-tool.yaml");
     let write = |name: &str, text: &str| {
         let p = dir.path().join(name);
         std::fs::write(&p, text).unwrap();
@@ -231,9 +224,7 @@ fn bad_programs_and_settings_are_refused() {
 /// that is an input: refused, exit code 2, the input untouched.
 #[test]
 fn bad_calibrations_and_outputs_are_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let cal = dir.path().join("cal");
-    run_into("configs/puma-tool.yaml", &cal);
+    let (dir, cal) = calibrated("configs/puma-tool.yaml");
     let write = |name: &str, text: &str| {
         let p = dir.path().join(name);
         std::fs::write(&p, text).unwrap();
@@ -336,9 +327,7 @@ fn origins_of(yaml: &serde_json::Value) -> BTreeMap<String, [f64; 6]> {
 /// the DH table rebuilt as a model gives it too.
 #[test]
 fn every_export_reproduces_the_calibrated_urdf() {
-    let dir = tempfile::tempdir().unwrap();
-    let cal = dir.path().join("cal");
-    run_into("configs/ur10-mocap.yaml", &cal);
+    let (dir, cal) = calibrated("configs/ur10-mocap.yaml");
     let o = robocal(&[
         "export",
         cal.to_str().unwrap(),
@@ -414,9 +403,7 @@ fn every_export_reproduces_the_calibrated_urdf() {
 /// writes the table with the run, and a rerun without it withdraws it.
 #[test]
 fn exports_follow_the_configuration_and_refuse_what_they_cannot_express() {
-    let dir = tempfile::tempdir().unwrap();
-    let cal = dir.path().join("cal");
-    run_into("configs/puma-tool.yaml", &cal);
+    let (dir, cal) = calibrated("configs/puma-tool.yaml");
     let o = robocal(&["export", cal.to_str().unwrap(), "--format", "ur-kinematics"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("shoulder_pan_joint"), "{}", stderr(&o));
@@ -474,9 +461,7 @@ fn exports_follow_the_configuration_and_refuse_what_they_cannot_express() {
 /// every row is corrected and unflagged, targets in the measurement frame.
 #[test]
 fn a_trajectory_through_the_binary() {
-    let dir = tempfile::tempdir().unwrap();
-    let cal = dir.path().join("cal");
-    run_into("configs/ur5e-sim.yaml", &cal);
+    let (dir, cal) = calibrated("configs/ur5e-sim.yaml");
     let traj = dir.path().join("traj.csv");
     let mut text = String::from("t,joint_1,joint_2,joint_3,joint_4,joint_5,joint_6\n");
     for k in 0..50 {

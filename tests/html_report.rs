@@ -18,7 +18,6 @@ use std::process::Command;
 #[path = "support/binary.rs"]
 mod binary;
 use binary::{robocal, stderr};
-use support::repo;
 
 const SECTIONS: [&str; 7] = [
     "summary",
@@ -113,14 +112,7 @@ fn ink(png_path: &Path) -> f64 {
 }
 
 fn page_of(config: &str, out: &Path) -> String {
-    let o = robocal(&[
-        "run",
-        repo().join(config).to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{config}: {}", stderr(&o));
+    binary::run_into(config, out);
     std::fs::read_to_string(out.join("report.html")).unwrap()
 }
 

@@ -27,3 +27,16 @@ pub fn stdout(o: &Output) -> String {
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
+
+/// `robocal run CONFIG --out OUT -q` (CONFIG relative to the repository
+/// root), which must succeed.
+pub fn run_into(config: &str, out: &std::path::Path) {
+    let o = robocal(&[
+        "run",
+        crate::support::repo().join(config).to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{config}: {}", stderr(&o));
+}

@@ -139,6 +139,14 @@ pub enum Error {
         /// Why.
         cause: IkError,
     },
+    /// A compensation setting that the calibration cannot honour.
+    #[error("{setting}: {message}")]
+    Setting {
+        /// The setting (`joints`, `seed joints`, `controlled frame`).
+        setting: &'static str,
+        /// What is wrong.
+        message: String,
+    },
     /// A saved report that cannot be used.
     #[error("{}: {key}: {message}", path.display())]
     Saved {

@@ -13,6 +13,13 @@
 //! [`calibrate`] runs them all. No stage writes a file: a front end (the
 //! `robocal` command, a Python binding, a test) decides what to write.
 //!
+//! A report is also the saved calibration that later work starts from:
+//!
+//! ```text
+//! report.json ──▶ saved::Saved::read ──┬──▶ program::compensate (targets, trajectories → corrected rows)
+//!                                      └──▶ exports::export (dh, joint-origins, ur-kinematics)
+//! ```
+//!
 //! ```no_run
 //! use robocal_pipeline::{calibrate, Silent};
 //! let run = calibrate(std::path::Path::new("configs/puma.yaml"), &Silent)?;

@@ -388,9 +388,8 @@ fn moving(saved: &Saved, names: &Option<Vec<String>>) -> Result<Vec<usize>, Erro
                 .rows
                 .iter()
                 .position(|r| &r.joint == n)
-                .ok_or_else(|| Error::Saved {
-                    path: saved.path.clone(),
-                    key: "chain.joints".into(),
+                .ok_or_else(|| Error::Setting {
+                    setting: "joints",
                     message: format!(
                         "'{n}' is not a moving joint of the calibrated chain ({})",
                         model.joint_names().join(", ")
@@ -405,9 +404,8 @@ fn check_settings(saved: &Saved, settings: &Settings) -> Result<(), Error> {
     let model = &saved.calibrated.model;
     if let Controlled::Marker(k) = settings.controlled {
         if k >= saved.calibrated.frames.markers.len() {
-            return Err(Error::Saved {
-                path: saved.path.clone(),
-                key: "frames.markers_in_tip".into(),
+            return Err(Error::Setting {
+                setting: "controlled frame",
                 message: format!(
                     "marker {} asked for, but the calibration has {} marker(s)",
                     k + 1,
@@ -418,9 +416,8 @@ fn check_settings(saved: &Saved, settings: &Settings) -> Result<(), Error> {
     }
     if let Some(seed) = &settings.seed {
         if seed.len() != model.dof() || seed.iter().any(|v| !v.is_finite()) {
-            return Err(Error::Saved {
-                path: saved.path.clone(),
-                key: "chain.joints".into(),
+            return Err(Error::Setting {
+                setting: "seed joints",
                 message: format!(
                     "the seed joints need {} finite values ({}), got {}",
                     model.dof(),
