@@ -327,7 +327,7 @@ fn origins_of(yaml: &serde_json::Value) -> BTreeMap<String, [f64; 6]> {
 /// the DH table rebuilt as a model gives it too.
 #[test]
 fn every_export_reproduces_the_calibrated_urdf() {
-    let (dir, cal) = calibrated("configs/ur10-mocap.yaml");
+    let (_dir, cal) = calibrated("configs/ur10-mocap.yaml");
     let o = robocal(&[
         "export",
         cal.to_str().unwrap(),
