@@ -279,4 +279,30 @@ fn ur10_pose_targets_are_reached_by_the_identified_model() {
         assert!(row.uncertainty_m.unwrap() > 0.0);
         assert!(row.orientation_uncertainty_rad.unwrap() > 0.0);
     }
+    // The same joints as a trajectory: each row's target is the nominal
+    // marker frame there, position and orientation (pose data).
+    let joints_only: String = text
+        .lines()
+        .map(|l| l.split(',').skip(7).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    let program = program::compensate(
+        &saved,
+        &joints_only,
+        Path::new("traj.csv"),
+        &settings(Input::Trajectory),
+    )
+    .unwrap();
+    assert!(program.pose);
+    for (row, target) in program.rows.iter().zip(&targets) {
+        if row.flag.is_some() {
+            continue;
+        }
+        let q = &row.solution.as_ref().unwrap().q_corrected;
+        let mut ws = Workspace::new(&cal.model);
+        let f = cal.frames.measurement_from_base
+            * tip_pose(&cal.model, q, &mut ws)
+            * cal.frames.markers[0];
+        let (dp, dr) = robocal_model::frame::pose_distance(&f, target);
+        assert!(dp < 1e-9 && dr < 1e-9, "trajectory: {dp} m, {dr} rad");
+    }
 }
