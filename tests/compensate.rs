@@ -129,7 +129,7 @@ fn puma_targets_are_reached_by_the_true_robot() {
             used += usize::from(row.flag.is_none());
             let after = (marker_at(&truth, &s.q_corrected, false) - target).norm();
             assert!(after < 0.05e-3, "seed {seed} line {}: {after} m", row.line);
-            assert!(s.predicted_error.0 < 1e-9, "{:?}", s.predicted_error);
+            assert!(s.predicted_error_m < 1e-9, "{s:?}");
             errors.push(after);
             sigmas.push(row.uncertainty_m.unwrap());
         }
@@ -305,4 +305,149 @@ fn ur10_pose_targets_are_reached_by_the_identified_model() {
         let (dp, dr) = robocal_model::frame::pose_distance(&f, target);
         assert!(dp < 1e-9 && dr < 1e-9, "trajectory: {dp} m, {dr} rad");
     }
+}
+
+/// report.json → Saved gives back the run's own calibration bit for bit:
+/// models, frames, covariance and the chain's URDF origins; and the
+/// uncertainty a saved calibration reports equals the run's own
+/// propagation (uncertainty::position_variances on the live calibration,
+/// an estimated marker included).
+#[test]
+fn a_saved_calibration_is_the_run_itself() {
+    let run = run_seeded("configs/ur5e-sim.yaml", 3);
+    let saved = saved(&run);
+    let cal = &run.outcome.fit.calibration;
+    assert_eq!(saved.calibrated, cal.estimate);
+    assert_eq!(saved.nominal, run.outcome.baseline);
+    let c = cal.covariance.as_ref().unwrap();
+    let s = saved.covariance.as_ref().unwrap();
+    assert_eq!(s.unknowns, c.unknowns);
+    assert_eq!(s.matrix, c.matrix);
+    assert!(c
+        .unknowns
+        .iter()
+        .any(|u| matches!(u, robocal_solver::Unknown::Marker(..))));
+    for name in &run.plan.robot.chain.path {
+        let original = run.plan.robot.tree.joint(name).unwrap();
+        let again = saved.tree.joint(name).unwrap();
+        assert_eq!(again.origin, original.origin, "{name}");
+        assert_eq!(again.axis, original.axis, "{name}");
+    }
+    // The 1σ of compensated points against the live calibration's.
+    let model = &saved.nominal.model;
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let qs: Vec<Vec<f64>> = (0..20)
+        .map(|_| random_configuration(model, &mut rng))
+        .collect();
+    let compensator = robocal_pipeline::compensation::Compensator::new(
+        &saved.nominal,
+        &saved.calibrated,
+        saved.covariance.as_ref(),
+        robocal_pipeline::plan::TargetFrame::Measurement,
+        Controlled::Marker(0),
+        (0..6).collect(),
+    )
+    .unwrap();
+    let refs: Vec<&[f64]> = qs.iter().map(Vec::as_slice).collect();
+    let (sigma, _) = compensator.uncertainties(&refs, false).unwrap();
+    let probes: Vec<robocal_solver::Observation> = qs
+        .iter()
+        .map(|q| robocal_solver::Observation {
+            q: q.clone(),
+            readings: vec![robocal_solver::MarkerReading {
+                marker: 0,
+                position: nalgebra::Vector3::zeros(),
+                orientation: None,
+            }],
+            line: None,
+        })
+        .collect();
+    let live = robocal_solver::uncertainty::position_variances(cal, &probes).unwrap();
+    for (s, v) in sigma.iter().zip(&live) {
+        assert!(
+            (s - v.sqrt()).abs() <= 1e-12 * v.sqrt(),
+            "{s} against {}",
+            v.sqrt()
+        );
+    }
+}
+
+/// PUMA, moving joints 1–3 only (the paper's compensation): the wrist keeps
+/// its nominal joints exactly, and the true robot still reaches each
+/// target within 0.05 mm; a row whose given joints are outside the limits
+/// is flagged `limits`; the tip link's frame as the controlled frame
+/// reaches nominal tip positions on the identified model (its FK here);
+/// carried cells with commas are quoted.
+#[test]
+fn puma_joint_subsets_tip_targets_and_limits() {
+    let run = run_seeded("configs/puma-tool.yaml", 2);
+    let saved = saved(&run);
+    let truth = truth(&run);
+    let (text, qs) = puma_program(&saved, 7);
+    let mut subset = settings(Input::Targets);
+    subset.joints = Some(vec!["joint_1".into(), "joint_2".into(), "joint_3".into()]);
+    let program = program::compensate(&saved, &text, Path::new("t.csv"), &subset).unwrap();
+    for (row, q) in program.rows.iter().zip(&qs) {
+        let s = row.solution.as_ref().unwrap();
+        assert_eq!(s.q_corrected[3..], s.q_nominal[3..]);
+        if row.flag.is_none() {
+            let target = marker_at(&saved.nominal, q, false);
+            let after = (marker_at(&truth, &s.q_corrected, false) - target).norm();
+            assert!(after < 0.05e-3, "line {}: {after} m", row.line);
+        }
+    }
+    assert!(program.rows.iter().filter(|r| r.flag.is_none()).count() >= 180);
+    // Given joints outside the limits.
+    let model = &saved.nominal.model;
+    let mut q = qs[0].clone();
+    q[2] = model.rows[2].upper.unwrap() + 0.1;
+    let p = marker_at(&saved.nominal, &q, false);
+    let cells: Vec<String> = q.iter().map(|v| v.to_string()).collect();
+    let bad = format!(
+        "x,y,z,{}\n{},{},{},{}\n",
+        model.joint_names().join(","),
+        p.x,
+        p.y,
+        p.z,
+        cells.join(",")
+    );
+    let program =
+        program::compensate(&saved, &bad, Path::new("t.csv"), &settings(Input::Targets)).unwrap();
+    assert_eq!(program.rows[0].flag, Some(Flag::Limits));
+    assert!(
+        program.rows[0].message.contains("joint_3"),
+        "{}",
+        program.rows[0].message
+    );
+    // The tip link's frame.
+    let mut tip = settings(Input::Targets);
+    tip.controlled = Controlled::Tip;
+    let mut text = String::from("label,x,y,z\n");
+    for q in &qs[..20] {
+        let mut ws = Workspace::new(model);
+        let p = tip_pose(model, q, &mut ws).translation.vector;
+        text += &format!(
+            "\"tip, {}\",{},{},{}\n",
+            text.lines().count(),
+            p.x,
+            p.y,
+            p.z
+        );
+    }
+    let program = program::compensate(&saved, &text, Path::new("t.csv"), &tip).unwrap();
+    let cal = &saved.calibrated.model;
+    for (row, q) in program.rows.iter().zip(&qs) {
+        assert!(row.flag.is_none() || row.flag == Some(Flag::Singular));
+        let mut ws = Workspace::new(model);
+        let target = tip_pose(model, q, &mut ws).translation.vector;
+        let mut ws = Workspace::new(cal);
+        let reached = tip_pose(cal, &row.solution.as_ref().unwrap().q_corrected, &mut ws);
+        assert!((reached.translation.vector - target).norm() < 1e-9);
+        assert!(row.carried[0].starts_with("tip, "));
+    }
+    let csv = program.csv();
+    assert!(
+        csv.lines().nth(1).unwrap().starts_with("\"tip, 1\","),
+        "{csv}"
+    );
 }

@@ -199,7 +199,7 @@ fn bad_programs_and_settings_are_refused() {
                 "--seed-joints".into(),
                 "0,1".into(),
             ],
-            "6 finite values",
+            "2 values given, but the chain has 6 joints",
         ),
     ];
     let out = dir.path().join("out.csv");
@@ -327,14 +327,45 @@ fn origins_of(yaml: &serde_json::Value) -> BTreeMap<String, [f64; 6]> {
 /// the DH table rebuilt as a model gives it too.
 #[test]
 fn every_export_reproduces_the_calibrated_urdf() {
-    let (_dir, cal) = calibrated("configs/ur10-mocap.yaml");
+    // The run writes every export (output.formats); `robocal export` of its
+    // saved report writes the same bytes.
+    let dir = tempfile::tempdir().unwrap();
+    let config = read(&repo().join("configs/ur10-mocap.yaml"))
+        .replace("../tests/", &format!("{}/tests/", repo().display()));
+    let config_path = dir.path().join("ur10.yaml");
+    std::fs::write(
+        &config_path,
+        format!("{config}\noutput:\n  formats: [dh, joint-origins, ur-kinematics]\n"),
+    )
+    .unwrap();
+    let cal = dir.path().join("cal");
+    let o = robocal(&[
+        "run",
+        config_path.to_str().unwrap(),
+        "--out",
+        cal.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let again = dir.path().join("again");
     let o = robocal(&[
         "export",
         cal.to_str().unwrap(),
         "--format",
         "dh,joint-origins,ur-kinematics",
+        "--out",
+        again.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
+    for name in [
+        "calibrated_dh.yaml",
+        "calibrated_dh.json",
+        "calibrated_dh.csv",
+        "joint_origins.yaml",
+        "ur_kinematics.yaml",
+    ] {
+        assert_eq!(read(&cal.join(name)), read(&again.join(name)), "{name}");
+    }
     let original = read(&repo().join("tests/data/mocap/ur10_robot.urdf"));
     let calibrated = read(&cal.join("ur10e_calibrated.urdf"));
     let (base, tip) = ("world", "wrist_3_link");

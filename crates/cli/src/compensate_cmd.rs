@@ -113,6 +113,7 @@ pub fn run(args: &CompensateArgs) -> Result<(), Failure> {
     files::check_not_inputs(&[&args.out], &[path, &report]).map_err(Failure::input)?;
     let saved = Saved::read(&args.calibration)?;
     files::refuse_poor(&saved, args.allow_poor)?;
+    files::refuse_run_outputs(&args.out, &saved)?;
     let text = read_text(path, MAX_MEASUREMENT_BYTES, None)?;
     let program = program::compensate(&saved, &text.text, path, &settings)?;
     files::write_one(

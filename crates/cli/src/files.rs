@@ -128,3 +128,33 @@ pub fn refuse_poor(
         ),
     })
 }
+
+/// Refuses `out` when it names one of the saved run's own outputs (its
+/// report, URDF, residuals, page, timings or exports), which robocal wrote
+/// and so would otherwise replace without `--force`.
+pub fn refuse_run_outputs(
+    out: &Path,
+    saved: &robocal_pipeline::saved::Saved,
+) -> Result<(), crate::failure::Failure> {
+    let Some(o) = &saved.report.outputs else {
+        return Ok(());
+    };
+    let dir = folder_of(&saved.path);
+    let names = [
+        Some(&o.report),
+        o.calibrated_urdf.as_ref(),
+        Some(&o.residuals),
+        Some(&o.timing),
+        o.html.as_ref(),
+    ];
+    let taken = names.into_iter().flatten().chain(&o.exports);
+    for name in taken {
+        if would_replace(out, &dir.join(name)) {
+            return Err(crate::failure::Failure::input(anyhow::anyhow!(
+                "{} is one of the calibration's own files; choose another -o",
+                out.display()
+            )));
+        }
+    }
+    Ok(())
+}

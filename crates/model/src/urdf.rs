@@ -103,6 +103,9 @@ pub struct UrdfJoint {
     pub child: String,
     /// Pose of the joint frame in the parent link frame (`<origin>`).
     pub origin: Isometry3<f64>,
+    /// The same as the file wrote it: `origin` is built from these numbers,
+    /// so writing them out reproduces it bit for bit.
+    pub origin_xyz_rpy: crate::frame::XyzRpy,
     /// The axis as written (joint frame; not normalised). Default (1, 0, 0).
     pub axis: Vector3<f64>,
     /// Lower limit (rad or m), if the file gives one.
@@ -689,6 +692,10 @@ fn build_tree(skeleton: &Skeleton, robot: urdf_rs::Robot) -> Result<RobotTree, M
             parent: joint.parent.link,
             child: joint.child.link,
             origin,
+            origin_xyz_rpy: crate::frame::XyzRpy {
+                xyz: [o.xyz[0], o.xyz[1], o.xyz[2]],
+                rpy: [o.rpy[0], o.rpy[1], o.rpy[2]],
+            },
             axis,
             lower: (limited && info.has_lower)
                 .then_some(joint.limit.lower)

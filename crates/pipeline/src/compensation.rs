@@ -99,9 +99,10 @@ pub struct Solution {
     pub q_nominal: Vec<f64>,
     /// The corrected joints.
     pub q_corrected: Vec<f64>,
-    /// Position (m) and orientation (rad) error of the identified model at
-    /// the corrected joints.
-    pub predicted_error: (f64, f64),
+    /// Position error of the identified model at the corrected joints, m.
+    pub predicted_error_m: f64,
+    /// Its orientation error there, rad (0 for a position target).
+    pub predicted_orientation_error_rad: f64,
     /// Why it should not be used as it is, if it should not.
     pub flag: Option<Flag>,
 }
@@ -113,9 +114,11 @@ pub struct Solution {
 pub struct Compensator<'a> {
     nominal: Placement<'a>,
     identified: Placement<'a>,
-    /// The identified estimate with the controlled frame added as its last
-    /// marker: the probe of the uncertainties.
+    /// The identified estimate the uncertainties are probed on (in the
+    /// target frame, the tip added as a marker when it is controlled).
     probe: Estimate,
+    /// The probe's marker.
+    probe_marker: usize,
     /// The covariance as the target frame sees it.
     covariance: Option<Covariance>,
     joints: Vec<usize>,
@@ -167,7 +170,9 @@ pub fn default_start(model: &KinematicModel) -> Vec<f64> {
 impl<'a> Compensator<'a> {
     /// A compensator of `controlled` in `frame`, moving `joints` (indices),
     /// from the nominal estimate (the model and the frames fitted to it) to
-    /// the identified one, whose unknowns have covariance `covariance`.
+    /// the identified one, whose unknowns have covariance `covariance`. An
+    /// error for a marker the frames do not have, or joints that are not
+    /// the model's, repeated or none.
     pub fn new(
         nominal: &'a Estimate,
         identified: &'a Estimate,
@@ -175,7 +180,36 @@ impl<'a> Compensator<'a> {
         frame: TargetFrame,
         controlled: Controlled,
         joints: Vec<usize>,
-    ) -> Compensator<'a> {
+    ) -> Result<Compensator<'a>, Error> {
+        let markers = identified
+            .frames
+            .markers
+            .len()
+            .min(nominal.frames.markers.len());
+        if let Controlled::Marker(k) = controlled {
+            if k >= markers {
+                return Err(Error::Setting {
+                    setting: "controlled frame",
+                    message: format!(
+                        "marker {} asked for, but the calibration has {markers} marker(s)",
+                        k + 1
+                    ),
+                });
+            }
+        }
+        let dof = identified.model.dof();
+        let mut sorted = joints.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        if joints.is_empty() || sorted.len() != joints.len() || sorted.iter().any(|&k| k >= dof) {
+            return Err(Error::Setting {
+                setting: "joints",
+                message: format!(
+                    "the joints to move must be distinct joints of the chain ({}), at least one",
+                    identified.model.joint_names().join(", ")
+                ),
+            });
+        }
         let place = |e: &'a Estimate| Placement {
             model: &e.model,
             base: match frame {
@@ -183,13 +217,21 @@ impl<'a> Compensator<'a> {
                 TargetFrame::Measurement => e.frames.measurement_from_base,
             },
             marker: match controlled {
-                Controlled::Marker(k) => e.frames.markers.get(k).copied().unwrap_or_default(),
+                Controlled::Marker(k) => e.frames.markers[k],
                 Controlled::Tip => Isometry3::identity(),
             },
         };
-        let identified_place = place(identified);
+        // The probe reads the controlled marker itself, so that its own
+        // unknowns (an estimated marker) count; the tip is an extra marker
+        // that no unknown moves.
         let mut probe = identified.clone();
-        probe.frames.markers.push(identified_place.marker);
+        let probe_marker = match controlled {
+            Controlled::Marker(k) => k,
+            Controlled::Tip => {
+                probe.frames.markers.push(Isometry3::identity());
+                probe.frames.markers.len() - 1
+            }
+        };
         if frame == TargetFrame::Base {
             probe.frames.measurement_from_base = Isometry3::identity();
         }
@@ -205,15 +247,16 @@ impl<'a> Compensator<'a> {
             }
             c
         });
-        Compensator {
+        Ok(Compensator {
             reach: reach(&identified.model),
             nominal: place(nominal),
-            identified: identified_place,
+            identified: place(identified),
             probe,
+            probe_marker,
             covariance,
             joints,
             options: IkOptions::default(),
-        }
+        })
     }
 
     /// The nominal model.
@@ -295,8 +338,11 @@ impl<'a> Compensator<'a> {
             );
             (c < SINGULAR_RATIO).then_some(Flag::Singular)
         };
+        let (predicted_error_m, predicted_orientation_error_rad) =
+            target_error(&self.identified, target, &q);
         Solution {
-            predicted_error: target_error(&self.identified, target, &q),
+            predicted_error_m,
+            predicted_orientation_error_rad,
             q_nominal: q_nominal.to_vec(),
             q_corrected: q,
             flag,
@@ -312,7 +358,7 @@ impl<'a> Compensator<'a> {
         orientation: bool,
     ) -> Option<(Vec<f64>, Option<Vec<f64>>)> {
         let c = self.covariance.as_ref()?;
-        let marker = self.probe.frames.markers.len() - 1;
+        let marker = self.probe_marker;
         let probes: Vec<Observation> = configurations
             .iter()
             .map(|q| Observation {
@@ -389,7 +435,7 @@ pub fn compensate_all(
         c.frame,
         Controlled::Marker(0),
         c.joints.clone(),
-    );
+    )?;
     let truth = truth.map(|t| Estimate {
         model: t.model.clone(),
         frames: t.frames.clone(),
@@ -414,18 +460,58 @@ pub fn compensate_all(
                 (p.first().copied(), t.and_then(|t| t.first().copied()))
             });
         out.push(Compensated {
-            predicted_error: solution.predicted_error,
+            predicted_error: (
+                solution.predicted_error_m,
+                solution.predicted_orientation_error_rad,
+            ),
             uncertainty_m: position,
             orientation_uncertainty_rad: turn,
             true_before: true_robot.map(|t| target_error(&t, target, &q_nominal)),
             true_after: true_robot.map(|t| target_error(&t, target, q)),
             solved: Compensation {
                 target: *target,
-                residual_m: solution.predicted_error.0,
+                residual_m: solution.predicted_error_m,
                 q_nominal,
                 q_corrected: solution.q_corrected,
             },
         });
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use robocal_model::{tip_pose, Workspace};
+
+    /// The reach bound against the tip's distance at 2 000 random
+    /// configurations, and the default start against the limits.
+    #[test]
+    fn the_reach_bound_holds_and_the_default_start_is_within_limits() {
+        let model = robocal_model::reference::puma560();
+        let bound = reach_bound(&model);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut ws = Workspace::new(&model);
+        let mut farthest = 0.0_f64;
+        for _ in 0..2000 {
+            let q = robocal_solver::simulate::random_configuration(&model, &mut rng);
+            farthest = farthest.max(tip_pose(&model, &q, &mut ws).translation.vector.norm());
+        }
+        assert!(
+            farthest <= bound && farthest > 0.5 * bound,
+            "{farthest} m, bound {bound} m"
+        );
+        let mut shifted = model.clone();
+        shifted.rows[1].lower = Some(0.5);
+        shifted.rows[2].upper = Some(-0.2);
+        shifted.rows[3].lower = None;
+        let start = default_start(&shifted);
+        assert!(shifted
+            .rows
+            .iter()
+            .zip(&start)
+            .all(|(r, &v)| r.within_limits(v)));
+        assert_eq!(start[3], 0.0);
+    }
 }

@@ -185,11 +185,11 @@ fn dh_yaml(t: &DhTable) -> String {
 }
 
 /// The CSV columns of the DH table: a row per joint, then base and tool.
-const DH_CSV_HEADER: &str = "frame,kind,convention,theta_rad,d_m,a_m,alpha_rad,beta_rad,lower,upper,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad";
+const DH_CSV_HEADER: &str = "frame,kind,convention,theta_rad,d_m,a_m,alpha_rad,beta_rad,lower_rad_or_m,upper_rad_or_m,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad";
 
-/// The DH table as CSV: one row per joint (theta .. upper; lower and upper
-/// in rad for revolute joints, m for prismatic), then a `base` and a `tool`
-/// row (x .. yaw).
+/// The DH table as CSV: one row per joint (theta .. upper; the limits in
+/// rad for revolute joints, m for prismatic ones), then a `base` and a
+/// `tool` row (x .. yaw).
 fn dh_csv(t: &DhTable) -> String {
     let mut out = format!(
         "# robocal: calibrated DH/Hayati table of {}, {} -> {}; see calibrated_dh.yaml for the row formulas\n{DH_CSV_HEADER}\n",
@@ -199,7 +199,7 @@ fn dh_csv(t: &DhTable) -> String {
     for r in &t.rows {
         out += &format!(
             "{},{},{},{},{},{},{},{},{},{},,,,,,\n",
-            r.joint,
+            crate::program::cell(&r.joint),
             r.kind,
             r.convention,
             yaml_number(r.theta),

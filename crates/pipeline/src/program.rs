@@ -22,10 +22,11 @@
 //! joints is flagged rather than solved on another branch. A row without
 //! joints starts from the previous row's nominal solution (the first one
 //! from `seed` or [`default_start`]), so a program stays on one branch;
-//! where that does not converge, 20 random restarts follow. A trajectory row's
-//! correction starts from its nominal joints plus the previous row's
-//! correction, so the corrected trajectory is as continuous as the nominal
-//! one.
+//! where that does not converge, 20 random restarts follow. A trajectory
+//! row's correction starts from its own nominal joints (as a target's
+//! starts from its nominal IK solution): rows do not depend on each other,
+//! and the smallest correction is as continuous as the nominal trajectory
+//! away from singularities.
 //!
 //! Output: the input's other columns, the chain's joints with the corrected
 //! values, then `predicted_error_m` (the identified model's remaining
@@ -115,6 +116,9 @@ pub struct Program {
     pub moved: Vec<String>,
     /// One per input row.
     pub rows: Vec<Row>,
+    /// Things the user should know (columns carried but perhaps meant to
+    /// be read, a frame whose placement is unobservable).
+    pub notes: Vec<String>,
 }
 
 /// A row as read.
@@ -174,17 +178,17 @@ fn group(
 
 fn columns(table: &Table<'_>, saved: &Saved, input: Input, path: &Path) -> Result<Columns, Error> {
     let joint_names = saved.calibrated.model.joint_names();
-    let position = group(table, &["x", "y", "z"], "a target position", path)?;
-    let quaternion = group(
-        table,
-        &["qw", "qx", "qy", "qz"],
-        "a target orientation",
-        path,
-    )?;
     let joints = group(table, &joint_names, "a joint configuration", path)?;
     let header = table.header().join(",");
     let (position, quaternion) = match input {
         Input::Targets => {
+            let position = group(table, &["x", "y", "z"], "a target position", path)?;
+            let quaternion = group(
+                table,
+                &["qw", "qx", "qy", "qz"],
+                "a target orientation",
+                path,
+            )?;
             if position.is_none() {
                 return Err(bad_file(
                     path,
@@ -228,9 +232,22 @@ fn columns(table: &Table<'_>, saved: &Saved, input: Input, path: &Path) -> Resul
         .chain(joints.iter().flatten())
         .copied()
         .collect();
-    let carried = (0..table.header().len())
+    let carried: Vec<usize> = (0..table.header().len())
         .filter(|c| !used.contains(c))
         .collect();
+    if let Some(&c) = carried
+        .iter()
+        .find(|&&c| RESULT_COLUMNS.contains(&table.header()[c].as_str()))
+    {
+        return Err(bad_file(
+            path,
+            Some(1),
+            format!(
+                "column '{}' is one that robocal compensate writes (a compensated file given as input?); remove it",
+                table.header()[c]
+            ),
+        ));
+    }
     Ok(Columns {
         position,
         quaternion,
@@ -239,14 +256,52 @@ fn columns(table: &Table<'_>, saved: &Saved, input: Input, path: &Path) -> Resul
     })
 }
 
-/// The carried columns' names, every row of `text` (each read or told why
-/// not), and whether the targets have orientations.
-fn read_rows(
-    text: &str,
-    saved: &Saved,
-    input: Input,
-    path: &Path,
-) -> Result<(Vec<String>, Vec<Read>, bool), Error> {
+/// The columns the output adds after the joints.
+const RESULT_COLUMNS: [&str; 8] = [
+    "predicted_error_m",
+    "uncertainty_m",
+    "predicted_orientation_error_rad",
+    "orientation_uncertainty_rad",
+    "correction_rad",
+    "correction_m",
+    "flag",
+    "message",
+];
+
+/// Notes on carried columns whose names suggest they were meant to be read:
+/// an orientation robocal does not read, or a near miss of a joint's name.
+fn carried_notes(names: &[String], saved: &Saved, input: Input) -> Vec<String> {
+    let joints = saved.calibrated.model.joint_names();
+    let mut notes = Vec::new();
+    for n in names {
+        let lower = n.to_ascii_lowercase();
+        if input == Input::Targets
+            && [
+                "roll", "pitch", "yaw", "rx", "ry", "rz", "rpy", "a", "b", "c", "w",
+            ]
+            .contains(&lower.as_str())
+        {
+            notes.push(format!(
+                "column '{n}' is carried unchanged, not read: orientations are qw,qx,qy,qz (a unit quaternion), and only for pose calibrations"
+            ));
+        } else if let Some(j) = joints.iter().find(|j| {
+            let j = j.to_ascii_lowercase();
+            j == lower || (lower.len() >= 3 && (j.contains(&lower) || lower.contains(&j)))
+        }) {
+            notes.push(format!(
+                "column '{n}' is carried unchanged, not read as joint '{j}': a joint column's name is the joint's, exactly, and every joint needs one"
+            ));
+        }
+    }
+    notes
+}
+
+/// What [`read_rows`] found: the carried columns' names, every row (each
+/// read or told why not), whether the targets have orientations, and notes.
+type ReadRows = (Vec<String>, Vec<Read>, bool, Vec<String>);
+
+/// Every row of `text`, each read or told why not.
+fn read_rows(text: &str, saved: &Saved, input: Input, path: &Path) -> Result<ReadRows, Error> {
     let table_error = |e: TableError| Error::Measurements {
         path: path.to_path_buf(),
         cause: MeasurementFileError::Table(e),
@@ -266,17 +321,16 @@ fn read_rows(
         }
         let row = match row {
             Ok(r) => r,
-            Err(TableError::Ragged {
-                line,
-                expected,
-                found,
-            }) => {
+            // A row that cannot be split keeps its place, flagged.
+            Err(e @ (TableError::Ragged { .. } | TableError::Malformed { .. })) => {
+                let line = match &e {
+                    TableError::Ragged { line, .. } | TableError::Malformed { line, .. } => *line,
+                    _ => 0,
+                };
                 rows.push(Read {
                     line,
                     carried: vec![String::new(); names.len()],
-                    content: Err(format!(
-                        "{found} values, but the header has {expected} columns"
-                    )),
+                    content: Err(e.to_string()),
                 });
                 continue;
             }
@@ -331,18 +385,21 @@ fn read_rows(
         rows.push(Read {
             line: row.line(),
             carried,
-            content: content.map_err(|e| strip_line(&e, row.line())),
+            content: content.map_err(|e| with_line(&e, row.line())),
         });
     }
-    Ok((names, rows, cols.quaternion.is_some()))
+    let notes = carried_notes(&names, saved, input);
+    Ok((names, rows, cols.quaternion.is_some(), notes))
 }
 
-/// A table message without its "line N, " prefix (the output row says where).
-fn strip_line(message: &str, line: usize) -> String {
-    message
+/// A row's message, starting with its line (`line N: ...`) whether the
+/// table's message had it (`line N, column ...`) or not.
+fn with_line(message: &str, line: usize) -> String {
+    let rest = message
         .strip_prefix(&format!("line {line}, "))
-        .unwrap_or(message)
-        .to_string()
+        .or_else(|| message.strip_prefix(&format!("line {line}: ")))
+        .unwrap_or(message);
+    format!("line {line}: {rest}")
 }
 
 /// The joints outside their limits in `q`, as a message.
@@ -402,53 +459,46 @@ fn moving(saved: &Saved, names: &Option<Vec<String>>) -> Result<Vec<usize>, Erro
 /// The marker and seed asked for exist.
 fn check_settings(saved: &Saved, settings: &Settings) -> Result<(), Error> {
     let model = &saved.calibrated.model;
-    if let Controlled::Marker(k) = settings.controlled {
-        if k >= saved.calibrated.frames.markers.len() {
-            return Err(Error::Setting {
-                setting: "controlled frame",
-                message: format!(
-                    "marker {} asked for, but the calibration has {} marker(s)",
-                    k + 1,
-                    saved.calibrated.frames.markers.len()
-                ),
-            });
-        }
-    }
     if let Some(seed) = &settings.seed {
-        if seed.len() != model.dof() || seed.iter().any(|v| !v.is_finite()) {
+        if seed.len() != model.dof() {
             return Err(Error::Setting {
                 setting: "seed joints",
                 message: format!(
-                    "the seed joints need {} finite values ({}), got {}",
+                    "{} values given, but the chain has {} joints ({})",
+                    seed.len(),
                     model.dof(),
-                    model.joint_names().join(", "),
-                    seed.len()
+                    model.joint_names().join(", ")
                 ),
+            });
+        }
+        if let Some((v, r)) = seed.iter().zip(&model.rows).find(|(v, _)| !v.is_finite()) {
+            return Err(Error::Setting {
+                setting: "seed joints",
+                message: format!("{} = {v} is not a finite number", r.joint),
             });
         }
     }
     Ok(())
 }
 
-/// Solves one readable row: a trajectory row from its nominal joints
-/// (`carry`: the previous row's correction), a target from the nominal IK
-/// started at its joints or at `seed` (which it then updates).
+/// Solves one readable row: a trajectory row from its nominal joints, a
+/// target from the nominal IK started at its joints or at `seed` (which it
+/// then updates).
 fn solve_row(
     compensator: &Compensator<'_>,
     input: Input,
     pose_calibration: bool,
     (target, given): (Option<Target>, Option<Vec<f64>>),
-    carry: Option<&Vec<f64>>,
     seed: &mut Vec<f64>,
 ) -> (Solution, String) {
     match input {
         Input::Trajectory => {
             let q_nominal = given.unwrap_or_default();
             let target = compensator.nominal_target(&q_nominal, pose_calibration);
-            let start: Option<Vec<f64>> =
-                carry.map(|c| q_nominal.iter().zip(c).map(|(q, d)| q + d).collect());
-            let s = compensator.correct(&target, &q_nominal, start.as_deref());
-            (s, String::new())
+            (
+                compensator.correct(&target, &q_nominal, None),
+                String::new(),
+            )
         }
         Input::Targets => {
             let target = target.unwrap_or(Target::Position(Vector3::zeros()));
@@ -489,7 +539,12 @@ pub fn compensate(
     let model = &saved.calibrated.model;
     let joints = moving(saved, &settings.joints)?;
     let frame = settings.frame.unwrap_or_else(|| saved.default_frame());
-    let (carried, rows, orientations) = read_rows(text, saved, settings.input, path)?;
+    let (carried, rows, orientations, mut notes) = read_rows(text, saved, settings.input, path)?;
+    if frame == TargetFrame::Base && saved.report.frames.estimated {
+        notes.push(
+            "targets in the base link frame, but the calibration estimated the measurement frame: the base link's placement is not observable, so base-frame positions carry its unknown offset, which the uncertainties leave out".into(),
+        );
+    }
     let compensator = Compensator::new(
         &saved.nominal,
         &saved.calibrated,
@@ -497,15 +552,13 @@ pub fn compensate(
         frame,
         settings.controlled,
         joints.clone(),
-    );
+    )?;
     let pose_calibration = saved.kind == MeasurementKind::Pose;
     let mut out: Vec<Row> = Vec::with_capacity(rows.len());
     let mut seed = settings
         .seed
         .clone()
         .unwrap_or_else(|| default_start(model));
-    // The previous trajectory row's correction (corrected − nominal).
-    let mut carry: Option<Vec<f64>> = None;
     for read in rows {
         let mut row = Row {
             line: read.line,
@@ -531,7 +584,6 @@ pub fn compensate(
             settings.input,
             pose_calibration,
             (target, given),
-            carry.as_ref(),
             &mut seed,
         );
         row.message = why;
@@ -542,11 +594,11 @@ pub fn compensate(
             row.message = match solution.flag {
                 Some(Flag::Unreached) => format!(
                     "the identified model stops {:.3} mm from the target",
-                    solution.predicted_error.0 * 1e3
+                    solution.predicted_error_m * 1e3
                 ),
                 Some(Flag::Limits) => format!(
                     "a joint limit stops the identified model {:.3} mm from the target",
-                    solution.predicted_error.0 * 1e3
+                    solution.predicted_error_m * 1e3
                 ),
                 Some(Flag::Singular) => {
                     "close to a singularity: the correction is sensitive to every error".into()
@@ -554,17 +606,6 @@ pub fn compensate(
                 _ => String::new(),
             };
         }
-        carry = match solution.flag {
-            None | Some(Flag::Singular) => Some(
-                solution
-                    .q_corrected
-                    .iter()
-                    .zip(&solution.q_nominal)
-                    .map(|(c, n)| c - n)
-                    .collect(),
-            ),
-            _ => None,
-        };
         row.flag = solution.flag;
         row.solution = Some(solution);
         out.push(row);
@@ -598,6 +639,7 @@ pub fn compensate(
             .map(|&k| model.rows[k].joint.clone())
             .collect(),
         rows: out,
+        notes,
     })
 }
 
@@ -608,7 +650,7 @@ fn number(v: f64) -> String {
 }
 
 /// A CSV cell: quoted when it holds a comma, quote or line break.
-fn cell(s: &str) -> String {
+pub(crate) fn cell(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {
@@ -656,10 +698,10 @@ impl Program {
             match &row.solution {
                 Some(s) => {
                     cells.extend(s.q_corrected.iter().map(|&v| number(v)));
-                    cells.push(number(s.predicted_error.0));
+                    cells.push(number(s.predicted_error_m));
                     cells.push(opt(row.uncertainty_m));
                     if self.pose {
-                        cells.push(number(s.predicted_error.1));
+                        cells.push(number(s.predicted_orientation_error_rad));
                         cells.push(opt(row.orientation_uncertainty_rad));
                     }
                     let largest = |prismatic: bool| {
@@ -720,7 +762,7 @@ impl Program {
                     .filter_map(|r| f(r))
                     .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
             };
-            let predicted = max(&|r| r.solution.as_ref().map(|s| s.predicted_error.0));
+            let predicted = max(&|r| r.solution.as_ref().map(|s| s.predicted_error_m));
             let sigma = max(&|r| r.uncertainty_m);
             let correction = max(&|r| {
                 r.solution.as_ref().map(|s| {
@@ -739,6 +781,9 @@ impl Program {
                 sigma.map_or("unknown (no covariance)".into(), |v| format!("{:.4} mm", v * 1e3)),
                 correction.unwrap_or(0.0) * 1e3
             );
+        }
+        for n in &self.notes {
+            s += &format!("note: {n}\n");
         }
         for (flag, n) in self.flag_counts() {
             let lines: Vec<String> = self
@@ -760,5 +805,28 @@ impl Program {
             );
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_start_with_their_line_and_cells_are_quoted_when_needed() {
+        assert_eq!(
+            with_line("line 4, column 'x': nan", 4),
+            "line 4: column 'x': nan"
+        );
+        assert_eq!(with_line("line 4: 3 values", 4), "line 4: 3 values");
+        assert_eq!(with_line("bad norm", 7), "line 7: bad norm");
+        assert_eq!(cell("plain"), "plain");
+        assert_eq!(cell("a,b"), "\"a,b\"");
+        assert_eq!(cell("say \"hi\""), "\"say \"\"hi\"\"\"");
+        let table = robocal_solver::csv::Table::new("v\n\"a,b\"\n")
+            .unwrap()
+            .header()
+            .to_vec();
+        assert_eq!(table, ["v"]);
     }
 }

@@ -438,7 +438,9 @@ impl RigidReport {
         }
         Ok(nalgebra::Isometry3::from_parts(
             nalgebra::Vector3::from(self.translation_m).into(),
-            nalgebra::UnitQuaternion::new_normalize(q),
+            // Unit within 1e-9 already: normalising again would change the
+            // last bits of a quaternion that was written unit.
+            nalgebra::UnitQuaternion::new_unchecked(q),
         ))
     }
 }

@@ -78,6 +78,34 @@ fn covariance(
             "holds a number that is not finite".into(),
         ));
     }
+    for i in 0..p {
+        if c.matrix[i][i] < 0.0 {
+            return Err((
+                "covariance.matrix",
+                format!("the variance of {} is negative", c.ids[i]),
+            ));
+        }
+        for j in 0..i {
+            let (a, b) = (c.matrix[i][j], c.matrix[j][i]);
+            if (a - b).abs()
+                > 1e-9
+                    * (c.matrix[i][i] * c.matrix[j][j])
+                        .sqrt()
+                        .max(f64::MIN_POSITIVE)
+            {
+                return Err((
+                    "covariance.matrix",
+                    format!(
+                        "not symmetric: ({}, {}) is {a} but ({}, {}) is {b}",
+                        c.ids[i], c.ids[j], c.ids[j], c.ids[i]
+                    ),
+                ));
+            }
+        }
+        if c.ids[..i].contains(&c.ids[i]) {
+            return Err(("covariance.ids", format!("{} appears twice", c.ids[i])));
+        }
+    }
     let unknowns = c
         .ids
         .iter()
@@ -222,6 +250,59 @@ impl Saved {
             TargetFrame::Measurement
         } else {
             TargetFrame::Base
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::{CovarianceReport, Unit};
+
+    fn report(ids: &[&str], matrix: Vec<Vec<f64>>) -> CovarianceReport {
+        CovarianceReport {
+            ids: ids.iter().map(|s| s.to_string()).collect(),
+            units: vec![Unit::Metre; ids.len()],
+            matrix,
+        }
+    }
+
+    #[test]
+    fn a_covariance_is_refused_unless_it_is_one() {
+        let model = robocal_model::reference::puma560();
+        let ok = report(
+            &["joint_1.a", "marker1.x"],
+            vec![vec![2.0, 0.5], vec![0.5, 1.0]],
+        );
+        let c = covariance(&ok, &model, 1).unwrap();
+        assert_eq!(
+            c.unknowns[1],
+            Unknown::Marker(0, robocal_model::FrameCoord::X)
+        );
+        let cases = [
+            (report(&["joint_1.a"], vec![vec![1.0, 0.0]]), "not 1 × 1"),
+            (report(&["joint_1.a"], vec![vec![-1.0]]), "negative"),
+            (
+                report(
+                    &["joint_1.a", "joint_1.d"],
+                    vec![vec![1.0, 0.2], vec![0.3, 1.0]],
+                ),
+                "symmetric",
+            ),
+            (
+                report(
+                    &["joint_1.a", "joint_1.a"],
+                    vec![vec![1.0, 0.0], vec![0.0, 1.0]],
+                ),
+                "twice",
+            ),
+            (report(&["joint_1.q"], vec![vec![1.0]]), "joint_1"),
+            (report(&["marker2.x"], vec![vec![1.0]]), "marker"),
+            (report(&["joint_1.a"], vec![vec![f64::NAN]]), "finite"),
+        ];
+        for (bad, word) in cases {
+            let (_, message) = covariance(&bad, &model, 1).unwrap_err();
+            assert!(message.contains(word), "{word}: {message}");
         }
     }
 }

@@ -215,7 +215,7 @@ impl UrdfJointTable {
             kind: j.kind.as_str().into(),
             parent: j.parent.clone(),
             child: j.child.clone(),
-            origin: (&XyzRpy::from_isometry(&j.origin)).into(),
+            origin: (&j.origin_xyz_rpy).into(),
             axis: j.axis.into(),
             lower: j.lower,
             upper: j.upper,

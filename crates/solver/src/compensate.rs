@@ -258,8 +258,8 @@ pub fn reached(e: &DVector<f64>, opts: &IkOptions) -> bool {
 /// smallest singular value of the Jacobian of the moving `joints` over its
 /// largest, 1 when well conditioned, 0 at a singularity. Rows are the
 /// position (m) and, for `pose`, the rotation times `reach` (m), so that both
-/// weigh alike; the joint columns of prismatic joints are scaled by 1/reach
-/// for the same reason.
+/// weigh alike; the columns of prismatic joints (m per m) are multiplied by
+/// the reach, so that they weigh like revolute ones (m per rad).
 pub fn conditioning(
     model: &KinematicModel,
     marker: &Isometry3<f64>,
