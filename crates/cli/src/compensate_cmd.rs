@@ -122,6 +122,9 @@ pub fn run(args: &CompensateArgs) -> Result<(), Failure> {
         &[path, &report],
         args.force,
     )?;
+    for n in &program.notes {
+        eprintln!("note: {n}");
+    }
     if !args.quiet {
         print!("{}", program.summary());
         println!("wrote {}", args.out.display());

@@ -743,7 +743,8 @@ impl Program {
     }
 
     /// A few lines for the terminal: rows, flags (with the first lines of
-    /// each), the predicted error and uncertainty, the largest correction.
+    /// each), the predicted error and uncertainty, the largest correction
+    /// ([`Program::notes`] are not among them).
     pub fn summary(&self) -> String {
         let solved: Vec<&Row> = self.rows.iter().filter(|r| r.solution.is_some()).collect();
         let frame = match self.frame {
@@ -781,9 +782,6 @@ impl Program {
                 sigma.map_or("unknown (no covariance)".into(), |v| format!("{:.4} mm", v * 1e3)),
                 correction.unwrap_or(0.0) * 1e3
             );
-        }
-        for n in &self.notes {
-            s += &format!("note: {n}\n");
         }
         for (flag, n) in self.flag_counts() {
             let lines: Vec<String> = self
