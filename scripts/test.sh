@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # The whole test suite: the Rust tests of every crate, with the report
 # pages checked in headless Chromium (installed here from Debian's packages
-# when missing: the browser test fails rather than skips without it).
+# when missing: the browser test fails rather than skips without it); then
+# the Python package, built by `pip install ./crates/python` in a fresh
+# virtual environment (target/python-venv), imported, and its pytest suite
+# (tests/python) run against the command line built above.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if ! command -v chromium >/dev/null 2>&1; then
@@ -18,3 +21,11 @@ fi
 export CHROMIUM="${CHROMIUM:-$(command -v chromium)}"
 export ROBOCAL_REQUIRE_BROWSER=1
 cargo test --workspace
+
+venv=target/python-venv
+rm -rf "$venv"
+python3 -m venv "$venv"
+"$venv/bin/pip" install -q --disable-pip-version-check numpy pytest
+"$venv/bin/pip" install -q --disable-pip-version-check ./crates/python
+"$venv/bin/python" -c "import robocal; print('robocal', robocal.__version__, 'imports')"
+ROBOCAL_BIN="$PWD/target/debug/robocal" "$venv/bin/python" -m pytest -q -p no:cacheprovider tests/python

@@ -1,0 +1,371 @@
+//! robocal's Python extension, `robocal._robocal`: thin calls into the
+//! libraries (robocal-model for kinematics, robocal-pipeline for runs,
+//! simulations, plans and compensation). The `robocal` Python package
+//! (python/robocal) wraps it with numpy arrays and dicts.
+//!
+//! Arrays cross the boundary as native-endian f64 bytes (one copy each way,
+//! no per-element Python call); JSON and CSV texts cross as strings, the
+//! same texts the command line writes. Every call releases the GIL while
+//! it computes.
+//!
+//! Errors become Python exceptions carrying robocal's message: a file that
+//! is missing `FileNotFoundError`, one that cannot be read another
+//! `OSError`, bad content `ValueError`, a calibration the data cannot
+//! support `CalibrationError` (a `RuntimeError`), and a panic, which would
+//! be a bug, `RuntimeError` rather than an abort.
+
+use std::io::ErrorKind;
+use std::path::{Path, PathBuf};
+
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyOSError, PyPermissionError, PyRuntimeError, PyValueError,
+};
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use robocal_model::{joint_jacobian, tip_pose, KinematicModel, Workspace};
+use robocal_pipeline::compensation::Controlled;
+use robocal_pipeline::plan::TargetFrame;
+use robocal_pipeline::planning::{self, PlanRequest};
+use robocal_pipeline::program::{self, Input, Settings};
+use robocal_pipeline::saved::Saved;
+use robocal_pipeline::tables::DhTable;
+use robocal_pipeline::{ConfigFile, Error, RunPlan, Silent};
+
+pyo3::create_exception!(
+    _robocal,
+    CalibrationError,
+    PyRuntimeError,
+    "The data cannot support the calibration asked for (robocal's exit code 1)."
+);
+
+/// The Python exception for a robocal error.
+fn py_error(e: &Error) -> PyErr {
+    let message = e.to_string();
+    match e.io_error_kind() {
+        Some(ErrorKind::NotFound) => PyFileNotFoundError::new_err(message),
+        Some(ErrorKind::PermissionDenied) => PyPermissionError::new_err(message),
+        Some(_) => PyOSError::new_err(message),
+        None if e.is_bad_input() => PyValueError::new_err(message),
+        None => CalibrationError::new_err(message),
+    }
+}
+
+/// Runs `f` (without the GIL), a panic turned into `RuntimeError`.
+fn guarded<T: Send>(py: Python<'_>, f: impl FnOnce() -> PyResult<T> + Send) -> PyResult<T> {
+    py.detach(
+        || match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+            Ok(result) => result,
+            Err(panic) => {
+                let what = panic
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default();
+                Err(PyRuntimeError::new_err(format!(
+                    "robocal internal error (a bug; please report it): {what}"
+                )))
+            }
+        },
+    )
+}
+
+/// The f64 values of native-endian bytes, in rows of `width`.
+fn values(bytes: &[u8], width: usize, what: &str) -> PyResult<Vec<f64>> {
+    if width == 0 || !bytes.len().is_multiple_of(8 * width) {
+        return Err(PyValueError::new_err(format!(
+            "{what}: {} bytes are not rows of {width} float64 values",
+            bytes.len()
+        )));
+    }
+    Ok(bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_ne_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]))
+        .collect())
+}
+
+/// Native-endian bytes of `v`.
+fn to_bytes(v: &[f64]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(8 * v.len());
+    for x in v {
+        out.extend_from_slice(&x.to_ne_bytes());
+    }
+    out
+}
+
+/// A serial chain of a URDF as robocal models it: the exact DH/Hayati
+/// model with base and tool.
+#[pyclass(module = "robocal._robocal", frozen)]
+struct Robot {
+    model: KinematicModel,
+}
+
+#[pymethods]
+impl Robot {
+    /// The chain `base` → `tip` of the URDF at `path` (defaults: the root,
+    /// and the only leaf below it).
+    #[staticmethod]
+    #[pyo3(signature = (path, base=None, tip=None))]
+    fn from_urdf(
+        py: Python<'_>,
+        path: PathBuf,
+        base: Option<String>,
+        tip: Option<String>,
+    ) -> PyResult<Robot> {
+        guarded(py, || {
+            let chain = robocal_model::load_chain(&path, base.as_deref(), tip.as_deref()).map_err(
+                |cause| {
+                    py_error(&Error::Urdf {
+                        path: path.clone(),
+                        cause,
+                    })
+                },
+            )?;
+            Ok(Robot {
+                model: KinematicModel::from_chain(&chain),
+            })
+        })
+    }
+
+    /// The moving joints' URDF names, base to tip.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.model.rows.iter().map(|r| r.joint.clone()).collect()
+    }
+
+    /// The model as `robocal dh --json` prints it (SI units).
+    fn dh_table_json(&self) -> PyResult<String> {
+        serde_json::to_string(&DhTable::of(&self.model))
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+
+    /// Tip poses at the configurations in `q` (rows of n float64): positions
+    /// (rows of 3, m) and unit quaternions (rows of w, x, y, z, w ≥ 0).
+    fn fk<'py>(
+        &self,
+        py: Python<'py>,
+        q: &[u8],
+    ) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyBytes>)> {
+        let n = self.model.dof();
+        let q = values(q, n, "q")?;
+        let (positions, quaternions) = guarded(py, || {
+            let rows = q.len() / n;
+            let (mut p, mut r) = (Vec::with_capacity(3 * rows), Vec::with_capacity(4 * rows));
+            let mut ws = Workspace::new(&self.model);
+            for qi in q.chunks_exact(n) {
+                let pose = tip_pose(&self.model, qi, &mut ws);
+                p.extend_from_slice(pose.translation.vector.as_slice());
+                let h = pose.rotation.quaternion();
+                let s = if h.w < 0.0 { -1.0 } else { 1.0 };
+                r.extend_from_slice(&[s * h.w, s * h.i, s * h.j, s * h.k]);
+            }
+            Ok((to_bytes(&p), to_bytes(&r)))
+        })?;
+        Ok((PyBytes::new(py, &positions), PyBytes::new(py, &quaternions)))
+    }
+
+    /// Geometric Jacobians of the tip link's origin at the configurations in
+    /// `q`: for each, 6 rows (linear m/rad or m/m, then angular) of n.
+    fn joint_jacobian<'py>(&self, py: Python<'py>, q: &[u8]) -> PyResult<Bound<'py, PyBytes>> {
+        let n = self.model.dof();
+        let q = values(q, n, "q")?;
+        let out = guarded(py, || {
+            let mut out = Vec::with_capacity(6 * q.len());
+            let mut ws = Workspace::new(&self.model);
+            let mut j = nalgebra::DMatrix::zeros(6, n);
+            for qi in q.chunks_exact(n) {
+                joint_jacobian(
+                    &self.model,
+                    qi,
+                    &nalgebra::Vector3::zeros(),
+                    &mut ws,
+                    &mut j,
+                );
+                for r in 0..6 {
+                    for c in 0..n {
+                        out.push(j[(r, c)]);
+                    }
+                }
+            }
+            Ok(to_bytes(&out))
+        })?;
+        Ok(PyBytes::new(py, &out))
+    }
+}
+
+/// The plan of a configuration: the file at `path`, or `text` (YAML or
+/// JSON) whose relative paths are relative to `dir`.
+fn run_plan_of(path: &Path, text: Option<&str>, dir: Option<&Path>) -> Result<RunPlan, Error> {
+    let file = match text {
+        Some(t) => ConfigFile::parse(t, path, dir.unwrap_or(Path::new("."))),
+        None => ConfigFile::read(path),
+    }?;
+    RunPlan::new(file)
+}
+
+/// The whole calibration of a configuration: report.json's text and the
+/// calibrated URDF's.
+#[pyfunction]
+#[pyo3(signature = (path, text=None, dir=None))]
+fn run(
+    py: Python<'_>,
+    path: PathBuf,
+    text: Option<String>,
+    dir: Option<PathBuf>,
+) -> PyResult<(String, String)> {
+    guarded(py, || {
+        let plan = run_plan_of(&path, text.as_deref(), dir.as_deref()).map_err(|e| py_error(&e))?;
+        let run = robocal_pipeline::run_plan(plan, &Silent).map_err(|e| py_error(&e))?;
+        Ok((run.report.to_json(), run.outcome.calibrated_urdf))
+    })
+}
+
+/// A configuration's simulated campaign: the measurement file's text and
+/// the truth as JSON.
+#[pyfunction]
+#[pyo3(signature = (path, text=None, dir=None))]
+fn simulate(
+    py: Python<'_>,
+    path: PathBuf,
+    text: Option<String>,
+    dir: Option<PathBuf>,
+) -> PyResult<(String, String)> {
+    guarded(py, || {
+        let plan = run_plan_of(&path, text.as_deref(), dir.as_deref()).map_err(|e| py_error(&e))?;
+        let sim = plan.simulation().ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "{}: simulate needs a `simulate:` source, not a file",
+                path.display()
+            ))
+        })?;
+        let c = robocal_pipeline::campaign::campaign(&plan, sim);
+        let truth =
+            serde_json::to_string(&c.truth).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok((c.csv, truth))
+    })
+}
+
+/// The poses to measure for a configuration's calibration: plan.json's text
+/// and poses.csv's.
+#[pyfunction]
+#[pyo3(signature = (path, text=None, dir=None, poses=None, target_rms_m=None, candidates=None, seed=1))]
+#[allow(clippy::too_many_arguments)]
+fn plan(
+    py: Python<'_>,
+    path: PathBuf,
+    text: Option<String>,
+    dir: Option<PathBuf>,
+    poses: Option<usize>,
+    target_rms_m: Option<f64>,
+    candidates: Option<usize>,
+    seed: u64,
+) -> PyResult<(String, String)> {
+    if poses.is_none() == target_rms_m.is_none() {
+        return Err(PyValueError::new_err("give one of poses and target_rms_m"));
+    }
+    guarded(py, || {
+        let run = run_plan_of(&path, text.as_deref(), dir.as_deref()).map_err(|e| py_error(&e))?;
+        let request = PlanRequest {
+            poses,
+            target_rms_m,
+            candidates,
+            seed,
+        };
+        let planned = planning::plan(&run, &request).map_err(|e| py_error(&e))?;
+        let json = serde_json::to_string(&planned.report)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok((json, planned.poses_csv()))
+    })
+}
+
+/// Compensates a program (`text`, CSV, read from `name` for messages) with
+/// the calibration saved at `calibration`: the output CSV and the notes.
+#[pyfunction]
+#[pyo3(signature = (calibration, text, name, trajectory=false, frame=None, tool=None, joints=None, seed_joints=None))]
+#[allow(clippy::too_many_arguments)]
+fn compensate(
+    py: Python<'_>,
+    calibration: PathBuf,
+    text: String,
+    name: PathBuf,
+    trajectory: bool,
+    frame: Option<String>,
+    tool: Option<usize>,
+    joints: Option<Vec<String>>,
+    seed_joints: Option<Vec<f64>>,
+) -> PyResult<(String, Vec<String>)> {
+    let frame = match frame.as_deref() {
+        None => None,
+        Some("base") => Some(TargetFrame::Base),
+        Some("measurement") => Some(TargetFrame::Measurement),
+        Some(f) => {
+            return Err(PyValueError::new_err(format!(
+                "frame '{f}': 'base' or 'measurement'"
+            )))
+        }
+    };
+    let settings = Settings {
+        input: if trajectory {
+            Input::Trajectory
+        } else {
+            Input::Targets
+        },
+        frame,
+        // 0 is the tip link's frame, k ≥ 1 marker k.
+        controlled: match tool {
+            Some(0) => Controlled::Tip,
+            Some(k) => Controlled::Marker(k - 1),
+            None => Controlled::Marker(0),
+        },
+        joints,
+        seed: seed_joints,
+    };
+    guarded(py, || {
+        let saved = Saved::read(&calibration).map_err(|e| py_error(&e))?;
+        let program =
+            program::compensate(&saved, &text, &name, &settings).map_err(|e| py_error(&e))?;
+        Ok((program.csv(), program.notes))
+    })
+}
+
+/// The extension module.
+#[pymodule]
+fn _robocal(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Robot>()?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(plan, m)?)?;
+    m.add_function(wrap_pyfunction!(compensate, m)?)?;
+    m.add("CalibrationError", m.py().get_type::<CalibrationError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robocal_model::ModelError;
+
+    #[test]
+    fn bytes_round_trip_and_ragged_input_is_refused() {
+        let v = [1.0, -2.5, f64::MIN_POSITIVE, 3e300];
+        assert_eq!(values(&to_bytes(&v), 2, "q").unwrap(), v);
+        pyo3::Python::initialize();
+        assert!(values(&to_bytes(&v[..3]), 2, "q").is_err());
+        assert!(values(&[], 0, "q").is_err());
+    }
+
+    #[test]
+    fn a_model_error_is_a_missing_file_when_the_file_is_missing() {
+        let e = Error::Urdf {
+            path: "nothing.urdf".into(),
+            cause: ModelError::Io {
+                path: "nothing.urdf".into(),
+                source: std::io::Error::from(ErrorKind::NotFound),
+            },
+        };
+        pyo3::Python::initialize();
+        Python::attach(|py| {
+            assert!(py_error(&e).is_instance_of::<PyFileNotFoundError>(py));
+        });
+    }
+}
