@@ -25,7 +25,7 @@ cargo test --workspace
 venv=target/python-venv
 rm -rf "$venv"
 python3 -m venv "$venv"
-"$venv/bin/pip" install -q --disable-pip-version-check numpy pytest
+"$venv/bin/pip" install -q --disable-pip-version-check "numpy==2.4.6" "pytest==9.2.0"
 "$venv/bin/pip" install -q --disable-pip-version-check ./crates/python
 "$venv/bin/python" -c "import robocal; print('robocal', robocal.__version__, 'imports')"
 ROBOCAL_BIN="$PWD/target/debug/robocal" "$venv/bin/python" -m pytest -q -p no:cacheprovider tests/python

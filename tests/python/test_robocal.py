@@ -53,10 +53,82 @@ def test_fk_matches_the_command_line(chain, tmp_path):
     p, quat = robot.fk(q)
     assert p.shape == (25, 3) and quat.shape == (25, 4)
     assert np.abs(p - expected[:, :3]).max() < 1e-12
-    assert np.abs(quat - expected[:, 3:]).max() < 1e-12
+    e = expected[:, 3:]
+    sign_free = np.minimum(np.abs(quat - e).max(axis=1), np.abs(quat + e).max(axis=1))
+    assert sign_free.max() < 1e-12
+
+
+def rotation(qwxyz):
+    """Rotation matrices of unit quaternions (w, x, y, z), shape (N, 3, 3)."""
+    w, x, y, z = qwxyz.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def homogeneous(xyz, rpy):
+    """4 x 4 transform of URDF xyz and rpy: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy
+    rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+    ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+    rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+    t = np.eye(4)
+    t[:3, :3] = rz @ ry @ rx
+    t[:3, 3] = xyz
+    return t
+
+
+def dh_fk(table, q):
+    """FK written here from the table's row formulas (README: dh rows
+    Rz(theta + q) Tz(d) Tx(a) Rx(alpha), hayati rows Rz(theta + q) Tx(a)
+    Rx(alpha) Ry(beta), prismatic rows add q to d)."""
+    t = homogeneous(table["base"]["xyz"], table["base"]["rpy"])
+    for row, v in zip(table["rows"], q):
+        theta = row["theta"] + (v if row["kind"] == "revolute" else 0.0)
+        d = (row["d"] or 0.0) + (v if row["kind"] == "prismatic" else 0.0)
+        a = homogeneous([0, 0, d], [0, 0, theta]) @ homogeneous([row["a"], 0, 0], [row["alpha"], 0, 0])
+        if row["convention"] == "hayati":
+            a = a @ homogeneous([0, 0, 0], [0, row["beta"], 0])
+        t = t @ a
+    return t @ homogeneous(table["tool"]["xyz"], table["tool"]["rpy"])
+
+
+@pytest.mark.parametrize("chain", vendor_chains()[:6], ids=lambda c: c["name"])
+def test_the_dh_table_reproduces_fk(chain):
+    urdf = os.path.join(REPO, "tests/data/vendor", chain["file"])
+    robot = robocal.Robot.from_urdf(urdf, base=chain["base"], tip=chain["tip"])
+    q = random_q(robot, 10, 6)
+    p, quat = robot.fk(q)
+    r = rotation(quat)
+    table = robot.dh_table()
+    for k in range(len(q)):
+        t = dh_fk(table, q[k])
+        assert np.abs(t[:3, 3] - p[k]).max() < 1e-12
+        assert np.abs(t[:3, :3] - r[k]).max() < 1e-12
+
+
+def test_any_array_layout_gives_the_same_poses_and_outputs_are_writable():
+    robot = robocal.Robot.from_urdf(os.path.join(REPO, "robots/puma560.urdf"))
+    q = random_q(robot, 8, 7)
+    p, quat = robot.fk(q)
+    wide = np.zeros((8, 12))
+    wide[:, ::2] = q
+    for other in (wide[:, ::2], np.asfortranarray(q), q.astype(">f8")):
+        p2, quat2 = robot.fk(other)
+        assert np.array_equal(p2, p) and np.array_equal(quat2, quat)
+    q32 = q.astype(np.float32)
+    assert np.array_equal(robot.fk(q32)[0], robot.fk(q32.astype(np.float64))[0])
+    p -= 1.0
+    quat[0, 0] = 0.0
+    empty_p, empty_q = robot.fk(np.zeros((0, 6)))
+    assert empty_p.shape == (0, 3) and empty_q.shape == (0, 4)
 
 
 def test_the_jacobian_is_the_derivative_of_fk():
+    """Linear rows against central differences of the position, angular rows
+    against those of the rotation (R(q + h) R(q - h)^T ~ I + 2h [w]x)."""
     robot = robocal.Robot.from_urdf(os.path.join(REPO, "tests/data/vendor/panda.urdf"),
                                     base="panda_link0", tip="panda_hand_tcp")
     q = random_q(robot, 10, 4)
@@ -66,9 +138,13 @@ def test_the_jacobian_is_the_derivative_of_fk():
     for i in range(robot.dof):
         dq = np.zeros(robot.dof)
         dq[i] = h
-        p1, _ = robot.fk(q + dq)
-        p0, _ = robot.fk(q - dq)
+        p1, r1 = robot.fk(q + dq)
+        p0, r0 = robot.fk(q - dq)
         assert np.abs((p1 - p0) / (2 * h) - J[:, :3, i]).max() < 1e-7
+        skew = rotation(r1) @ np.transpose(rotation(r0), (0, 2, 1))
+        w = np.stack([skew[:, 2, 1] - skew[:, 1, 2], skew[:, 0, 2] - skew[:, 2, 0],
+                      skew[:, 1, 0] - skew[:, 0, 1]], -1) / (4 * h)
+        assert np.abs(w - J[:, 3:, i]).max() < 1e-7
 
 
 def test_the_dh_table_is_the_command_lines():
@@ -118,19 +194,37 @@ def test_simulate_plan_and_compensate(tmp_path):
     assert abs(truth["parameters"]["joint_2.a"] - a2 - 2.5186e-3) < 1e-12
     plan, q = robocal.plan(config, poses=15)
     assert q.shape == (15, 6) and plan["poses"] == 15
-    report, _ = robocal.run(config)
+    report, urdf = robocal.run(config)
     with open(tmp_path / "report.json", "w") as f:
         json.dump(report, f)
-    robot = robocal.Robot.from_urdf(os.path.join(REPO, "robots/puma560.urdf"))
-    q = random_q(robot, 30, 5) * 0.5
-    p, _ = robot.fk(q)
-    targets = p + np.array([0.05, 0.0, 0.1]) @ np.eye(3)  # any reachable points near the tool
+    (tmp_path / "calibrated.urdf").write_text(urdf)
+    nominal = robocal.Robot.from_urdf(os.path.join(REPO, "robots/puma560.urdf"))
+    calibrated = robocal.Robot.from_urdf(tmp_path / "calibrated.urdf")
+    marker = np.array([0.05, 0.0, 0.1])  # measurements.point of puma-tool.yaml
+    q = random_q(nominal, 30, 5) * 0.5
+    p, r = nominal.fk(q)
+    targets = p + np.einsum("nij,j->ni", rotation(r), marker)
     result = robocal.compensate(tmp_path / "report.json", targets=targets, joints_in=q)
     assert result["joints"].shape == (30, 6)
-    ok = [f == "" for f in result["flag"]]
-    assert sum(ok) >= 25, result["message"]
-    assert np.all(result["predicted_error_m"][ok] < 1e-9)
+    ok = np.array([f == "" for f in result["flag"]])
+    assert ok.sum() >= 28, result["message"]
+    # Where the calibrated URDF puts the marker at the corrected joints.
+    p2, r2 = calibrated.fk(result["joints"][ok])
+    reached = p2 + np.einsum("nij,j->ni", rotation(r2), marker)
+    assert np.abs(reached - targets[ok]).max() < 1e-8
     assert np.all(result["uncertainty_m"][ok] > 0)
+    with pytest.raises(ValueError, match="joints_in has 29 rows"):
+        robocal.compensate(tmp_path / "report.json", targets=targets, joints_in=q[1:])
+    # A calibration its run judged poor is refused unless allowed.
+    report["quality"]["poor"] = True
+    report["quality"]["problems"] = [{"kind": "no_redundancy", "message": "nothing checks the fit"}]
+    with open(tmp_path / "poor.json", "w") as f:
+        json.dump(report, f)
+    with pytest.raises(robocal.CalibrationError, match="nothing checks the fit"):
+        robocal.compensate(tmp_path / "poor.json", targets=targets)
+    robocal.compensate(tmp_path / "poor.json", targets=targets, allow_poor=True)
+    with pytest.raises(FileNotFoundError, match="nothing.json"):
+        robocal.compensate(tmp_path / "nothing.json", targets=targets)
 
 
 def test_missing_files_raise_file_not_found_naming_them(tmp_path):
@@ -165,6 +259,21 @@ def test_bad_content_raises_value_error_naming_the_key():
         robocal.plan(os.path.join(REPO, "configs/puma.yaml"))
     with pytest.raises(ValueError, match="nothing_here"):
         robocal.Robot.from_urdf(os.path.join(REPO, "robots/puma560.urdf"), tip="nothing_here")
+    with pytest.raises(ValueError, match="a positive length"):
+        robocal.plan(os.path.join(REPO, "configs/puma.yaml"), target_rms_m=float("nan"))
+    with pytest.raises(ValueError, match="plan at least 4 poses"):
+        robocal.plan(os.path.join(REPO, "configs/puma.yaml"), poses=0)
+    with pytest.raises(ValueError, match="simulate"):
+        robocal.simulate(os.path.join(REPO, "configs/ur10-mocap.yaml"))
+
+
+def test_malformed_and_unreadable_files(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='r'><link name='a'/><joint name='j' type='revolute'>")
+    with pytest.raises(ValueError, match="bad.urdf"):
+        robocal.Robot.from_urdf(bad)
+    with pytest.raises(OSError, match=str(tmp_path)):
+        robocal.run(tmp_path)
 
 
 def test_a_calibration_the_data_cannot_support_raises_calibration_error():
@@ -184,4 +293,6 @@ def test_the_ur10_example_runs():
     out = subprocess.run([sys.executable, os.path.join(REPO, "examples/python/calibrate_ur10.py")],
                          cwd=REPO, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    assert "leave-one-out" in out.stdout and "mm" in out.stdout
+    line = next(l for l in out.stdout.splitlines() if l.startswith("leave-one-out"))
+    before, after = [float(w) for w in line.replace(",", " ").split() if w.replace(".", "").isdigit()][1:3]
+    assert after < before, line

@@ -111,22 +111,16 @@ pub fn refuse_poor(
     saved: &robocal_pipeline::saved::Saved,
     allow: bool,
 ) -> Result<(), crate::failure::Failure> {
-    let q = &saved.report.quality;
-    if !q.poor || allow {
-        return Ok(());
+    match saved.poor().filter(|_| !allow) {
+        None => Ok(()),
+        Some(why) => Err(crate::failure::Failure {
+            code: crate::failure::POOR,
+            error: anyhow::anyhow!(
+                "{}: the run judged this calibration poor: {why}\n--allow-poor uses it anyway",
+                saved.path.display()
+            ),
+        }),
     }
-    let list: String = q
-        .problems
-        .iter()
-        .map(|p| format!("\n  - {}", p.message))
-        .collect();
-    Err(crate::failure::Failure {
-        code: crate::failure::POOR,
-        error: anyhow::anyhow!(
-            "{}: the run judged this calibration poor:{list}\n--allow-poor uses it anyway",
-            saved.path.display()
-        ),
-    })
 }
 
 /// Refuses `out` when it names one of the saved run's own outputs (its

@@ -243,6 +243,19 @@ impl Saved {
         })
     }
 
+    /// Why the run judged this calibration poor (its problems, joined), if
+    /// it did.
+    pub fn poor(&self) -> Option<String> {
+        let q = &self.report.quality;
+        q.poor.then(|| {
+            q.problems
+                .iter()
+                .map(|p| p.message.as_str())
+                .collect::<Vec<_>>()
+                .join("; ")
+        })
+    }
+
     /// The frame targets are given in by default: the measurement frame
     /// when the calibration estimated it, the base link frame otherwise.
     pub fn default_frame(&self) -> TargetFrame {

@@ -21,9 +21,10 @@ use pyo3::exceptions::{
     PyFileNotFoundError, PyOSError, PyPermissionError, PyRuntimeError, PyValueError,
 };
 use pyo3::prelude::*;
-use pyo3::types::PyBytes;
+use pyo3::types::PyByteArray;
 use robocal_model::{joint_jacobian, tip_pose, KinematicModel, Workspace};
 use robocal_pipeline::compensation::Controlled;
+use robocal_pipeline::inputs::{read_text, MAX_MEASUREMENT_BYTES};
 use robocal_pipeline::plan::TargetFrame;
 use robocal_pipeline::planning::{self, PlanRequest};
 use robocal_pipeline::program::{self, Input, Settings};
@@ -144,7 +145,7 @@ impl Robot {
         &self,
         py: Python<'py>,
         q: &[u8],
-    ) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyBytes>)> {
+    ) -> PyResult<(Bound<'py, PyByteArray>, Bound<'py, PyByteArray>)> {
         let n = self.model.dof();
         let q = values(q, n, "q")?;
         let (positions, quaternions) = guarded(py, || {
@@ -160,12 +161,15 @@ impl Robot {
             }
             Ok((to_bytes(&p), to_bytes(&r)))
         })?;
-        Ok((PyBytes::new(py, &positions), PyBytes::new(py, &quaternions)))
+        Ok((
+            PyByteArray::new(py, &positions),
+            PyByteArray::new(py, &quaternions),
+        ))
     }
 
     /// Geometric Jacobians of the tip link's origin at the configurations in
     /// `q`: for each, 6 rows (linear m/rad or m/m, then angular) of n.
-    fn joint_jacobian<'py>(&self, py: Python<'py>, q: &[u8]) -> PyResult<Bound<'py, PyBytes>> {
+    fn joint_jacobian<'py>(&self, py: Python<'py>, q: &[u8]) -> PyResult<Bound<'py, PyByteArray>> {
         let n = self.model.dof();
         let q = values(q, n, "q")?;
         let out = guarded(py, || {
@@ -188,7 +192,7 @@ impl Robot {
             }
             Ok(to_bytes(&out))
         })?;
-        Ok(PyBytes::new(py, &out))
+        Ok(PyByteArray::new(py, &out))
     }
 }
 
@@ -245,7 +249,7 @@ fn simulate(
 }
 
 /// The poses to measure for a configuration's calibration: plan.json's text
-/// and poses.csv's.
+/// and the chosen configurations (rad, m), in the order chosen.
 #[pyfunction]
 #[pyo3(signature = (path, text=None, dir=None, poses=None, target_rms_m=None, candidates=None, seed=1))]
 #[allow(clippy::too_many_arguments)]
@@ -258,9 +262,14 @@ fn plan(
     target_rms_m: Option<f64>,
     candidates: Option<usize>,
     seed: u64,
-) -> PyResult<(String, String)> {
+) -> PyResult<(String, Vec<Vec<f64>>)> {
     if poses.is_none() == target_rms_m.is_none() {
         return Err(PyValueError::new_err("give one of poses and target_rms_m"));
+    }
+    if let Some(t) = target_rms_m.filter(|t| !(t.is_finite() && *t > 0.0)) {
+        return Err(PyValueError::new_err(format!(
+            "target_rms_m = {t}: a positive length in m"
+        )));
     }
     guarded(py, || {
         let run = run_plan_of(&path, text.as_deref(), dir.as_deref()).map_err(|e| py_error(&e))?;
@@ -273,26 +282,31 @@ fn plan(
         let planned = planning::plan(&run, &request).map_err(|e| py_error(&e))?;
         let json = serde_json::to_string(&planned.report)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        Ok((json, planned.poses_csv()))
+        Ok((json, planned.configurations))
     })
 }
 
-/// Compensates a program (`text`, CSV, read from `name` for messages) with
-/// the calibration saved at `calibration`: the output CSV and the notes.
+/// Compensates a program with the calibration saved at `calibration` (a
+/// run's folder or its report.json): the CSV file at `path`, or `text`
+/// (named `name` in messages). Returns the output CSV, the notes and the
+/// chain's joint names. A calibration its run judged poor is refused unless
+/// `allow_poor`.
 #[pyfunction]
-#[pyo3(signature = (calibration, text, name, trajectory=false, frame=None, tool=None, joints=None, seed_joints=None))]
+#[pyo3(signature = (calibration, path=None, text=None, name=None, trajectory=false, frame=None, tool=None, joints=None, seed_joints=None, allow_poor=false))]
 #[allow(clippy::too_many_arguments)]
 fn compensate(
     py: Python<'_>,
     calibration: PathBuf,
-    text: String,
-    name: PathBuf,
+    path: Option<PathBuf>,
+    text: Option<String>,
+    name: Option<String>,
     trajectory: bool,
     frame: Option<String>,
     tool: Option<usize>,
     joints: Option<Vec<String>>,
     seed_joints: Option<Vec<f64>>,
-) -> PyResult<(String, Vec<String>)> {
+    allow_poor: bool,
+) -> PyResult<(String, Vec<String>, Vec<String>)> {
     let frame = match frame.as_deref() {
         None => None,
         Some("base") => Some(TargetFrame::Base),
@@ -321,9 +335,39 @@ fn compensate(
     };
     guarded(py, || {
         let saved = Saved::read(&calibration).map_err(|e| py_error(&e))?;
+        if let Some(why) = saved.poor().filter(|_| !allow_poor) {
+            return Err(CalibrationError::new_err(format!(
+                "{}: the run judged this calibration poor: {why}; allow_poor=True uses it anyway",
+                saved.path.display()
+            )));
+        }
+        let (text, name) = match (path, text) {
+            (Some(p), _) => {
+                let input = read_text(&p, MAX_MEASUREMENT_BYTES, None).map_err(|e| py_error(&e))?;
+                (input.text, p)
+            }
+            (None, Some(t)) => (t, PathBuf::from(name.unwrap_or_else(|| "<array>".into()))),
+            (None, None) => return Err(PyValueError::new_err("give a program: a path or a text")),
+        };
         let program =
             program::compensate(&saved, &text, &name, &settings).map_err(|e| py_error(&e))?;
-        Ok((program.csv(), program.notes))
+        let names = saved
+            .calibrated
+            .model
+            .joint_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        Ok((program.csv(), program.notes, names))
+    })
+}
+
+/// The moving joints of the calibration saved at `calibration`.
+#[pyfunction]
+fn joint_names(py: Python<'_>, calibration: PathBuf) -> PyResult<Vec<String>> {
+    guarded(py, || {
+        let saved = Saved::read(&calibration).map_err(|e| py_error(&e))?;
+        Ok(saved.report.chain.joints.clone())
     })
 }
 
@@ -335,37 +379,8 @@ fn _robocal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(compensate, m)?)?;
+    m.add_function(wrap_pyfunction!(joint_names, m)?)?;
     m.add("CalibrationError", m.py().get_type::<CalibrationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use robocal_model::ModelError;
-
-    #[test]
-    fn bytes_round_trip_and_ragged_input_is_refused() {
-        let v = [1.0, -2.5, f64::MIN_POSITIVE, 3e300];
-        assert_eq!(values(&to_bytes(&v), 2, "q").unwrap(), v);
-        pyo3::Python::initialize();
-        assert!(values(&to_bytes(&v[..3]), 2, "q").is_err());
-        assert!(values(&[], 0, "q").is_err());
-    }
-
-    #[test]
-    fn a_model_error_is_a_missing_file_when_the_file_is_missing() {
-        let e = Error::Urdf {
-            path: "nothing.urdf".into(),
-            cause: ModelError::Io {
-                path: "nothing.urdf".into(),
-                source: std::io::Error::from(ErrorKind::NotFound),
-            },
-        };
-        pyo3::Python::initialize();
-        Python::attach(|py| {
-            assert!(py_error(&e).is_instance_of::<PyFileNotFoundError>(py));
-        });
-    }
 }

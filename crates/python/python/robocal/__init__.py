@@ -125,10 +125,9 @@ def plan(config, poses=None, target_rms_m=None, candidates=None, seed=1, base_di
     meets ``target_rms_m`` (m). Returns ``(plan, configurations)``: plan.json
     as a dict and the chosen configurations, shape (K, n), rad / m."""
     path, text, d = _config(config, base_dir)
-    report, poses_csv = _robocal.plan(path, text, d, poses, target_rms_m, candidates, seed)
-    rows = list(csv.reader(io.StringIO(poses_csv)))
-    q = np.array([[float(v) for v in r] for r in rows[1:]], dtype=np.float64)
-    return json.loads(report), q.reshape(-1, len(rows[0]))
+    report, q = _robocal.plan(path, text, d, poses, target_rms_m, candidates, seed)
+    report = json.loads(report)
+    return report, np.array(q, dtype=np.float64).reshape(-1, len(report["joints"]))
 
 
 def _table_text(header, columns):
@@ -141,7 +140,7 @@ def _table_text(header, columns):
 
 
 def compensate(calibration, targets=None, trajectory=None, joints_in=None, frame=None,
-               tool=None, joints=None, seed_joints=None):
+               tool=None, joints=None, seed_joints=None, allow_poor=False):
     """Corrected joint commands for a program (``robocal compensate``), with
     the calibration saved at ``calibration`` (a run's folder or its
     report.json).
@@ -152,7 +151,9 @@ def compensate(calibration, targets=None, trajectory=None, joints_in=None, frame
     CSV path or an array (N, n) of nominal joints. ``frame`` is "base" or
     "measurement" (default: the calibration's), ``tool`` 0 for the tip
     link's frame or k for marker k (default 1), ``joints`` the names of the
-    joints that may move, ``seed_joints`` where the first IK starts.
+    joints that may move, ``seed_joints`` where the first IK starts. A
+    calibration its run judged poor raises ``CalibrationError`` unless
+    ``allow_poor``.
 
     Returns a dict: ``joints`` (N, n) corrected (NaN on rows that could not
     be read), ``predicted_error_m``, ``uncertainty_m``, ``correction_rad``
@@ -162,34 +163,33 @@ def compensate(calibration, targets=None, trajectory=None, joints_in=None, frame
     if (targets is None) == (trajectory is None):
         raise ValueError("give one of targets and trajectory")
     calibration = os.fspath(calibration)
-    report = calibration if os.path.isfile(calibration) else os.path.join(calibration, "report.json")
-    try:
-        with open(report, encoding="utf-8") as f:
-            names = json.load(f)["chain"]["joints"]
-    except (ValueError, KeyError, TypeError):
-        names = []  # not a report: the extension says what is wrong with it
     source = targets if targets is not None else trajectory
-    if isinstance(source, (str, bytes, os.PathLike)):
-        name = os.fspath(source)
-        with open(name, encoding="utf-8") as f:
-            text = f.read()
+    args = dict(trajectory=trajectory is not None, frame=frame, tool=tool, joints=joints,
+                seed_joints=seed_joints, allow_poor=allow_poor)
+    if isinstance(source, (str, os.PathLike)):
+        out, notes, names = _robocal.compensate(calibration, path=os.fspath(source), **args)
     else:
         a = np.asarray(source, dtype=np.float64)
         if a.ndim != 2:
             raise ValueError(f"expected a 2-D array, got shape {a.shape}")
         if trajectory is not None:
-            header, cols = names, list(a.T)
+            header, cols = None, list(a.T)  # the calibration's joint names, below
         elif a.shape[1] in (3, 7):
             header = ["x", "y", "z", "qw", "qx", "qy", "qz"][: a.shape[1]]
             cols = list(a.T)
-            if joints_in is not None:
-                header = header + names
-                cols = cols + list(_rows(joints_in, len(names), "joints_in").T)
         else:
             raise ValueError(f"targets: expected shape (N, 3) or (N, 7), got {a.shape}")
-        text, name = _table_text(header, cols), "<array>"
-    out, notes = _robocal.compensate(calibration, text, name, trajectory is not None,
-                                     frame, tool, joints, seed_joints)
+        if header is None or joints_in is not None:
+            names = _robocal.joint_names(calibration)
+            if header is None:
+                header = names
+            else:
+                j = _rows(joints_in, len(names), "joints_in")
+                if j.shape[0] != a.shape[0]:
+                    raise ValueError(f"joints_in has {j.shape[0]} rows, targets {a.shape[0]}")
+                header, cols = header + names, cols + list(j.T)
+        out, notes, names = _robocal.compensate(calibration, text=_table_text(header, cols),
+                                                name="<array>", **args)
     rows = list(csv.DictReader(io.StringIO(out)))
 
     def number(r, k):
