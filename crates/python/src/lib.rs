@@ -198,12 +198,12 @@ impl Robot {
 
 /// The plan of a configuration: the file at `path`, or `text` (YAML or
 /// JSON) whose relative paths are relative to `dir`.
-fn run_plan_of(path: &Path, text: Option<&str>, dir: Option<&Path>) -> Result<RunPlan, Error> {
+fn run_plan_of(path: &Path, text: Option<&str>, dir: Option<&Path>) -> PyResult<RunPlan> {
     let file = match text {
         Some(t) => ConfigFile::parse(t, path, dir.unwrap_or(Path::new("."))),
         None => ConfigFile::read(path),
-    }?;
-    RunPlan::new(file)
+    };
+    file.and_then(RunPlan::new).map_err(|e| py_error(&e))
 }
 
 /// The whole calibration of a configuration: report.json's text and the
@@ -217,7 +217,7 @@ fn run(
     dir: Option<PathBuf>,
 ) -> PyResult<(String, String)> {
     guarded(py, || {
-        let plan = run_plan_of(&path, text.as_deref(), dir.as_deref()).map_err(|e| py_error(&e))?;
+        let plan = run_plan_of(&path, text.as_deref(), dir.as_deref())?;
         let run = robocal_pipeline::run_plan(plan, &Silent).map_err(|e| py_error(&e))?;
         Ok((run.report.to_json(), run.outcome.calibrated_urdf))
     })
@@ -234,7 +234,7 @@ fn simulate(
     dir: Option<PathBuf>,
 ) -> PyResult<(String, String)> {
     guarded(py, || {
-        let plan = run_plan_of(&path, text.as_deref(), dir.as_deref()).map_err(|e| py_error(&e))?;
+        let plan = run_plan_of(&path, text.as_deref(), dir.as_deref())?;
         let sim = plan.simulation().ok_or_else(|| {
             PyValueError::new_err(format!(
                 "{}: simulate needs a `simulate:` source, not a file",
@@ -272,7 +272,7 @@ fn plan(
         )));
     }
     guarded(py, || {
-        let run = run_plan_of(&path, text.as_deref(), dir.as_deref()).map_err(|e| py_error(&e))?;
+        let run = run_plan_of(&path, text.as_deref(), dir.as_deref())?;
         let request = PlanRequest {
             poses,
             target_rms_m,
