@@ -44,6 +44,12 @@ pub enum ExportError {
         /// Why.
         reason: String,
     },
+    /// An export format that cannot hold this calibration, or this chain.
+    #[error("{reason}")]
+    Unsupported {
+        /// Why.
+        reason: String,
+    },
     /// The rewritten file does not reproduce the calibrated model.
     #[error("internal check failed: the export read back differs from the calibrated model by {position_m:e} m, {rotation_rad:e} rad")]
     Mismatch {

@@ -224,7 +224,7 @@ fn dh_csv(t: &DhTable) -> String {
 }
 
 fn mismatch(what: &str, why: impl std::fmt::Display) -> ExportError {
-    ExportError::NotRepresentable {
+    ExportError::Unsupported {
         reason: format!("internal check failed: {what} does not read back: {why}"),
     }
 }
@@ -408,7 +408,7 @@ fn ur_prefix(chain: &SerialChain) -> Option<String> {
 fn ur_kinematics(x: &Exportable<'_>) -> Result<String, ExportError> {
     Format::UrKinematics
         .applies_to(x.chain)
-        .map_err(|e| ExportError::NotRepresentable {
+        .map_err(|e| ExportError::Unsupported {
             reason: format!("ur-kinematics is {e}"),
         })?;
     let prefix = ur_prefix(x.chain).unwrap_or_default();
@@ -423,7 +423,7 @@ fn ur_kinematics(x: &Exportable<'_>) -> Result<String, ExportError> {
         .filter(|n| !ur_names.iter().any(|u| u == n))
         .collect();
     if !others.is_empty() {
-        return Err(ExportError::NotRepresentable {
+        return Err(ExportError::Unsupported {
             reason: format!(
                 "the calibration changes the origin of {}, which UR's kinematics file does not hold (a tool or base change); use the joint-origins export or the calibrated URDF, or leave those parameters out",
                 others.join(", ")

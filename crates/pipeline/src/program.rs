@@ -13,8 +13,8 @@
 //!   Cartesian target is where the nominal model puts the controlled frame
 //!   there (its position, and its orientation for pose calibrations).
 //!
-//! Any other column is carried to the output unchanged (a time stamp, a
-//! point number). A column group given in part (`qw` without `qx`, some joints
+//! Every other column, the targets' own included, is carried to the output
+//! unchanged (a time stamp, a point number). A column group given in part (`qw` without `qx`, some joints
 //! but not all) is refused.
 //!
 //! Branches. A target row with joints starts the nominal IK there, and
@@ -28,7 +28,7 @@
 //! and the smallest correction is as continuous as the nominal trajectory
 //! away from singularities.
 //!
-//! Output: the input's other columns, the chain's joints with the corrected
+//! Output: the input's columns but the joints (x, y, z and the others), the chain's joints with the corrected
 //! values, then `predicted_error_m` (the identified model's remaining
 //! error), `uncertainty_m` (1σ, 3-D RMS: √trace(J·C·Jᵀ)), for pose targets
 //! `predicted_orientation_error_rad` and `orientation_uncertainty_rad`,
@@ -225,13 +225,9 @@ fn columns(table: &Table<'_>, saved: &Saved, input: Input, path: &Path) -> Resul
             (None, None)
         }
     };
-    let used: Vec<usize> = position
-        .iter()
-        .flatten()
-        .chain(quaternion.iter().flatten())
-        .chain(joints.iter().flatten())
-        .copied()
-        .collect();
+    // Every column but the joints' (which the output holds corrected) is
+    // carried, the targets' included, so that rows match by their content.
+    let used: Vec<usize> = joints.iter().flatten().copied().collect();
     let carried: Vec<usize> = (0..table.header().len())
         .filter(|c| !used.contains(c))
         .collect();
@@ -517,8 +513,13 @@ fn solve_row(
                     let (closest, distance_m) = e.closest();
                     let mut s = compensator.correct(&target, closest, None);
                     s.flag = Some(Flag::Unreached);
+                    let hint = if distance_m > 1.0 {
+                        " (x, y, z are in metres)"
+                    } else {
+                        ""
+                    };
                     let why = format!(
-                        "the nominal model reaches no closer than {:.3} mm",
+                        "the nominal model reaches no closer than {:.3} mm{hint}",
                         distance_m * 1e3
                     );
                     (s, why)
@@ -643,6 +644,15 @@ pub fn compensate(
     })
 }
 
+/// "1 row", "n rows".
+fn count(n: usize) -> String {
+    if n == 1 {
+        "1 row".into()
+    } else {
+        format!("{n} rows")
+    }
+}
+
 /// A number for the output: shortest round-trip form.
 fn number(v: f64) -> String {
     let mut b = ryu::Buffer::new();
@@ -752,8 +762,8 @@ impl Program {
             TargetFrame::Measurement => "the measurement frame",
         };
         let mut s = format!(
-            "{} rows compensated in {frame}, moving {}\n",
-            self.rows.len(),
+            "{} compensated in {frame}, moving {}\n",
+            count(self.rows.len()),
             self.moved.join(", ")
         );
         let ok: Vec<&&Row> = solved.iter().filter(|r| r.flag.is_none()).collect();
@@ -776,8 +786,8 @@ impl Program {
                 })
             });
             s += &format!(
-                "{} rows unflagged: predicted error up to {:.2e} mm, 1σ uncertainty up to {}, largest joint correction {:.4} mrad\n",
-                ok.len(),
+                "{} unflagged: predicted error up to {:.2e} mm, 1σ uncertainty up to {}, largest joint correction {:.4} mrad\n",
+                count(ok.len()),
                 predicted.unwrap_or(0.0) * 1e3,
                 sigma.map_or("unknown (no covariance)".into(), |v| format!("{:.4} mm", v * 1e3)),
                 correction.unwrap_or(0.0) * 1e3
@@ -789,7 +799,7 @@ impl Program {
                 .iter()
                 .filter(|r| r.flag == Some(flag))
                 .take(5)
-                .map(|r| format!("line {}: {}", r.line, r.message))
+                .map(|r| with_line(&r.message, r.line))
                 .collect();
             let more = if n > lines.len() {
                 format!("; and {} more", n - lines.len())
@@ -797,7 +807,8 @@ impl Program {
                 String::new()
             };
             s += &format!(
-                "{n} rows flagged {}: {}{more}\n",
+                "{} flagged {}: {}{more}\n",
+                count(n),
                 flag.as_str(),
                 lines.join("; ")
             );

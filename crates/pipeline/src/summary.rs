@@ -155,7 +155,7 @@ fn iterations(s: &mut String, r: &Report) {
     if let Some(c) = &r.paper_check {
         let _ = writeln!(
             s,
-            "paper's rule (step of the identifiable parameters < {} mm or mrad): {}; step at the last batch {:.4}",
+            "paper's rule (step of the identifiable parameters < {} mm or mrad): {}; step at the last batch {:.4} mm or mrad (the largest of either)",
             c.tolerance_mm_mrad,
             match c.first_iteration_below {
                 Some(k) => format!("met at iteration {k}"),

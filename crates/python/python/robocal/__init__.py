@@ -155,6 +155,9 @@ def compensate(calibration, targets=None, trajectory=None, joints_in=None, frame
     calibration its run judged poor raises ``CalibrationError`` unless
     ``allow_poor``.
 
+    An array is passed as the CSV text it stands for, so a row's message
+    names line k + 2 for row k (line 1 is the header).
+
     Returns a dict: ``joints`` (N, n) corrected (NaN on rows that could not
     be read), ``predicted_error_m``, ``uncertainty_m``, ``correction_rad``
     (N,), ``flag`` and ``message`` (lists of str: "" when fine, else
