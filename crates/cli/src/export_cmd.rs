@@ -68,13 +68,10 @@ pub fn run(args: &ExportArgs) -> Result<(), Failure> {
         })?;
         outputs.extend(files.into_iter().map(|(n, t)| (n, t.into_bytes())));
     }
-    let dir = match &args.out {
-        Some(d) => d.clone(),
-        None => match report.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        },
-    };
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| files::folder_of(&report));
     let paths: Vec<PathBuf> = outputs.iter().map(|(n, _)| dir.join(n)).collect();
     let refs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
     files::check_not_inputs(&refs, &[&report]).input()?;

@@ -52,7 +52,8 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
-fn folder_of(path: &Path) -> PathBuf {
+/// The folder of `path` (`.` for a bare file name).
+pub fn folder_of(path: &Path) -> PathBuf {
     match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),

@@ -37,10 +37,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     let report: Report = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a robocal report.json", args.report.display()))
         .input()?;
-    let dir = match args.report.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let dir = files::folder_of(&args.report);
     let residuals_name = report
         .outputs
         .as_ref()

@@ -40,6 +40,7 @@
 use nalgebra::Isometry3;
 use robocal_model::KinematicModel;
 use robocal_solver::calibrate::Fit;
+pub use robocal_solver::compensate::default_start;
 use robocal_solver::compensate::{
     at_limit, conditioning, inverse_kinematics, reached, solve_from, target_error, Compensation,
     IkError, IkOptions, Placement, Target,
@@ -151,20 +152,20 @@ fn reach_bound(model: &KinematicModel) -> f64 {
     reach(model) + travel
 }
 
-/// Joint values an IK starts from without a seed: 0, or the value nearest
-/// 0 within the limits (mid-range when both exist and exclude 0).
-pub fn default_start(model: &KinematicModel) -> Vec<f64> {
-    model
-        .rows
-        .iter()
-        .map(|r| match (r.lower, r.upper) {
-            (Some(lo), Some(hi)) if lo <= 0.0 && hi >= 0.0 => 0.0,
-            (Some(lo), Some(hi)) => 0.5 * (lo + hi),
-            (Some(lo), None) => lo.max(0.0),
-            (None, Some(hi)) => hi.min(0.0),
-            (None, None) => 0.0,
-        })
-        .collect()
+/// A model seen from the target frame through its estimate's frames,
+/// controlling `controlled` (which must exist).
+fn place(e: &Estimate, frame: TargetFrame, controlled: Controlled) -> Placement<'_> {
+    Placement {
+        model: &e.model,
+        base: match frame {
+            TargetFrame::Base => Isometry3::identity(),
+            TargetFrame::Measurement => e.frames.measurement_from_base,
+        },
+        marker: match controlled {
+            Controlled::Marker(k) => e.frames.markers[k],
+            Controlled::Tip => Isometry3::identity(),
+        },
+    }
 }
 
 impl<'a> Compensator<'a> {
@@ -210,17 +211,6 @@ impl<'a> Compensator<'a> {
                 ),
             });
         }
-        let place = |e: &'a Estimate| Placement {
-            model: &e.model,
-            base: match frame {
-                TargetFrame::Base => Isometry3::identity(),
-                TargetFrame::Measurement => e.frames.measurement_from_base,
-            },
-            marker: match controlled {
-                Controlled::Marker(k) => e.frames.markers[k],
-                Controlled::Tip => Isometry3::identity(),
-            },
-        };
         // The probe reads the controlled marker itself, so that its own
         // unknowns (an estimated marker) count; the tip is an extra marker
         // that no unknown moves.
@@ -249,8 +239,8 @@ impl<'a> Compensator<'a> {
         });
         Ok(Compensator {
             reach: reach(&identified.model),
-            nominal: place(nominal),
-            identified: place(identified),
+            nominal: place(nominal, frame, controlled),
+            identified: place(identified, frame, controlled),
             probe,
             probe_marker,
             covariance,
@@ -399,24 +389,6 @@ pub struct Compensated {
     pub true_after: Option<(f64, f64)>,
 }
 
-/// A model seen from the compensation frame through `frames`, controlling
-/// marker 1.
-fn placement<'a>(estimate: &'a Estimate, frame: TargetFrame) -> Placement<'a> {
-    Placement {
-        model: &estimate.model,
-        base: match frame {
-            TargetFrame::Base => Isometry3::identity(),
-            TargetFrame::Measurement => estimate.frames.measurement_from_base,
-        },
-        marker: estimate
-            .frames
-            .markers
-            .first()
-            .copied()
-            .unwrap_or_else(Isometry3::identity),
-    }
-}
-
 /// Compensates every configured target.
 pub fn compensate_all(
     plan: &RunPlan,
@@ -440,7 +412,10 @@ pub fn compensate_all(
         model: t.model.clone(),
         frames: t.frames.clone(),
     });
-    let true_robot = truth.as_ref().map(|t| placement(t, c.frame));
+    let true_robot = truth
+        .as_ref()
+        .filter(|t| !t.frames.markers.is_empty())
+        .map(|t| place(t, c.frame, Controlled::Marker(0)));
     let start = default_start(plan.nominal());
     let mut out = Vec::new();
     for target in &c.targets {

@@ -674,6 +674,17 @@ impl Program {
         self.joints.iter().any(|(_, p)| *p)
     }
 
+    /// The largest change of a revolute (rad) or, for `prismatic`, a
+    /// prismatic joint (m) in `s`.
+    fn largest_correction(&self, s: &Solution, prismatic: bool) -> f64 {
+        self.joints
+            .iter()
+            .zip(s.q_corrected.iter().zip(&s.q_nominal))
+            .filter(|((_, p), _)| *p == prismatic)
+            .map(|(_, (c, n))| (c - n).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// The output CSV's header.
     pub fn header(&self) -> Vec<String> {
         let mut h: Vec<String> = self.carried.clone();
@@ -714,17 +725,9 @@ impl Program {
                         cells.push(number(s.predicted_orientation_error_rad));
                         cells.push(opt(row.orientation_uncertainty_rad));
                     }
-                    let largest = |prismatic: bool| {
-                        self.joints
-                            .iter()
-                            .zip(s.q_corrected.iter().zip(&s.q_nominal))
-                            .filter(|((_, p), _)| *p == prismatic)
-                            .map(|(_, (c, n))| (c - n).abs())
-                            .fold(0.0, f64::max)
-                    };
-                    cells.push(number(largest(false)));
+                    cells.push(number(self.largest_correction(s, false)));
                     if self.has_prismatic() {
-                        cells.push(number(largest(true)));
+                        cells.push(number(self.largest_correction(s, true)));
                     }
                 }
                 None => {
@@ -776,14 +779,9 @@ impl Program {
             let predicted = max(&|r| r.solution.as_ref().map(|s| s.predicted_error_m));
             let sigma = max(&|r| r.uncertainty_m);
             let correction = max(&|r| {
-                r.solution.as_ref().map(|s| {
-                    self.joints
-                        .iter()
-                        .zip(s.q_corrected.iter().zip(&s.q_nominal))
-                        .filter(|((_, p), _)| !*p)
-                        .map(|(_, (c, n))| (c - n).abs())
-                        .fold(0.0, f64::max)
-                })
+                r.solution
+                    .as_ref()
+                    .map(|s| self.largest_correction(s, false))
             });
             s += &format!(
                 "{} unflagged: predicted error up to {:.2e} mm, 1σ uncertainty up to {}, largest joint correction {:.4} mrad\n",

@@ -324,6 +324,22 @@ impl Compensation {
     }
 }
 
+/// Joint values an IK starts from without a seed: 0, or the value nearest
+/// 0 within the limits (mid-range when both exist and exclude 0).
+pub fn default_start(model: &KinematicModel) -> Vec<f64> {
+    model
+        .rows
+        .iter()
+        .map(|r| match (r.lower, r.upper) {
+            (Some(lo), Some(hi)) if lo <= 0.0 && hi >= 0.0 => 0.0,
+            (Some(lo), Some(hi)) => 0.5 * (lo + hi),
+            (Some(lo), None) => lo.max(0.0),
+            (None, Some(hi)) => hi.min(0.0),
+            (None, None) => 0.0,
+        })
+        .collect()
+}
+
 /// Nominal IK for `target` (in the target frame), then correction of
 /// `joints` on the identified model until it reaches the target.
 pub fn compensate(
@@ -333,16 +349,7 @@ pub fn compensate(
     joints: &[usize],
     opts: &IkOptions,
 ) -> Result<Compensation, IkError> {
-    let start: Vec<f64> = nominal
-        .model
-        .rows
-        .iter()
-        .map(|r| match (r.lower, r.upper) {
-            (Some(lo), Some(hi)) if lo <= 0.0 && hi >= 0.0 => 0.0,
-            (Some(lo), Some(hi)) => 0.5 * (lo + hi),
-            _ => 0.0,
-        })
-        .collect();
+    let start = default_start(nominal.model);
     let in_nominal = target.seen_from(&nominal.base.inverse());
     let q_nominal = inverse_kinematics(nominal.model, &nominal.marker, &in_nominal, &start, opts)?;
     let in_identified = target.seen_from(&identified.base.inverse());
