@@ -1,8 +1,11 @@
 # A real PAL TIAGo arm, prismatic torso included, measured with motion
 # capture (FIGAROH examples, Apache-2.0; tests/data/README.md): 34 poses,
 # positions of markers 1-3 on the hand (marker 4 repeats marker 3 and is dropped) in the capture system's frame. Capture
-# frame and marker offset are unknown and estimated; robot parameters are
-# chosen by BIC forward selection, re-made inside each leave-one-out fold.
+# frame and marker offset are unknown and estimated; the robot model is
+# chosen by its evidence (select_model: evidence): the sparse BIC-forward
+# model, or every joint parameter under an empirical-Bayes prior (one σ for
+# lengths, one for angles, from the data), every choice re-made inside each
+# leave-one-out fold.
 robot:
   urdf: ../tests/data/mocap/tiago_hey5.urdf
   base: base_footprint
@@ -10,7 +13,7 @@ robot:
 
 parameters:
   identify: [joints]
-  select_model: bic-forward
+  select_model: evidence
 
 measurements:
   type: position

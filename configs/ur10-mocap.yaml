@@ -4,9 +4,10 @@
 # what the report names. 23 poses of one marker frame
 # (position and roll-pitch-yaw) on wrist_3_link, in the capture system's
 # frame. The capture frame's pose and the marker's offset are unknown and
-# estimated with the robot's parameters; which robot parameters to keep is
-# chosen by BIC forward selection, and every choice is re-made inside each
-# leave-one-out fold.
+# estimated with the robot's parameters; the robot model is chosen by
+# its evidence (select_model: evidence, as for the TIAGo): the sparse
+# BIC-forward model, or every joint parameter under an empirical-Bayes
+# prior; every choice is re-made inside each leave-one-out fold.
 robot:
   urdf: ../tests/data/mocap/ur10_robot.urdf
   base: world
@@ -14,7 +15,7 @@ robot:
 
 parameters:
   identify: [joints]          # the last row's a/alpha are left out: no URDF origin to carry them
-  select_model: bic-forward
+  select_model: evidence
 
 measurements:
   type: pose

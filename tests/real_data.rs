@@ -36,27 +36,51 @@ fn loo_of(config: &str) -> (f64, f64) {
 /// Reference (a Python peer tool on the same files, leave-one-out marker
 /// position RMS): UR10 4.02 mm frames only / 4.27 mm full calibration;
 /// TIAGo marker 1: 4.56 mm frames only / 4.19 mm full.
+///
+/// Issue 16's targets, with the same `select_model: evidence` in the three
+/// configurations (the evidence picks the sparse model or the complete
+/// model under the empirical-Bayes prior, fold by fold): UR10 ≤ 3.80 mm,
+/// TIAGo ≤ 3.85 mm, TIAGo with three markers ≤ 4.25 mm (a study of the same
+/// data found 3.62 mm for the prior on the TIAGo, and 4.03–4.09 mm for it on
+/// the UR10, where BIC forward gave 3.696 mm).
 #[test]
 fn ur10_leave_one_out_beats_the_peer_and_frames_only() {
+    assert_eq!(
+        plan_of(&repo().join("configs/ur10-mocap.yaml"))
+            .identification
+            .selection,
+        ModelSelection::Evidence
+    );
     let (before, after) = loo_of("ur10-mocap.yaml");
     // Our frames-only figure agrees with the peer's (same data, same model).
     assert!((before - 4.02e-3).abs() < 0.05e-3, "frames only {before}");
     assert!(
-        after < 4.02e-3 && after < before,
+        after <= 3.80e-3 && after < before,
         "after {after}, before {before}"
     );
 }
 
 #[test]
 fn tiago_leave_one_out_beats_the_peer_and_frames_only() {
+    for config in ["tiago-mocap.yaml", "tiago-mocap-3markers.yaml"] {
+        let plan = plan_of(&repo().join("configs").join(config));
+        assert_eq!(
+            plan.identification.selection,
+            ModelSelection::Evidence,
+            "{config}"
+        );
+    }
     let (before, after) = loo_of("tiago-mocap.yaml");
     assert!((before - 4.56e-3).abs() < 0.05e-3, "frames only {before}");
     assert!(
-        after < 4.19e-3 && after < before,
+        after <= 3.85e-3 && after < before,
         "after {after}, before {before}"
     );
     let (before3, after3) = loo_of("tiago-mocap-3markers.yaml");
-    assert!(after3 < before3, "3 markers: {after3} vs {before3}");
+    assert!(
+        after3 <= 4.25e-3 && after3 < before3,
+        "3 markers: {after3} vs {before3}"
+    );
 }
 
 /// A measurement frame anywhere (here pitched 90°, where rpy would lock)

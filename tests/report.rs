@@ -143,7 +143,7 @@ fn file_runs_say_what_they_read_and_claim_no_truth() {
         .all(|p| p.truth.is_none() && p.raw_truth.is_none()));
     assert_eq!(
         serde_json::to_value(r.model_selection.method).unwrap(),
-        "bic-forward"
+        "evidence"
     );
     let c = r.compensation.as_ref().unwrap();
     assert_eq!(c.frame, TargetFrame::Measurement, "frames estimated");
@@ -275,8 +275,49 @@ fn report_json_reads_back_unchanged() {
 fn model_selection_speaks_the_configuration_words() {
     let run = run_config("ur10-mocap.yaml");
     let m = &run.report.model_selection;
-    assert_eq!(serde_json::to_value(m.method).unwrap(), "bic-forward");
+    assert_eq!(serde_json::to_value(m.method).unwrap(), "evidence");
     assert_eq!(serde_json::to_value(m.criterion).unwrap(), "bic");
+    // Evidence: three candidates, the highest score chosen (on the UR10 the
+    // sparse one); the sparse model's log evidence is −BIC/2 − (m/2)(1 +
+    // ln 2π) of its forward path's last kept step, and its model prior is
+    // −ln C(22, 2) = −ln 231 (2 of the 22 joint parameters).
+    let words: Vec<String> = m
+        .evidence
+        .iter()
+        .map(|e| {
+            serde_json::to_value(e.candidate)
+                .unwrap()
+                .as_str()
+                .unwrap()
+                .to_string()
+        })
+        .collect();
+    assert_eq!(words, ["frames_only", "sparse", "prior"]);
+    let best = m
+        .evidence
+        .iter()
+        .max_by(|a, b| a.score.unwrap().total_cmp(&b.score.unwrap()))
+        .unwrap();
+    assert!(best.chosen && m.evidence.iter().filter(|e| e.chosen).count() == 1);
+    let sparse = &m.evidence[1];
+    assert!(sparse.chosen, "{:?}", m.evidence);
+    assert_eq!(sparse.parameters, 2);
+    assert!((sparse.log_model_prior + 231f64.ln()).abs() < 1e-12);
+    for e in &m.evidence {
+        assert!((e.score.unwrap() - e.log_evidence.unwrap() - e.log_model_prior).abs() < 1e-9);
+    }
+    let bic = m.steps.iter().rfind(|s| s.in_model).unwrap().score.unwrap();
+    let equations = 23.0 * 6.0;
+    let expected = -bic / 2.0 - equations / 2.0 * (1.0 + (2.0 * std::f64::consts::PI).ln());
+    assert!(
+        (sparse.log_evidence.unwrap() - expected).abs() < 1e-6,
+        "{:?} against {expected}",
+        sparse.log_evidence
+    );
+    let prior = &m.evidence[2];
+    assert_eq!(prior.parameters, 22);
+    let gamma = prior.effective_parameters.unwrap();
+    assert!(gamma > 12.0 && gamma < 12.0 + 22.0, "γ {gamma}");
     assert!(m.steps[0].added.is_empty() && m.steps[0].in_model);
     let kept: Vec<&str> = m
         .steps

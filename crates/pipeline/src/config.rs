@@ -144,16 +144,20 @@ pub enum SelectModelConfig {
     BicForward,
     /// Nested sets by 5-fold cross-validation.
     Cv,
+    /// Frames only, the BIC forward model, or the complete model under the
+    /// prior (empirical Bayes unless `prior` says otherwise), by their log evidence.
+    Evidence,
 }
 
 impl SelectModelConfig {
-    /// The configuration's word: `none`, `bic`, `bic-forward` or `cv`.
+    /// The configuration's word: `none`, `bic`, `bic-forward`, `cv` or `evidence`.
     pub fn as_str(self) -> &'static str {
         match self {
             SelectModelConfig::None => "none",
             SelectModelConfig::Bic => "bic",
             SelectModelConfig::BicForward => "bic-forward",
             SelectModelConfig::Cv => "cv",
+            SelectModelConfig::Evidence => "evidence",
         }
     }
 }
@@ -184,6 +188,111 @@ pub struct ParametersConfig {
     /// Choose among nested subsets of them.
     #[serde(default)]
     pub select_model: SelectModelConfig,
+    /// A prior on the robot's parameters (MAP identification).
+    #[serde(default)]
+    pub prior: Option<PriorSetting>,
+}
+
+/// `parameters.prior`: `empirical`, or a table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PriorConfig {
+    /// σ of the lengths without their own: a length or `empirical`
+    /// (default: lengths unpenalised).
+    #[serde(default)]
+    pub length: Option<PriorSigma>,
+    /// σ of the angles without their own: an angle or `empirical`
+    /// (default: angles unpenalised).
+    #[serde(default)]
+    pub angle: Option<PriorSigma>,
+    /// Parameters with their own σ, by id (`joint_2.a: 0.5 mm`).
+    #[serde(default)]
+    pub parameters: BTreeMap<String, Quantity>,
+    /// The prior mean: `nominal` (default) or an earlier calibration's
+    /// report.json or output folder.
+    #[serde(default)]
+    pub mean: Option<PathBuf>,
+}
+
+impl PriorConfig {
+    /// `prior: empirical`: one empirical scale per kind, nominal mean.
+    pub fn empirical() -> PriorConfig {
+        PriorConfig {
+            length: Some(PriorSigma::Empirical),
+            angle: Some(PriorSigma::Empirical),
+            parameters: BTreeMap::new(),
+            mean: None,
+        }
+    }
+}
+
+/// A prior σ: a quantity, or `empirical`.
+#[derive(Debug, Clone, Copy)]
+pub enum PriorSigma {
+    /// Declared.
+    Value(Quantity),
+    /// Estimated from the data.
+    Empirical,
+}
+
+impl<'de> Deserialize<'de> for PriorSigma {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::IntoDeserializer;
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = PriorSigma;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("`empirical`, a number (SI: m or rad) or a string \"value unit\" such as \"0.5 mm\"")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<PriorSigma, E> {
+                if v.trim() == "empirical" {
+                    return Ok(PriorSigma::Empirical);
+                }
+                Quantity::deserialize(v.into_deserializer()).map(PriorSigma::Value)
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<PriorSigma, E> {
+                Quantity::deserialize(v.into_deserializer()).map(PriorSigma::Value)
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<PriorSigma, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<PriorSigma, E> {
+                self.visit_f64(v as f64)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `parameters.prior` as written: the word `empirical` or a table.
+#[derive(Debug, Clone)]
+pub struct PriorSetting(pub PriorConfig);
+
+impl<'de> Deserialize<'de> for PriorSetting {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = PriorSetting;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("`empirical`, or a table of length, angle, parameters and mean")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<PriorSetting, E> {
+                if v.trim() == "empirical" {
+                    Ok(PriorSetting(PriorConfig::empirical()))
+                } else {
+                    Err(E::custom(format!("`{v}`: write `empirical`, or a table of length, angle, parameters and mean")))
+                }
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> Result<PriorSetting, A::Error> {
+                PriorConfig::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+                    .map(PriorSetting)
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// Position or pose measurements.

@@ -15,6 +15,7 @@ use robocal_model::export::non_exportable;
 use robocal_model::{urdf, KinematicModel, ModelError, Param, RobotTree, RowParam, SerialChain};
 use robocal_solver::calibrate::{self, ModelSelection};
 use robocal_solver::compensate::Target;
+use robocal_solver::prior::{Prior, Sigma};
 use robocal_solver::{
     ExpectedSize, Frames, IdentifyOptions, Loss, MeasurementKind, MeasurementSetup, Method, Noise,
     Robust, RobustScale, Scheme, Select, Unknown,
@@ -179,6 +180,8 @@ pub struct RunPlan {
     pub identification: calibrate::Plan,
     /// Model selection, as the configuration says it.
     pub select_model: config::SelectModelConfig,
+    /// The earlier calibration's report the prior mean comes from, if any.
+    pub prior_mean: Option<PathBuf>,
     /// Where the measurements come from.
     pub source: Source,
     /// How to validate.
@@ -241,7 +244,8 @@ impl RunPlan {
             ));
         }
         unused_settings(&mut r, &config);
-        let options = solver_options(&mut r, &config, setup.noise.position_m)?;
+        let mut options = solver_options(&mut r, &config, setup.noise.position_m)?;
+        options.prior = prior(&mut r, &config, &dir, &robot.chain, &nominal, &params)?;
         check_newest(&r, &options, &source, setup.kind, params.len())?;
         let (candidates, selection) = candidates(config.parameters.select_model, &params);
         let identification = calibrate::Plan {
@@ -276,6 +280,13 @@ impl RunPlan {
             robot,
             identification,
             select_model: config.parameters.select_model,
+            prior_mean: config
+                .parameters
+                .prior
+                .as_ref()
+                .and_then(|p| p.0.mean.clone())
+                .filter(|m| m.as_os_str() != "nominal")
+                .map(|m| dir.join(m)),
             source,
             validation,
             compensation,
@@ -809,6 +820,117 @@ fn solver_options(
     Ok(options)
 }
 
+/// `parameters.prior`, resolved against the identified parameters `params`
+/// (see [`robocal_solver::prior`]).
+fn prior(
+    r: &mut Resolver,
+    config: &Config,
+    dir: &Path,
+    chain: &SerialChain,
+    nominal: &KinematicModel,
+    params: &[Param],
+) -> Result<Option<Prior>, Error> {
+    let Some(config::PriorSetting(p)) = &config.parameters.prior else {
+        return Ok(None);
+    };
+    use config::SelectModelConfig as S;
+    let select = config.parameters.select_model;
+    if !matches!(select, S::None | S::Evidence) {
+        return Err(r.error(
+            "parameters.prior",
+            format!(
+                "select_model: {} compares models without priors; a prior works with select_model none (MAP of the whole set) or evidence (the complete model under the prior as one candidate)",
+                select.as_str()
+            ),
+        ));
+    }
+    let mut sigma = |q: &Option<config::PriorSigma>, dim: Dimension, key: &str| match q {
+        None => Ok(None),
+        Some(config::PriorSigma::Empirical) => Ok(Some(Sigma::Empirical)),
+        Some(config::PriorSigma::Value(q)) => {
+            r.positive(q, dim, key).map(|v| Some(Sigma::Declared(v)))
+        }
+    };
+    let length = sigma(&p.length, Dimension::Length, "parameters.prior.length")?;
+    let angle = sigma(&p.angle, Dimension::Angle, "parameters.prior.angle")?;
+    let mut sigmas = Vec::new();
+    for (id, q) in &p.parameters {
+        let key = format!("parameters.prior.parameters.{id}");
+        let param = match Unknown::from_id(id, nominal) {
+            Ok(Unknown::Model(param)) if params.contains(&param) => param,
+            Ok(Unknown::Model(_)) => {
+                return Err(r.error(&key, "is not among the parameters identified (parameters.identify, less parameters.exclude)"))
+            }
+            Ok(_) => {
+                return Err(r.error(&key, "the measurement frame and the markers take no prior: the prior is on the robot's own parameters"))
+            }
+            Err(e) => return Err(r.error(&key, e)),
+        };
+        let dim = if Unknown::Model(param).is_angle() {
+            Dimension::Angle
+        } else {
+            Dimension::Length
+        };
+        sigmas.push((param, r.positive(q, dim, &key)?));
+    }
+    if length.is_none() && angle.is_none() && sigmas.is_empty() {
+        return Err(r.error(
+            "parameters.prior",
+            "gives no σ: set length and angle (a quantity or `empirical`), or parameters with their own",
+        ));
+    }
+    let means = match &p.mean {
+        None => Vec::new(),
+        Some(path) if path.as_os_str() == "nominal" => Vec::new(),
+        Some(path) => prior_means(r, &dir.join(path), chain, nominal, params)?,
+    };
+    Ok(Some(Prior {
+        length,
+        angle,
+        sigmas,
+        means,
+    }))
+}
+
+/// The prior means from an earlier calibration's report (`path`: the file
+/// or its folder): its estimates of `params`, for the same chain.
+fn prior_means(
+    r: &Resolver,
+    path: &Path,
+    chain: &SerialChain,
+    nominal: &KinematicModel,
+    params: &[Param],
+) -> Result<Vec<(Param, f64)>, Error> {
+    let key = "parameters.prior.mean";
+    let saved = crate::saved::Saved::read(path)
+        .map_err(|e| r.error(key, format!("{}: {e}", path.display())))?;
+    if saved
+        .chain
+        .joints
+        .iter()
+        .map(|j| &j.name)
+        .ne(chain.joints.iter().map(|j| &j.name))
+    {
+        return Err(r.error(
+            key,
+            format!(
+                "{} calibrated another chain ({}): the prior mean must come from this robot's calibration",
+                path.display(),
+                saved.chain.path.join(" → ")
+            ),
+        ));
+    }
+    let mut means = Vec::new();
+    for p in &saved.report.parameters {
+        if let Ok(Unknown::Model(param)) = Unknown::from_id(&p.id, nominal) {
+            if params.contains(&param) {
+                means.push((param, p.estimate));
+            }
+        }
+    }
+    Ok(means)
+}
+
 /// `fit: newest` fits one batch at a time: each must have enough equations.
 fn check_newest(
     r: &Resolver,
@@ -851,6 +973,7 @@ fn candidates(
     match select {
         config::SelectModelConfig::None => (vec![unknowns.clone()], ModelSelection::None),
         config::SelectModelConfig::BicForward => (vec![unknowns.clone()], ModelSelection::Forward),
+        config::SelectModelConfig::Evidence => (vec![unknowns.clone()], ModelSelection::Evidence),
         sel @ (config::SelectModelConfig::Bic | config::SelectModelConfig::Cv) => {
             let mut sets = vec![
                 Vec::new(),

@@ -195,7 +195,7 @@ pub struct ParameterReport {
     pub estimate: f64,
     /// Standard deviation.
     pub std: Option<f64>,
-    /// `identifiable`, `weak`, `combined` or `unidentifiable`.
+    /// `identifiable`, `weak`, `combined`, `prior` or `unidentifiable`.
     pub status: Status,
     /// For `combined`: the unidentifiable parameters its estimate carries.
     pub absorbs: Vec<Term>,
@@ -212,6 +212,53 @@ pub struct ParameterReport {
     /// Simulations: the parameter's value on the true robot (frames and
     /// markers relative to the start frames, like the estimates).
     pub raw_truth: Option<f64>,
+    /// Its prior σ under a prior (robot parameters only).
+    #[serde(default)]
+    pub prior_std: Option<f64>,
+    /// Its prior mean under a prior.
+    #[serde(default)]
+    pub prior_mean: Option<f64>,
+}
+
+/// The prior of a MAP identification (`parameters.prior`, or the
+/// empirical-Bayes candidate chosen by `select_model: evidence`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PriorReport {
+    /// Whether a scale was estimated by maximising the marginal likelihood.
+    pub empirical: bool,
+    /// σ of the lengths without their own, m (none: unpenalised).
+    pub length_m: Option<f64>,
+    /// σ of the angles without their own, rad (none: unpenalised).
+    pub angle_rad: Option<f64>,
+    /// `nominal`, or the earlier calibration's report the mean came from.
+    pub mean: String,
+    /// The effective number of parameters γ (frame and markers count 1 each).
+    pub effective_parameters: f64,
+    /// ln p(data | model), residuals in units of the declared noise.
+    pub log_evidence: f64,
+    /// Parameters whose posterior σ is above 0.9 × their prior σ (status `prior`).
+    pub prior_dominated: Vec<String>,
+}
+
+/// One candidate of `select_model: evidence`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvidenceReport {
+    /// `frames_only`, `sparse` (BIC forward) or `prior` (complete, under the prior).
+    pub candidate: robocal_solver::calibrate::Candidate,
+    /// Robot parameters it estimates.
+    pub parameters: usize,
+    /// Its effective number of parameters, frames and markers included.
+    pub effective_parameters: Option<f64>,
+    /// ln p(data | model); for `sparse` −BIC/2 − (m/2)(1 + ln 2π).
+    pub log_evidence: Option<f64>,
+    /// ln of its prior probability among the models of its size: −ln C(p, k).
+    pub log_model_prior: f64,
+    /// The score compared, log evidence + log model prior (higher is better).
+    pub score: Option<f64>,
+    /// Why its fit failed, if it did.
+    pub failure: Option<String>,
+    /// Whether it was chosen.
+    pub chosen: bool,
 }
 
 /// Expected deviation sizes.
@@ -526,6 +573,9 @@ pub struct ModelSelectionReport {
     pub steps: Vec<StepReport>,
     /// Robot parameters in the chosen model.
     pub chosen_parameters: usize,
+    /// `evidence`: its candidates and their scores (empty otherwise).
+    #[serde(default)]
+    pub evidence: Vec<EvidenceReport>,
 }
 
 /// The estimate's uncertainty, propagated.
@@ -714,6 +764,9 @@ pub struct Report {
     pub models: Option<ModelsReport>,
     /// How the parameters were chosen.
     pub model_selection: ModelSelectionReport,
+    /// The prior of a MAP identification (none for least squares).
+    #[serde(default)]
+    pub prior: Option<PriorReport>,
     /// Propagated uncertainty.
     pub uncertainty: UncertaintyReport,
     /// Signs of overfitting.
@@ -783,6 +836,22 @@ impl Report {
                 calibrated_frames: ExactFrames::of(&cal.estimate.frames),
             }),
             model_selection: model_selection(plan, outcome),
+            prior: cal.prior.as_ref().map(|p| PriorReport {
+                empirical: p.empirical,
+                length_m: p.length_m,
+                angle_rad: p.angle_rad,
+                mean: plan
+                    .prior_mean
+                    .as_ref()
+                    .map_or("nominal".to_string(), |m| m.display().to_string()),
+                effective_parameters: p.effective_parameters,
+                log_evidence: p.log_evidence,
+                prior_dominated: cal
+                    .ids_with(Status::Prior)
+                    .into_iter()
+                    .map(String::from)
+                    .collect(),
+            }),
             uncertainty: UncertaintyReport {
                 correlations_above_0_95: strong_correlations(cal),
                 predicted_validation_rms_m: outcome.predicted_validation_rms_m,
@@ -886,6 +955,8 @@ fn parameters(outcome: &Outcome) -> Vec<ParameterReport> {
             trades_with: p.trades_with.iter().map(Term::from).collect(),
             no_effect: p.no_effect,
             raw_truth: truth.map(|t| crate::truth::raw_truth(t, &outcome.fit, p.unknown)),
+            prior_std: p.prior_std,
+            prior_mean: p.prior_mean,
             truth: truth.map(|t| {
                 outcome
                     .equivalent_truth
@@ -1104,13 +1175,31 @@ fn model_selection(plan: &RunPlan, outcome: &Outcome) -> ModelSelectionReport {
     let criterion = match plan.identification.selection {
         ModelSelection::None => None,
         ModelSelection::Cv(_) => Some(Criterion::CvRmsM),
-        ModelSelection::Bic | ModelSelection::Forward => Some(Criterion::Bic),
+        ModelSelection::Bic | ModelSelection::Forward | ModelSelection::Evidence => {
+            Some(Criterion::Bic)
+        }
     };
+    let evidence = outcome
+        .fit
+        .evidence
+        .iter()
+        .map(|e| EvidenceReport {
+            candidate: e.candidate,
+            parameters: e.parameters,
+            effective_parameters: e.effective_parameters,
+            log_evidence: e.log_evidence,
+            log_model_prior: e.log_model_prior,
+            score: e.score,
+            failure: e.failure.as_ref().map(ToString::to_string),
+            chosen: e.chosen,
+        })
+        .collect();
     ModelSelectionReport {
         method: plan.select_model,
         criterion,
         steps,
         chosen_parameters: outcome.fit.model_size,
+        evidence,
     }
 }
 

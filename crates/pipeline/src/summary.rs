@@ -46,6 +46,7 @@ pub fn render(r: &Report) -> String {
     header(&mut s, r);
     iterations(&mut s, r);
     parameters(&mut s, r);
+    prior(&mut s, r);
     selection(&mut s, r);
     errors(&mut s, r);
     compensation(&mut s, r);
@@ -268,8 +269,72 @@ fn parameters(s: &mut String, r: &Report) {
     }
 }
 
+fn prior(s: &mut String, r: &Report) {
+    let Some(p) = &r.prior else { return };
+    let scale = |v: Option<f64>, unit: Unit| {
+        v.map_or("unpenalised".to_string(), |v| {
+            dev(unit, v).trim().to_string()
+        })
+    };
+    let _ = writeln!(
+        s,
+        "\nprior ({}): σ of lengths {}, of angles {}; mean {}; effective number of parameters {:.1}; ln evidence {:.2}",
+        if p.empirical { "MAP, scales by empirical Bayes" } else { "MAP, declared" },
+        scale(p.length_m, Unit::Metre),
+        scale(p.angle_rad, Unit::Radian),
+        p.mean,
+        p.effective_parameters,
+        p.log_evidence
+    );
+    if !p.prior_dominated.is_empty() {
+        let _ = writeln!(
+            s,
+            "prior-dominated (posterior σ > 0.9 × prior σ: the data added little, the estimate is mostly the prior's): {}",
+            p.prior_dominated.join(", ")
+        );
+    }
+}
+
+fn evidence(s: &mut String, r: &Report) {
+    let m = &r.model_selection;
+    let chosen = m.evidence.iter().find(|e| e.chosen);
+    let _ = writeln!(
+        s,
+        "\nmodel selection (evidence, scores: ln evidence + ln model prior, higher is better): {} chosen, {} robot parameter(s)",
+        chosen.map_or("none", |e| e.candidate.as_str()),
+        m.chosen_parameters
+    );
+    for e in &m.evidence {
+        let what = match e.candidate {
+            robocal_solver::calibrate::Candidate::FramesOnly if r.frames.estimated => {
+                "frames only".to_string()
+            }
+            robocal_solver::calibrate::Candidate::FramesOnly => "nominal".to_string(),
+            robocal_solver::calibrate::Candidate::Sparse => {
+                format!("sparse (BIC forward, {} parameters)", e.parameters)
+            }
+            robocal_solver::calibrate::Candidate::Prior => {
+                format!("complete under the prior ({} parameters)", e.parameters)
+            }
+        };
+        let line = match (e.log_evidence, e.score) {
+            (Some(l), Some(score)) => format!(
+                "ln evidence {l:.2}, ln model prior {:.2}, score {score:.2}, effective parameters {:.1}",
+                e.log_model_prior,
+                e.effective_parameters.unwrap_or(0.0)
+            ),
+            _ => format!("failed ({})", e.failure.as_deref().unwrap_or("no score")),
+        };
+        let mark = if e.chosen { " (chosen)" } else { "" };
+        let _ = writeln!(s, "  {what}: {line}{mark}");
+    }
+}
+
 fn selection(s: &mut String, r: &Report) {
     let m = &r.model_selection;
+    if !m.evidence.is_empty() {
+        evidence(s, r);
+    }
     if m.steps.is_empty() {
         return;
     }
@@ -297,13 +362,21 @@ fn selection(s: &mut String, r: &Report) {
         Some(Criterion::CvRmsM) => "cross-validated RMS",
         _ => "BIC",
     };
-    let _ = write!(
-        s,
-        "\nmodel selection ({}, scores: {criterion}, lower is better): {} robot parameter(s) kept\n{}",
-        m.method.as_str(),
-        m.chosen_parameters,
-        list.concat()
-    );
+    if m.evidence.is_empty() {
+        let _ = write!(
+            s,
+            "\nmodel selection ({}, scores: {criterion}, lower is better): {} robot parameter(s) kept\n{}",
+            m.method.as_str(),
+            m.chosen_parameters,
+            list.concat()
+        );
+    } else {
+        let _ = write!(
+            s,
+            "the sparse candidate's forward path (scores: BIC, lower is better):\n{}",
+            list.concat()
+        );
+    }
 }
 
 fn errors(s: &mut String, r: &Report) {

@@ -16,8 +16,15 @@
 //! projection of the residual on that column's part orthogonal to the
 //! current columns), refit, and keep it while the BIC falls.
 //!
+//! `Evidence`: three candidates compared by their log evidence
+//! ([`crate::prior`]): the frames alone, the sparse model of `Forward`
+//! (BIC ≈ −2 ln evidence), and the last candidate complete under a prior
+//! (the configured one, or the empirical-Bayes prior), whose evidence is
+//! the Gaussian marginal likelihood at the linearisation. The highest wins.
+//!
 //! Every choice is recorded as a [`SelectionStep`]: the unknowns it added,
-//! its score, and whether the chosen model contains it.
+//! its score, and whether the chosen model contains it; `Evidence` records
+//! its three candidates as [`EvidenceScore`]s, and the forward steps.
 
 use std::borrow::Cow;
 
@@ -27,6 +34,7 @@ use robocal_model::{FrameCoord, KinematicModel};
 
 use crate::identify::{identify, Calibration, IdentifyError, IdentifyOptions, Scheme};
 use crate::measurement::{Frames, MeasurementKind, MeasurementSetup, Observation};
+use crate::prior::Prior;
 use crate::problem::{residuals, Estimate, Problem, Unknown};
 use crate::progress::{Progress, Silent};
 use crate::registration::initial_frames;
@@ -42,6 +50,54 @@ pub enum ModelSelection {
     Cv(usize),
     /// Forward selection of single parameters from the last candidate, by BIC.
     Forward,
+    /// The frames alone, the forward-selected model, or the complete model
+    /// under a prior, by their log evidence.
+    Evidence,
+}
+
+/// A candidate of evidence selection.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Candidate {
+    /// Nominal geometry, frames estimated (or known).
+    FramesOnly,
+    /// The BIC forward-selected sparse model.
+    Sparse,
+    /// Every parameter of the last candidate, under the prior.
+    Prior,
+}
+
+impl Candidate {
+    /// `frames_only`, `sparse` or `prior`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Candidate::FramesOnly => "frames_only",
+            Candidate::Sparse => "sparse",
+            Candidate::Prior => "prior",
+        }
+    }
+}
+
+/// One candidate's score in evidence selection.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EvidenceScore {
+    /// Which candidate.
+    pub candidate: Candidate,
+    /// Its log evidence ln p(data | model) (dimensionless); `None` when its fit failed.
+    pub log_evidence: Option<f64>,
+    /// ln of its prior probability among the models of its size, −ln C(p, k)
+    /// (0 for the frames alone and the complete model).
+    pub log_model_prior: f64,
+    /// What is compared: log evidence + log model prior (higher is better).
+    pub score: Option<f64>,
+    /// Robot unknowns it estimates.
+    pub parameters: usize,
+    /// Its effective number of parameters (frames and markers included).
+    pub effective_parameters: Option<f64>,
+    /// Why its fit failed, if it did.
+    pub failure: Option<IdentifyError>,
+    /// Whether it was chosen.
+    pub chosen: bool,
 }
 
 /// Everything needed to calibrate a data set.
@@ -91,6 +147,8 @@ pub struct Fit {
     pub model_size: usize,
     /// The starting frames used.
     pub start: Frames,
+    /// The candidates of evidence selection (empty for other selections).
+    pub evidence: Vec<EvidenceScore>,
 }
 
 /// Frame and marker unknowns: 6 for the frame, 3 (position) or 6 (pose) a marker.
@@ -184,6 +242,9 @@ impl Plan {
         if self.selection == ModelSelection::Forward {
             return self.forward(&start, batches, scored, progress);
         }
+        if self.selection == ModelSelection::Evidence {
+            return self.by_evidence(&start, batches, scored, progress);
+        }
         if self.selection == ModelSelection::None {
             let set = self.candidates.get(last).cloned().unwrap_or_default();
             return Ok(Fit {
@@ -191,6 +252,7 @@ impl Plan {
                 steps: Vec::new(),
                 model_size: set.len(),
                 start,
+                evidence: Vec::new(),
             });
         }
         let scores = self.nested_scores(&start, batches, scored, progress);
@@ -232,6 +294,7 @@ impl Plan {
             steps,
             model_size: set.len(),
             start,
+            evidence: Vec::new(),
         })
     }
 
@@ -428,6 +491,138 @@ impl Plan {
             calibration,
             steps,
             start: start.clone(),
+            evidence: Vec::new(),
+        })
+    }
+
+    /// Evidence selection (see the module documentation).
+    fn by_evidence(
+        &self,
+        start: &Frames,
+        batches: &[Vec<Observation>],
+        scored: &[Observation],
+        progress: &dyn Progress,
+    ) -> Result<Fit, IdentifyError> {
+        let mut plain = self.clone();
+        plain.options.prior = None;
+        let pool: Vec<Unknown> = self.candidates.last().cloned().unwrap_or_default();
+        let mut full = self.clone();
+        full.options.prior = Some(self.options.prior.clone().unwrap_or_else(Prior::empirical));
+        // The three fits are independent: in parallel.
+        let ((frames, sparse), complete) = rayon::join(
+            || {
+                rayon::join(
+                    || plain.fitted(&[], start, batches, scored),
+                    || plain.forward(start, batches, scored, progress),
+                )
+            },
+            || full.fit_set(&pool, start, batches),
+        );
+        let score = |c: &Calibration, data: &[Observation]| match &c.prior {
+            Some(p) => (p.log_evidence, p.effective_parameters),
+            None => {
+                let k = c.identifiability.rank;
+                (
+                    log_evidence_of(&c.estimate, Some(&c.weights), k, &self.setup, data),
+                    k as f64,
+                )
+            }
+        };
+        let mut scores = Vec::new();
+        let mut fits: Vec<Option<(Calibration, Vec<SelectionStep>, usize)>> = Vec::new();
+        match frames {
+            Ok(State::Fitted(c, data)) => {
+                let (l, k) = score(&c, &data);
+                scores.push((Candidate::FramesOnly, Some((l, k)), 0, None));
+                fits.push(Some((c, Vec::new(), 0)));
+            }
+            Ok(State::Nominal(e, data)) => {
+                let l = log_evidence_of(&e, None, 0, &self.setup, &data);
+                scores.push((Candidate::FramesOnly, Some((l, 0.0)), 0, None));
+                fits.push(None);
+            }
+            Err(e) => {
+                scores.push((Candidate::FramesOnly, None, 0, Some(e)));
+                fits.push(None);
+            }
+        }
+        match sparse {
+            Ok(fit) => {
+                let data = fit.calibration.fitted_poses(batches).into_owned();
+                let s = score(&fit.calibration, &data);
+                scores.push((Candidate::Sparse, Some(s), fit.model_size, None));
+                fits.push(Some((fit.calibration, fit.steps, fit.model_size)));
+            }
+            Err(e) => {
+                scores.push((Candidate::Sparse, None, 0, Some(e)));
+                fits.push(None);
+            }
+        }
+        match complete {
+            Ok(c) => {
+                let data = c.fitted_poses(batches).into_owned();
+                let s = score(&c, &data);
+                let size = pool.len();
+                scores.push((Candidate::Prior, Some(s), size, None));
+                fits.push(Some((c, Vec::new(), size)));
+            }
+            Err(e) => {
+                scores.push((Candidate::Prior, None, pool.len(), Some(e)));
+                fits.push(None);
+            }
+        }
+        // The sparse model is the best of the C(p, k) subsets of its size
+        // the search chose among: its model prior (uniform over sizes,
+        // then over the subsets of a size) takes that search into account.
+        let model_prior = |i: usize| match scores[i].0 {
+            Candidate::Sparse => -ln_choose(pool.len(), scores[i].2),
+            _ => 0.0,
+        };
+        let total = |i: usize| scores[i].1.map(|(l, _)| l + model_prior(i));
+        // The highest score; the nominal model itself (known frames)
+        // winning means nothing is worth identifying, as with `Forward`.
+        let chosen = (0..scores.len())
+            .filter_map(|i| total(i).map(|l| (i, l)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i);
+        let Some(chosen) = chosen else {
+            // Nothing fitted: the complete model's error says most.
+            return Err(scores
+                .into_iter()
+                .rev()
+                .find_map(|s| s.3)
+                .unwrap_or(IdentifyError::NothingSelected));
+        };
+        let priors: Vec<(f64, Option<f64>)> = (0..scores.len())
+            .map(|i| (model_prior(i), total(i)))
+            .collect();
+        let evidence = scores
+            .into_iter()
+            .zip(priors)
+            .enumerate()
+            .map(
+                |(i, ((candidate, s, parameters, failure), (prior, total)))| EvidenceScore {
+                    candidate,
+                    log_evidence: s.map(|(l, _)| l),
+                    log_model_prior: prior,
+                    score: total,
+                    parameters,
+                    effective_parameters: s.map(|(_, k)| k),
+                    failure,
+                    chosen: i == chosen,
+                },
+            )
+            .collect();
+        let sparse_steps = fits[1].as_ref().map(|f| f.1.clone()).unwrap_or_default();
+        let Some((calibration, _, model_size)) = fits.swap_remove(chosen) else {
+            return Err(IdentifyError::NothingSelected);
+        };
+        Ok(Fit {
+            calibration,
+            steps: sparse_steps,
+            model_size,
+            start: start.clone(),
+            evidence,
         })
     }
 
@@ -633,6 +828,25 @@ fn bic_of(
     let r = residuals(e, setup, data, weights);
     let m = r.len() as f64;
     m * (r.norm_squared() / m).ln() + rank as f64 * m.ln()
+}
+
+/// The log evidence of an estimate without a prior on `data`, by BIC
+/// ([`crate::prior::bic_log_evidence`]).
+fn log_evidence_of(
+    e: &Estimate,
+    weights: Option<&[f64]>,
+    rank: usize,
+    setup: &MeasurementSetup,
+    data: &[Observation],
+) -> f64 {
+    let r = residuals(e, setup, data, weights);
+    crate::prior::bic_log_evidence(r.norm_squared(), r.len(), rank)
+}
+
+/// ln C(n, k), the log of the number of subsets of size k of n.
+pub fn ln_choose(n: usize, k: usize) -> f64 {
+    let k = k.min(n - k.min(n));
+    (0..k).map(|i| ((n - i) as f64 / (i + 1) as f64).ln()).sum()
 }
 
 /// Leave-one-out folds.

@@ -51,6 +51,7 @@ use crate::identifiability::ExpectedSize;
 use crate::identifiability::{analyze_with, scale_columns, Identifiability};
 use crate::linalg::{inverse_gram, inverse_gram_diagonal, least_squares};
 use crate::measurement::{position_errors, rms_max, MeasurementSetup, Observation};
+use crate::prior::{Active, Prior, PriorFit};
 use crate::problem::{reduce, residuals, Estimate, Problem, Reduced, Unknown};
 
 /// The step rule.
@@ -152,6 +153,8 @@ pub struct IdentifyOptions {
     pub scheme: Scheme,
     /// Robust loss, if any.
     pub robust: Option<Robust>,
+    /// A prior on the model's parameters (MAP identification), if any.
+    pub prior: Option<Prior>,
 }
 
 impl Default for IdentifyOptions {
@@ -166,6 +169,7 @@ impl Default for IdentifyOptions {
             select: Select::Auto,
             scheme: Scheme::Cumulative,
             robust: None,
+            prior: None,
         }
     }
 }
@@ -209,17 +213,21 @@ pub enum Status {
     /// kept at their start ([`ParameterEstimate::absorbs`]): right for the
     /// group, not for the parameter alone.
     Combined,
+    /// Estimated under a prior, but the data added little: the posterior
+    /// σ is above [`PRIOR_DOMINATED`] × the prior σ.
+    Prior,
     /// Not identifiable: kept at its start value.
     Unidentifiable,
 }
 
 impl Status {
-    /// `identifiable`, `weak`, `combined` or `unidentifiable`.
+    /// `identifiable`, `weak`, `combined`, `prior` or `unidentifiable`.
     pub fn as_str(self) -> &'static str {
         match self {
             Status::Identifiable => "identifiable",
             Status::Weak => "weak",
             Status::Combined => "combined",
+            Status::Prior => "prior",
             Status::Unidentifiable => "unidentifiable",
         }
     }
@@ -234,6 +242,10 @@ impl Status {
 /// this fraction of σ_i, for a deviation of j of its expected size, the
 /// shift is lost in the estimate's own noise and i stays identifiable.
 pub const ABSORBS_SIGMA: f64 = 0.5;
+
+/// A parameter under a prior whose posterior σ exceeds this fraction of its
+/// prior σ has the status `prior`: the data narrowed it by less than 10 %.
+pub const PRIOR_DOMINATED: f64 = 0.9;
 
 /// One iteration's record (the data behind the paper's figs. 5–6).
 #[derive(Clone, Debug, PartialEq)]
@@ -294,6 +306,10 @@ pub struct ParameterEstimate {
     pub trades_with: Vec<Dependence>,
     /// An unidentifiable parameter with no effect at all on the measurements.
     pub no_effect: bool,
+    /// Its prior σ (m, rad) under a prior; `None` without one (frames, markers).
+    pub prior_std: Option<f64>,
+    /// Its prior mean (m, rad) under a prior.
+    pub prior_mean: Option<f64>,
 }
 
 impl ParameterEstimate {
@@ -309,7 +325,8 @@ pub struct Covariance {
     /// The estimated unknowns, in matrix order (the order of
     /// [`Calibration::parameters`], unidentifiable ones left out).
     pub unknowns: Vec<Unknown>,
-    /// The matrix (m², m·rad, rad²), σ̂² (JᵀJ)⁻¹ in physical units.
+    /// The matrix (m², m·rad, rad²), σ̂² (JᵀJ)⁻¹ in physical units (the
+    /// posterior covariance σ̂²(JᵀJ + σ̂²P⁻¹)⁻¹ under a prior).
     pub matrix: DMatrix<f64>,
 }
 
@@ -325,7 +342,8 @@ pub struct Calibration {
     /// Covariance of the estimated parameters; `None` without redundancy
     /// (m = p), where the data say nothing of the noise.
     pub covariance: Option<Covariance>,
-    /// σ̂: RMS weighted residual, ‖e‖ / sqrt(m − p); `None` when m = p.
+    /// σ̂: RMS weighted residual, ‖e‖ / sqrt(m − p) (m − γ, the effective
+    /// number of parameters, under a prior); `None` when m = p.
     pub sigma_hat: Option<f64>,
     /// The residual's degrees of freedom m − p: equations minus estimated parameters.
     pub residual_dof: usize,
@@ -339,6 +357,8 @@ pub struct Calibration {
     /// poses `weights`, σ̂ and the covariance describe. All batches, or the
     /// newest with `Scheme::Newest`, unless the iterations stopped early.
     pub fitted: Range<usize>,
+    /// What the prior did (MAP identification), if there was one.
+    pub prior: Option<PriorFit>,
 }
 
 impl Calibration {
@@ -490,6 +510,38 @@ struct StepContext<'a> {
     sizes: &'a [f64],
     opts: &'a IdentifyOptions,
     weights: &'a [f64],
+    /// The prior's rows and cost, if any.
+    prior: Option<&'a Active>,
+}
+
+/// The linearisation as least squares: J and e (reduced), with the prior's
+/// rows stacked under them, and the cost ‖e‖² (+ the prior's) at the point.
+struct System {
+    jacobian: DMatrix<f64>,
+    rhs: DVector<f64>,
+    cost: f64,
+}
+
+impl System {
+    fn new(lin: &Reduced, prior: Option<(&Active, &[f64])>) -> System {
+        let (jacobian, rhs) = (lin.jacobian(), lin.rhs());
+        let data = cost(&lin.residuals);
+        match prior {
+            Some((p, w)) => {
+                let (jacobian, rhs) = p.stack(&jacobian, &rhs, w);
+                System {
+                    jacobian,
+                    rhs,
+                    cost: data + p.cost(w),
+                }
+            }
+            None => System {
+                jacobian,
+                rhs,
+                cost: data,
+            },
+        }
+    }
 }
 
 /// One step on `data` along the columns `cols`: Gauss–Newton, or
@@ -500,12 +552,12 @@ fn take_step(
     current: &Estimate,
     data: &[Observation],
     cols: &[usize],
-    lin: &Reduced,
+    sys: &System,
     lambda: &mut f64,
 ) -> Option<Step> {
     let (unknowns, opts) = (&ctx.problem.unknowns, ctx.opts);
-    let e = &lin.rhs();
-    let scaled = scale_columns(&lin.jacobian(), ctx.sizes);
+    let e = &sys.rhs;
+    let scaled = scale_columns(&sys.jacobian, ctx.sizes);
     let js = DMatrix::from_fn(scaled.nrows(), cols.len(), |i, k| scaled[(i, cols[k])]);
     let to_step = |y: &DVector<f64>| {
         let mut step = vec![0.0; unknowns.len()];
@@ -518,9 +570,12 @@ fn take_step(
     let trial_cost = |step: &[f64]| {
         let trial = current.apply(unknowns, step);
         let e = residuals(&trial, &ctx.problem.setup, data, Some(ctx.weights));
-        (trial, cost(&e), e)
+        let prior = ctx.prior.map_or(0.0, |p| {
+            p.cost(&p.deviations(&trial, unknowns, &ctx.problem.start))
+        });
+        (trial, cost(&e) + prior, e)
     };
-    let c0 = cost(&lin.residuals);
+    let c0 = sys.cost;
     if opts.method == Method::GaussNewton {
         let (y, _) = least_squares(&js, e);
         let (step, scaled_norm) = to_step(&y);
@@ -703,6 +758,8 @@ struct Solver<'a> {
     /// Iterations taken, and the limit of this round.
     k: usize,
     limit: usize,
+    /// The prior, with its current noise and scales, if any unknown has one.
+    prior: Option<Active>,
 }
 
 impl<'a> Solver<'a> {
@@ -739,6 +796,11 @@ impl<'a> Solver<'a> {
             estimated: vec![false; n],
             k: 0,
             limit: opts.max_iterations,
+            prior: opts
+                .prior
+                .as_ref()
+                .map(|p| Active::new(p, &problem.unknowns, &problem.start, &opts.expected))
+                .filter(Active::any),
         })
     }
 
@@ -794,8 +856,9 @@ impl<'a> Solver<'a> {
             self.termination = Termination::Diverged;
             return Ok(false);
         }
+        let sys = self.system(&lin);
         let ident = analyze_with(
-            &lin.jacobian(),
+            &sys.jacobian,
             &self.sizes,
             opts.rank_tolerance,
             &self.estimated,
@@ -819,13 +882,14 @@ impl<'a> Solver<'a> {
             sizes: &self.sizes,
             opts,
             weights: &w,
+            prior: self.prior.as_ref(),
         };
         let Some(step) = take_step(
             &ctx,
             &self.current,
             &data,
             &ident.identifiable,
-            &lin,
+            &sys,
             &mut self.lambda,
         ) else {
             self.termination = Termination::Stalled;
@@ -841,6 +905,36 @@ impl<'a> Solver<'a> {
             return Ok(false);
         }
         Ok(true)
+    }
+
+    /// The least-squares system of linearisation `lin`: with a prior, its
+    /// noise (and empirical scales) first brought to the marginal
+    /// likelihood's stationary point on this linearisation, along the
+    /// unknowns estimated last (or, at the start, those the data and the
+    /// current prior identify).
+    fn system(&mut self, lin: &Reduced) -> System {
+        let problem = self.problem;
+        let Some(prior) = self.prior.as_mut() else {
+            return System::new(lin, None);
+        };
+        let w = prior.deviations(&self.current, &problem.unknowns, &problem.start);
+        let cols: Vec<usize> = if self.estimated.iter().any(|&e| e) {
+            (0..w.len()).filter(|&j| self.estimated[j]).collect()
+        } else {
+            let sys = System::new(lin, Some((prior, w.as_slice())));
+            analyze_with(
+                &sys.jacobian,
+                &self.sizes,
+                self.opts.rank_tolerance,
+                &self.estimated,
+                &self.frozen,
+            )
+            .identifiable
+        };
+        let (jacobian, rhs) = (lin.jacobian(), lin.rhs());
+        let m = lin.residuals.len();
+        prior.update(&jacobian, &rhs, &w, &cols, &self.sizes, m);
+        System::new(lin, Some((prior, w.as_slice())))
     }
 
     /// Takes `step` (made on `data` with robust weights `weights`) and
@@ -938,8 +1032,9 @@ impl<'a> Solver<'a> {
             &problem.unknowns,
             Some(&self.final_weights(&data)),
         );
+        let sys = self.system(&lin);
         let ident = analyze_with(
-            &lin.jacobian(),
+            &sys.jacobian,
             &self.sizes,
             self.opts.rank_tolerance,
             &self.estimated,
@@ -984,10 +1079,35 @@ impl<'a> Solver<'a> {
         let m = lin.residuals.len();
         let p = ident.rank;
         let residual_dof = m.saturating_sub(p);
-        let sigma_hat = (residual_dof > 0).then(|| {
-            (psi_cost(&lin.residuals, &data, &weights, &problem.setup) / residual_dof as f64).sqrt()
-        });
-        let (std, matrix) = covariance(&lin.jacobian(), &lin.rhs(), &self.sizes, &ident, sigma_hat);
+        let mut prior_fit = None;
+        let (sys, sigma_hat) = match self.prior.as_mut() {
+            Some(prior) => {
+                let w = prior.deviations(&self.current, unknowns, start);
+                let (jacobian, rhs) = (lin.jacobian(), lin.rhs());
+                let cols = &ident.identifiable;
+                prior.update(&jacobian, &rhs, &w, cols, &self.sizes, m);
+                let (effective_parameters, log_evidence) =
+                    prior.evidence(&jacobian, &rhs, &w, cols, &self.sizes, m);
+                prior_fit = Some(PriorFit {
+                    empirical: prior.is_empirical(),
+                    length_m: prior.scale(0),
+                    angle_rad: prior.scale(1),
+                    effective_parameters,
+                    log_evidence,
+                });
+                let sigma_hat = (m as f64 > effective_parameters).then_some(prior.noise);
+                (System::new(lin, Some((prior, w.as_slice()))), sigma_hat)
+            }
+            None => {
+                let sigma_hat = (residual_dof > 0).then(|| {
+                    (psi_cost(&lin.residuals, &data, &weights, &problem.setup)
+                        / residual_dof as f64)
+                        .sqrt()
+                });
+                (System::new(lin, None), sigma_hat)
+            }
+        };
+        let (std, matrix) = covariance(&sys.jacobian, &sys.rhs, &self.sizes, &ident, sigma_hat);
         for u in &ident.unidentified {
             self.current.reset(unknowns[u.index], start);
         }
@@ -1016,6 +1136,7 @@ impl<'a> Solver<'a> {
             termination: self.termination,
             weights,
             fitted: self.fitted,
+            prior: prior_fit,
         })
     }
 
@@ -1035,8 +1156,14 @@ impl<'a> Solver<'a> {
             .iter()
             .enumerate()
             .map(|(j, &u)| {
+                let prior_std = self.prior.as_ref().and_then(|p| p.sigma(j));
                 let status = if !ident.identifiable.contains(&j) {
                     Status::Unidentifiable
+                } else if std[j]
+                    .zip(prior_std)
+                    .is_some_and(|(s, t)| s > PRIOR_DOMINATED * t)
+                {
+                    Status::Prior
                 } else if std[j].is_some_and(|s| s > self.opts.weak_ratio * self.sizes[j]) {
                     Status::Weak
                 } else {
@@ -1052,6 +1179,8 @@ impl<'a> Solver<'a> {
                     absorbs: Vec::new(),
                     trades_with: Vec::new(),
                     no_effect: false,
+                    prior_std,
+                    prior_mean: prior_std.and(self.prior.as_ref().map(|p| p.mean(j))),
                 }
             })
             .collect();
@@ -1151,12 +1280,14 @@ pub fn refit(
         sizes: &sizes,
         opts,
         weights: &weights,
+        prior: None,
     };
     let mut current = from.clone();
     let mut lambda = 0.0;
     for _ in 0..opts.max_iterations {
         let lin = reduce(&current, &sub.setup, data, &sub.unknowns, Some(&weights));
-        let Some(step) = take_step(&ctx, &current, data, &every, &lin, &mut lambda) else {
+        let sys = System::new(&lin, None);
+        let Some(step) = take_step(&ctx, &current, data, &every, &sys, &mut lambda) else {
             break;
         };
         current = step.estimate;
