@@ -137,7 +137,8 @@ fn empirical_prior_beats_least_squares_and_its_sigma_is_honest() {
     let (ls_mean, map_mean) = (mean(&ls_rms), mean(&map_rms));
     let wins = ls_rms.iter().zip(&map_rms).filter(|(l, m)| m < l).count();
     eprintln!(
-        "validation RMS: least squares {:.4} mm, MAP {:.4} mm (MAP better in {wins} of 100); prior-dominated estimates {prior_dominated}",
+        "{} joint parameters; validation RMS: least squares {:.4} mm, MAP {:.4} mm (MAP better in {wins} of 100); prior-dominated estimates {prior_dominated}",
+        params.len(),
         ls_mean * 1e3,
         map_mean * 1e3
     );

@@ -580,6 +580,7 @@ fn cross_validation(s: &mut String, r: &Report) {
         None => s.push_str("<p class=\"note\">no cross-validation in this run</p>"),
     }
     let ms = &r.model_selection;
+    evidence(s, r);
     let path: Vec<(f64, f64)> = ms
         .steps
         .iter()
@@ -615,6 +616,53 @@ fn cross_validation(s: &mut String, r: &Report) {
         s.push_str(&c.render());
     }
     s.push_str("</section>\n");
+}
+
+/// `select_model: evidence`'s candidates and the prior of a MAP identification.
+fn evidence(s: &mut String, r: &Report) {
+    let ms = &r.model_selection;
+    if !ms.evidence.is_empty() {
+        s.push_str("<table><tr><th class=\"l\">evidence candidate</th><th>robot parameters</th><th>effective parameters</th><th>ln evidence</th><th>ln model prior</th><th>score (higher is better)</th><th class=\"l\"></th></tr>");
+        for e in &ms.evidence {
+            let num = |v: Option<f64>, digits: usize| {
+                v.map_or("–".to_string(), |v| format!("{v:.digits$}"))
+            };
+            let _ = write!(
+                s,
+                "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.2}</td><td>{}</td><td class=\"l\">{}</td></tr>",
+                e.candidate.as_str(),
+                e.parameters,
+                num(e.effective_parameters, 1),
+                num(e.log_evidence, 2),
+                e.log_model_prior,
+                num(e.score, 2),
+                if e.chosen {
+                    "chosen".to_string()
+                } else {
+                    crate::svg::escape(e.failure.as_deref().unwrap_or(""))
+                }
+            );
+        }
+        s.push_str("</table>");
+    }
+    if let Some(p) = &r.prior {
+        let sigma = |v: Option<f64>, unit: &str| {
+            v.map_or("unpenalised".to_string(), |v| {
+                format!("{:.4} {unit}", v * 1e3)
+            })
+        };
+        let _ = write!(
+            s,
+            "<p>MAP identification, prior {}: σ of lengths {}, of angles {}; mean {}; {:.1} effective parameters; ln evidence {:.2}. Prior-dominated (posterior σ above 0.9 × prior σ): {}.</p>",
+            if p.empirical { "scales by empirical Bayes" } else { "declared" },
+            sigma(p.length_m, "mm"),
+            sigma(p.angle_rad, "mrad"),
+            crate::svg::escape(&p.mean),
+            p.effective_parameters,
+            p.log_evidence,
+            if p.prior_dominated.is_empty() { "none".to_string() } else { crate::svg::escape(&p.prior_dominated.join(", ")) }
+        );
+    }
 }
 
 fn compensation(s: &mut String, r: &Report) {
