@@ -259,6 +259,12 @@ fn cases() -> Vec<Case> {
         case("prior on the measurement frame", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {parameters: {frame.x: 1 mm}}}"), None, 2, &["c.yaml", "parameters.prior.parameters.frame.x", "no prior"]),
         case("prior with no σ", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {mean: nominal}}"), None, 2, &["c.yaml", "parameters.prior", "gives no σ"]),
         case("prior mean from a missing report", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {angle: 1 mrad, mean: old/report.json}}"), None, 2, &["c.yaml", "parameters.prior.mean", "report.json"]),
+        case("prior with cv", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], select_model: cv, prior: empirical}"), None, 2, &["c.yaml", "parameters.prior", "select_model: cv"]),
+        case("prior with a robust loss", g, config("robot.urdf", SIM, "solver: {robust: {loss: huber, scale: 2}}\n").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: empirical}"), None, 2, &["c.yaml", "parameters.prior", "solver.robust"]),
+        case("prior σ far below the expected size", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {angle: 1e-9 rad}}"), None, 2, &["c.yaml", "parameters.prior.angle", "expected deviation size"]),
+        case("prior σ without a unit, meant in mrad", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {angle: 5}}"), None, 2, &["c.yaml", "parameters.prior.angle", "a bare number is in rad"]),
+        case("prior per-id empirical", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {parameters: {j1.theta: empirical}}}"), None, 2, &["c.yaml", "parameters.prior.parameters.j1.theta", "declared"]),
+        case("prior penalising none identified", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {length: 1 mm}}"), None, 2, &["c.yaml", "parameters.prior", "penalises none"]),
         case("strict with redundancy", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "solver: {select: strict}\n").replace("[joints.theta]", "[joints.theta, base.rz]"), None, 1, &["select: strict", "base.rz"]),
     ]
 }

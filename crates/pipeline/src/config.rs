@@ -207,7 +207,7 @@ pub struct PriorConfig {
     pub angle: Option<PriorSigma>,
     /// Parameters with their own σ, by id (`joint_2.a: 0.5 mm`).
     #[serde(default)]
-    pub parameters: BTreeMap<String, Quantity>,
+    pub parameters: BTreeMap<String, PriorSigma>,
     /// The prior mean: `nominal` (default) or an earlier calibration's
     /// report.json or output folder.
     #[serde(default)]

@@ -646,17 +646,18 @@ fn evidence(s: &mut String, r: &Report) {
         s.push_str("</table>");
     }
     if let Some(p) = &r.prior {
-        let sigma = |v: Option<f64>, unit: &str| {
+        let sigma = |v: Option<f64>, unit: &str, empirical: bool| {
             v.map_or("unpenalised".to_string(), |v| {
-                format!("{:.4} {unit}", v * 1e3)
+                let how = if empirical { "empirical" } else { "declared" };
+                format!("{:.4} {unit} ({how})", v * 1e3)
             })
         };
         let _ = write!(
             s,
-            "<p>MAP identification, prior {}: σ of lengths {}, of angles {}; mean {}; {:.1} effective parameters; ln evidence {:.2}. Prior-dominated (posterior σ above 0.9 × prior σ): {}.</p>",
-            if p.empirical { "scales by empirical Bayes" } else { "declared" },
-            sigma(p.length_m, "mm"),
-            sigma(p.angle_rad, "mrad"),
+            "<p>MAP identification ({}): σ of lengths {}, of angles {}; mean {}; {:.1} effective parameters; ln evidence {:.2}. Prior-dominated (posterior σ above 0.9 × prior σ): {}.</p>",
+            if p.empirical { "empirical Bayes" } else { "declared" },
+            sigma(p.length_m, "mm", p.length_empirical),
+            sigma(p.angle_rad, "mrad", p.angle_empirical),
             crate::svg::escape(&p.mean),
             p.effective_parameters,
             p.log_evidence,

@@ -245,7 +245,15 @@ impl RunPlan {
         }
         unused_settings(&mut r, &config);
         let mut options = solver_options(&mut r, &config, setup.noise.position_m)?;
-        options.prior = prior(&mut r, &config, &dir, &robot.chain, &nominal, &params)?;
+        options.prior = prior(
+            &mut r,
+            &config,
+            &dir,
+            &robot.chain,
+            &nominal,
+            &params,
+            options.expected,
+        )?;
         check_newest(&r, &options, &source, setup.kind, params.len())?;
         let (candidates, selection) = candidates(config.parameters.select_model, &params);
         let identification = calibrate::Plan {
@@ -280,13 +288,7 @@ impl RunPlan {
             robot,
             identification,
             select_model: config.parameters.select_model,
-            prior_mean: config
-                .parameters
-                .prior
-                .as_ref()
-                .and_then(|p| p.0.mean.clone())
-                .filter(|m| m.as_os_str() != "nominal")
-                .map(|m| dir.join(m)),
+            prior_mean: prior_mean_path(&config, &dir),
             source,
             validation,
             compensation,
@@ -829,6 +831,7 @@ fn prior(
     chain: &SerialChain,
     nominal: &KinematicModel,
     params: &[Param],
+    expected: ExpectedSize,
 ) -> Result<Option<Prior>, Error> {
     let Some(config::PriorSetting(p)) = &config.parameters.prior else {
         return Ok(None);
@@ -844,11 +847,36 @@ fn prior(
             ),
         ));
     }
+    if config.solver.robust.is_some() {
+        return Err(r.error(
+            "parameters.prior",
+            "a prior and solver.robust together are not supported: the noise and the evidence of a MAP fit assume Gaussian residuals; remove one of them",
+        ));
+    }
+    // A σ far below the expected deviation fixes the parameter (leave it
+    // out instead); far above it, the prior does nothing (or a unit is
+    // missing: a bare number is m or rad).
+    let declared = |r: &mut Resolver, q: &crate::units::Quantity, dim: Dimension, key: &str| {
+        let v = r.positive(q, dim, key)?;
+        let (size, unit) = match dim {
+            Dimension::Angle => (expected.angle_rad, "rad"),
+            Dimension::Length => (expected.length_m, "m"),
+        };
+        if !(1e-3 * size..=1e3 * size).contains(&v) {
+            return Err(r.error(
+                key,
+                format!(
+                    "{v} {unit} is outside 0.001–1000 × the expected deviation size ({size} {unit}, solver.expected): a tighter prior fixes the parameter (leave it out of parameters.identify), a wider one does nothing; a bare number is in {unit}"
+                ),
+            ));
+        }
+        Ok(v)
+    };
     let mut sigma = |q: &Option<config::PriorSigma>, dim: Dimension, key: &str| match q {
         None => Ok(None),
         Some(config::PriorSigma::Empirical) => Ok(Some(Sigma::Empirical)),
         Some(config::PriorSigma::Value(q)) => {
-            r.positive(q, dim, key).map(|v| Some(Sigma::Declared(v)))
+            declared(r, q, dim, key).map(|v| Some(Sigma::Declared(v)))
         }
     };
     let length = sigma(&p.length, Dimension::Length, "parameters.prior.length")?;
@@ -871,7 +899,25 @@ fn prior(
         } else {
             Dimension::Length
         };
-        sigmas.push((param, r.positive(q, dim, &key)?));
+        let config::PriorSigma::Value(q) = q else {
+            return Err(r.error(&key, "a parameter's own σ is declared (a quantity); `empirical` is for the kinds' scales, parameters.prior.length and .angle"));
+        };
+        sigmas.push((param, declared(r, q, dim, &key)?));
+    }
+    let penalised = |p: &Param| {
+        let kind = if Unknown::Model(*p).is_angle() {
+            &angle
+        } else {
+            &length
+        };
+        kind.is_some() || sigmas.iter().any(|(q, _)| q == p)
+    };
+    if (length.is_some() || angle.is_some() || !sigmas.is_empty()) && !params.iter().any(penalised)
+    {
+        return Err(r.error(
+            "parameters.prior",
+            "penalises none of the parameters identified: give a σ for their kind (length or angle)",
+        ));
     }
     if length.is_none() && angle.is_none() && sigmas.is_empty() {
         return Err(r.error(
@@ -879,10 +925,9 @@ fn prior(
             "gives no σ: set length and angle (a quantity or `empirical`), or parameters with their own",
         ));
     }
-    let means = match &p.mean {
+    let means = match prior_mean_path(config, dir) {
         None => Vec::new(),
-        Some(path) if path.as_os_str() == "nominal" => Vec::new(),
-        Some(path) => prior_means(r, &dir.join(path), chain, nominal, params)?,
+        Some(path) => prior_means(r, &path, chain, nominal, params)?,
     };
     Ok(Some(Prior {
         length,
@@ -890,6 +935,13 @@ fn prior(
         sigmas,
         means,
     }))
+}
+
+/// The earlier calibration's report (or folder) `parameters.prior.mean`
+/// names, relative to the configuration's folder; `None` for the nominal.
+fn prior_mean_path(config: &Config, dir: &Path) -> Option<PathBuf> {
+    let mean = config.parameters.prior.as_ref()?.0.mean.as_ref()?;
+    (mean.as_os_str() != "nominal").then(|| dir.join(mean))
 }
 
 /// The prior means from an earlier calibration's report (`path`: the file
@@ -917,6 +969,21 @@ fn prior_means(
                 "{} calibrated another chain ({}): the prior mean must come from this robot's calibration",
                 path.display(),
                 saved.chain.path.join(" → ")
+            ),
+        ));
+    }
+    // The same nominal model too: a report of the calibrated URDF used as
+    // nominal (or of another description of the arm) holds other values.
+    let same = nominal.parameters().iter().all(|&p| {
+        saved.nominal.model.param_index(p).is_some()
+            && (saved.nominal.model.get(p) - nominal.get(p)).abs() <= 1e-9
+    });
+    if !same {
+        return Err(r.error(
+            key,
+            format!(
+                "{} was calibrated from another nominal model (its URDF differs from robot.urdf): the prior means are deviations from this robot's nominal values",
+                path.display()
             ),
         ));
     }

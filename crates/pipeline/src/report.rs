@@ -212,10 +212,10 @@ pub struct ParameterReport {
     /// Simulations: the parameter's value on the true robot (frames and
     /// markers relative to the start frames, like the estimates).
     pub raw_truth: Option<f64>,
-    /// Its prior σ under a prior (robot parameters only).
+    /// Its prior σ under a prior (robot parameters only), in `unit` (m or rad).
     #[serde(default)]
     pub prior_std: Option<f64>,
-    /// Its prior mean under a prior.
+    /// Its prior mean under a prior, in `unit` (m or rad).
     #[serde(default)]
     pub prior_mean: Option<f64>,
 }
@@ -226,6 +226,12 @@ pub struct ParameterReport {
 pub struct PriorReport {
     /// Whether a scale was estimated by maximising the marginal likelihood.
     pub empirical: bool,
+    /// Whether the lengths' scale was.
+    #[serde(default)]
+    pub length_empirical: bool,
+    /// Whether the angles' scale was.
+    #[serde(default)]
+    pub angle_empirical: bool,
     /// σ of the lengths without their own, m (none: unpenalised).
     pub length_m: Option<f64>,
     /// σ of the angles without their own, rad (none: unpenalised).
@@ -565,11 +571,13 @@ pub struct StepReport {
 /// How the parameters were chosen.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelSelectionReport {
-    /// The configuration's word: `none`, `bic`, `bic-forward` or `cv`.
+    /// The configuration's word: `none`, `bic`, `bic-forward`, `cv` or `evidence`.
     pub method: SelectModelConfig,
-    /// What a score is; none without selection.
+    /// What a step's score is; none without selection (`bic` for
+    /// `evidence`, whose steps are its sparse candidate's forward path).
     pub criterion: Option<Criterion>,
-    /// The steps, in order.
+    /// The steps, in order (for `evidence`, the sparse candidate's forward
+    /// path: `in_model` refers to that candidate, whether or not it was chosen).
     pub steps: Vec<StepReport>,
     /// Robot parameters in the chosen model.
     pub chosen_parameters: usize,
@@ -838,6 +846,8 @@ impl Report {
             model_selection: model_selection(plan, outcome),
             prior: cal.prior.as_ref().map(|p| PriorReport {
                 empirical: p.empirical,
+                length_empirical: p.length_empirical,
+                angle_empirical: p.angle_empirical,
                 length_m: p.length_m,
                 angle_rad: p.angle_rad,
                 mean: plan

@@ -205,9 +205,16 @@ fn parameters(s: &mut String, r: &Report) {
     } else {
         String::new()
     };
+    // MAP runs: the prior σ beside the posterior's.
+    let prior = r.parameters.iter().any(|p| p.prior_std.is_some());
+    let prior_head = if prior {
+        format!("  {:>15}", "prior std")
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         s,
-        "  {:<width$}  {:<14}  {:>15}  {:>15}{truth_head}",
+        "  {:<width$}  {:<14}  {:>15}  {:>15}{prior_head}{truth_head}",
         "parameter", "status", "estimate-nom.", "std"
     );
     for p in &r.parameters {
@@ -217,9 +224,17 @@ fn parameters(s: &mut String, r: &Report) {
         } else {
             String::new()
         };
+        let prior_cell = if prior {
+            let cell = p
+                .prior_std
+                .map_or(format!("{:>15}", "-"), |sd| dev(p.unit, sd));
+            format!("  {cell}")
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             s,
-            "  {:<width$}  {:<14}  {}  {}{truth}",
+            "  {:<width$}  {:<14}  {}  {}{prior_cell}{truth}",
             p.id,
             p.status.as_str(),
             dev(p.unit, p.estimate - p.nominal),
@@ -271,17 +286,18 @@ fn parameters(s: &mut String, r: &Report) {
 
 fn prior(s: &mut String, r: &Report) {
     let Some(p) = &r.prior else { return };
-    let scale = |v: Option<f64>, unit: Unit| {
+    let scale = |v: Option<f64>, unit: Unit, empirical: bool| {
         v.map_or("unpenalised".to_string(), |v| {
-            dev(unit, v).trim().to_string()
+            let how = if empirical { "empirical" } else { "declared" };
+            format!("{} ({how})", dev(unit, v).trim())
         })
     };
     let _ = writeln!(
         s,
         "\nprior ({}): σ of lengths {}, of angles {}; mean {}; effective number of parameters {:.1}; ln evidence {:.2}",
-        if p.empirical { "MAP, scales by empirical Bayes" } else { "MAP, declared" },
-        scale(p.length_m, Unit::Metre),
-        scale(p.angle_rad, Unit::Radian),
+        if p.empirical { "MAP, empirical Bayes" } else { "MAP, declared" },
+        scale(p.length_m, Unit::Metre, p.length_empirical),
+        scale(p.angle_rad, Unit::Radian, p.angle_empirical),
         p.mean,
         p.effective_parameters,
         p.log_evidence

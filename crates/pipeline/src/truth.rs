@@ -9,7 +9,7 @@
 //! start) takes when fitted to noise-free readings of the true robot,
 //! through the true frames, at the same poses. estimate − equivalent truth
 //! is then pure estimation noise, so error/std is meaningful for every
-//! estimated parameter.
+//! estimated parameter. Under a prior (MAP) the raw truth is the reference.
 
 use std::collections::BTreeMap;
 
@@ -41,6 +41,13 @@ pub fn equivalent_truth(
     fitted: &[Observation],
 ) -> BTreeMap<Unknown, f64> {
     let cal = &fit.calibration;
+    // Under a prior the estimate is the parameter itself shrunk towards
+    // the prior mean, not a group's value: an unpenalised refit would move
+    // the directions the data do not see, so the raw truth stands (an
+    // empty map: the report falls back to it).
+    if cal.prior.is_some() {
+        return BTreeMap::new();
+    }
     let setup = plan.setup();
     let clean: Vec<Observation> = par_chunks(fitted, |_, chunk| {
         let mut ws = robocal_model::Workspace::new(&truth.model);

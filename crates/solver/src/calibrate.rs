@@ -518,108 +518,84 @@ impl Plan {
             },
             || full.fit_set(&pool, start, batches),
         );
-        let score = |c: &Calibration, data: &[Observation]| match &c.prior {
-            Some(p) => (p.log_evidence, p.effective_parameters),
-            None => {
-                let k = c.identifiability.rank;
-                (
-                    log_evidence_of(&c.estimate, Some(&c.weights), k, &self.setup, data),
-                    k as f64,
-                )
-            }
-        };
-        let mut scores = Vec::new();
-        let mut fits: Vec<Option<(Calibration, Vec<SelectionStep>, usize)>> = Vec::new();
-        match frames {
+        let setup = &self.setup;
+        let frames = match frames {
             Ok(State::Fitted(c, data)) => {
-                let (l, k) = score(&c, &data);
-                scores.push((Candidate::FramesOnly, Some((l, k)), 0, None));
-                fits.push(Some((c, Vec::new(), 0)));
+                Scored::new(Candidate::FramesOnly, 0, Ok(c), &data, setup)
             }
-            Ok(State::Nominal(e, data)) => {
-                let l = log_evidence_of(&e, None, 0, &self.setup, &data);
-                scores.push((Candidate::FramesOnly, Some((l, 0.0)), 0, None));
-                fits.push(None);
-            }
-            Err(e) => {
-                scores.push((Candidate::FramesOnly, None, 0, Some(e)));
-                fits.push(None);
-            }
-        }
-        match sparse {
+            Ok(State::Nominal(e, data)) => Scored {
+                candidate: Candidate::FramesOnly,
+                parameters: 0,
+                log_evidence: Ok((log_evidence_of(&e, None, 0, setup, &data), 0.0)),
+                log_model_prior: 0.0,
+                calibration: None,
+                steps: Vec::new(),
+            },
+            Err(e) => Scored::new(Candidate::FramesOnly, 0, Err(e), &[], setup),
+        };
+        let mut sparse = match sparse {
             Ok(fit) => {
                 let data = fit.calibration.fitted_poses(batches).into_owned();
-                let s = score(&fit.calibration, &data);
-                scores.push((Candidate::Sparse, Some(s), fit.model_size, None));
-                fits.push(Some((fit.calibration, fit.steps, fit.model_size)));
+                let mut s = Scored::new(
+                    Candidate::Sparse,
+                    fit.model_size,
+                    Ok(fit.calibration),
+                    &data,
+                    setup,
+                );
+                s.steps = fit.steps;
+                s
             }
-            Err(e) => {
-                scores.push((Candidate::Sparse, None, 0, Some(e)));
-                fits.push(None);
-            }
-        }
-        match complete {
-            Ok(c) => {
-                let data = c.fitted_poses(batches).into_owned();
-                let s = score(&c, &data);
-                let size = pool.len();
-                scores.push((Candidate::Prior, Some(s), size, None));
-                fits.push(Some((c, Vec::new(), size)));
-            }
-            Err(e) => {
-                scores.push((Candidate::Prior, None, pool.len(), Some(e)));
-                fits.push(None);
-            }
-        }
+            Err(e) => Scored::new(Candidate::Sparse, 0, Err(e), &[], setup),
+        };
         // The sparse model is the best of the C(p, k) subsets of its size
         // the search chose among: its model prior (uniform over sizes,
         // then over the subsets of a size) takes that search into account.
-        let model_prior = |i: usize| match scores[i].0 {
-            Candidate::Sparse => -ln_choose(pool.len(), scores[i].2),
-            _ => 0.0,
+        sparse.log_model_prior = -ln_choose(pool.len(), sparse.parameters);
+        let complete = match complete {
+            Ok(c) => {
+                let data = c.fitted_poses(batches).into_owned();
+                Scored::new(Candidate::Prior, pool.len(), Ok(c), &data, setup)
+            }
+            Err(e) => Scored::new(Candidate::Prior, pool.len(), Err(e), &[], setup),
         };
-        let total = |i: usize| scores[i].1.map(|(l, _)| l + model_prior(i));
+        let mut all = [frames, sparse, complete];
         // The highest score; the nominal model itself (known frames)
         // winning means nothing is worth identifying, as with `Forward`.
-        let chosen = (0..scores.len())
-            .filter_map(|i| total(i).map(|l| (i, l)))
+        let Some(chosen) = (0..all.len())
+            .filter_map(|i| all[i].score().map(|v| (i, v)))
             .max_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(i, _)| i);
-        let Some(chosen) = chosen else {
+            .map(|(i, _)| i)
+        else {
             // Nothing fitted: the complete model's error says most.
-            return Err(scores
+            return Err(all
                 .into_iter()
                 .rev()
-                .find_map(|s| s.3)
+                .find_map(|s| s.log_evidence.err())
                 .unwrap_or(IdentifyError::NothingSelected));
         };
-        let priors: Vec<(f64, Option<f64>)> = (0..scores.len())
-            .map(|i| (model_prior(i), total(i)))
-            .collect();
-        let evidence = scores
-            .into_iter()
-            .zip(priors)
+        let evidence = all
+            .iter()
             .enumerate()
-            .map(
-                |(i, ((candidate, s, parameters, failure), (prior, total)))| EvidenceScore {
-                    candidate,
-                    log_evidence: s.map(|(l, _)| l),
-                    log_model_prior: prior,
-                    score: total,
-                    parameters,
-                    effective_parameters: s.map(|(_, k)| k),
-                    failure,
-                    chosen: i == chosen,
-                },
-            )
+            .map(|(i, s)| EvidenceScore {
+                candidate: s.candidate,
+                log_evidence: s.log_evidence.as_ref().ok().map(|v| v.0),
+                log_model_prior: s.log_model_prior,
+                score: s.score(),
+                parameters: s.parameters,
+                effective_parameters: s.log_evidence.as_ref().ok().map(|v| v.1),
+                failure: s.log_evidence.as_ref().err().cloned(),
+                chosen: i == chosen,
+            })
             .collect();
-        let sparse_steps = fits[1].as_ref().map(|f| f.1.clone()).unwrap_or_default();
-        let Some((calibration, _, model_size)) = fits.swap_remove(chosen) else {
+        let steps = std::mem::take(&mut all[1].steps);
+        let model_size = all[chosen].parameters;
+        let Some(calibration) = all[chosen].calibration.take() else {
             return Err(IdentifyError::NothingSelected);
         };
         Ok(Fit {
             calibration,
-            steps: sparse_steps,
+            steps,
             model_size,
             start: start.clone(),
             evidence,
@@ -785,6 +761,63 @@ fn best(scores: &[Option<f64>]) -> Option<usize> {
         .filter_map(|(i, s)| s.map(|s| (i, s)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(i, _)| i)
+}
+
+/// One candidate of evidence selection, fitted and scored.
+struct Scored {
+    candidate: Candidate,
+    /// Robot unknowns it estimates.
+    parameters: usize,
+    /// (log evidence, effective number of parameters), or why its fit failed.
+    log_evidence: Result<(f64, f64), IdentifyError>,
+    log_model_prior: f64,
+    /// Its calibration (none for the nominal model itself).
+    calibration: Option<Calibration>,
+    /// Its forward path (the sparse candidate's).
+    steps: Vec<SelectionStep>,
+}
+
+impl Scored {
+    /// A fitted candidate scored on `data`: under a prior its own evidence,
+    /// without one by BIC.
+    fn new(
+        candidate: Candidate,
+        parameters: usize,
+        fit: Result<Calibration, IdentifyError>,
+        data: &[Observation],
+        setup: &MeasurementSetup,
+    ) -> Scored {
+        let (log_evidence, calibration) = match fit {
+            Ok(c) => {
+                let score = match &c.prior {
+                    Some(p) => (p.log_evidence, p.effective_parameters),
+                    None => {
+                        let k = c.identifiability.rank;
+                        let l = log_evidence_of(&c.estimate, Some(&c.weights), k, setup, data);
+                        (l, k as f64)
+                    }
+                };
+                (Ok(score), Some(c))
+            }
+            Err(e) => (Err(e), None),
+        };
+        Scored {
+            candidate,
+            parameters,
+            log_evidence,
+            log_model_prior: 0.0,
+            calibration,
+            steps: Vec::new(),
+        }
+    }
+
+    /// Log evidence + log model prior.
+    fn score(&self) -> Option<f64> {
+        self.log_evidence
+            .as_ref()
+            .ok()
+            .map(|v| v.0 + self.log_model_prior)
+    }
 }
 
 /// A candidate of model selection: identified, or the nominal model itself

@@ -3,6 +3,13 @@
 //! Each iteration linearises at the current estimate, decides which
 //! parameters the data identify there ([`crate::identifiability`]), and
 //! solves the scaled least-squares step J_s·y ≈ e by faer's QR, δ = diag(e)·y.
+//! With a prior ([`crate::prior`]) one prior row per penalised parameter is
+//! stacked under J and e, for the rank analysis, the step and the
+//! covariance alike (the analysis is then of the data and the prior
+//! together), the cost adds Σ(s·(θ_j − μ_j)/τ_j)², σ̂ is the noise scale s
+//! estimated with the prior's scales, with m − γ residual degrees of
+//! freedom (γ the effective number of parameters), and the covariance is
+//! the posterior's.
 //! Gauss–Newton takes that step when it lowers the cost ‖e‖²; otherwise, and
 //! always with `Method::LevenbergMarquardt`, the damped step
 //! [J_s; √λ·I]·y ≈ [e; 0] (also by QR) is tried with λ raised tenfold until
@@ -1078,24 +1085,29 @@ impl<'a> Solver<'a> {
         let weights = self.final_weights(&data);
         let m = lin.residuals.len();
         let p = ident.rank;
-        let residual_dof = m.saturating_sub(p);
+        let mut residual_dof = m.saturating_sub(p);
         let mut prior_fit = None;
         let (sys, sigma_hat) = match self.prior.as_mut() {
             Some(prior) => {
                 let w = prior.deviations(&self.current, unknowns, start);
                 let (jacobian, rhs) = (lin.jacobian(), lin.rhs());
+                // The noise and scales of the final linearisation, from
+                // `refreeze`: those the estimate was made with.
                 let cols = &ident.identifiable;
-                prior.update(&jacobian, &rhs, &w, cols, &self.sizes, m);
                 let (effective_parameters, log_evidence) =
                     prior.evidence(&jacobian, &rhs, &w, cols, &self.sizes, m);
                 prior_fit = Some(PriorFit {
                     empirical: prior.is_empirical(),
+                    length_empirical: prior.is_empirical_kind(0),
+                    angle_empirical: prior.is_empirical_kind(1),
                     length_m: prior.scale(0),
                     angle_rad: prior.scale(1),
                     effective_parameters,
                     log_evidence,
                 });
-                let sigma_hat = (m as f64 > effective_parameters).then_some(prior.noise);
+                // The residual's degrees of freedom are m − γ under a prior.
+                residual_dof = (m as f64 - effective_parameters).max(0.0).floor() as usize;
+                let sigma_hat = (m as f64 - effective_parameters >= 1.0).then_some(prior.noise);
                 (System::new(lin, Some((prior, w.as_slice()))), sigma_hat)
             }
             None => {

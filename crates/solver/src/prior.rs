@@ -51,9 +51,12 @@
 //! columns); ln det(I + P·S/s²) = ln det H − ln det H_ff + ln det P, both
 //! determinants from R factors. A model without a prior is the case P → 0
 //! for what it keeps at nominal and unit-information for what it estimates:
-//! ln p(y) = −(m/2)(ln(2π·RSS/m) + 1) − (k/2)·ln m = −BIC/2 − (m/2)(1 + ln 2π).
-//! So every candidate's score is the same approximation of the same
-//! quantity ([`bic_log_evidence`]).
+//! ln p(y) = −(m/2)(ln(2π·RSS/m) + 1) − (k/2)·ln m = −BIC/2 − (m/2)(1 + ln 2π)
+//! ([`bic_log_evidence`]): the same unit-information treatment of what is
+//! not penalised, at each candidate's own estimate of the noise. (The prior
+//! candidate's s is the flat-prior marginal's maximiser above; the score
+//! with unit-information priors would peak at s² = ‖e‖²/(m − Σ_j γ_j), a
+//! difference of about k_f²/(4(m − γ)) nats, 0.2–0.3 on the shipped data.)
 
 use nalgebra::{DMatrix, DVector};
 use robocal_model::Param;
@@ -100,6 +103,10 @@ impl Prior {
 pub struct PriorFit {
     /// Whether a scale was estimated (empirical Bayes).
     pub empirical: bool,
+    /// Whether the lengths' scale was estimated.
+    pub length_empirical: bool,
+    /// Whether the angles' scale was estimated.
+    pub angle_empirical: bool,
     /// σ of a length (m) used for the lengths without their own, if penalised.
     pub length_m: Option<f64>,
     /// σ of an angle (rad) used for the angles without their own, if penalised.
@@ -211,6 +218,11 @@ impl Active {
     /// Whether a scale is estimated (empirical Bayes).
     pub(crate) fn is_empirical(&self) -> bool {
         self.empirical.iter().any(|&e| e)
+    }
+
+    /// Whether kind g's scale (0 lengths, 1 angles) is estimated.
+    pub(crate) fn is_empirical_kind(&self, g: usize) -> bool {
+        self.empirical[g]
     }
 
     /// The prior mean of unknown j.
