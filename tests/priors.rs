@@ -61,6 +61,62 @@ fn a_weak_or_empirical_prior_leaves_rich_data_alone() {
     }
 }
 
+/// The UR5e of robots/, its joint parameters as unknowns, position data of
+/// σ `noise_m` at the marker `point` (tip link frame), frames known.
+fn ur5e(noise_m: f64, point: Vector3<f64>) -> (Vec<Param>, Problem) {
+    let chain = robocal_model::load_chain(&repo().join("robots/ur5e.urdf"), None, None).unwrap();
+    let nominal = KinematicModel::from_chain(&chain);
+    let params = param_set(&nominal, "joints").unwrap();
+    let problem = Problem {
+        start: Estimate {
+            model: nominal,
+            frames: Frames::single_point(point),
+        },
+        unknowns: params.iter().map(|&p| Unknown::Model(p)).collect(),
+        setup: MeasurementSetup {
+            kind: MeasurementKind::Position,
+            noise: Noise {
+                position_m: noise_m,
+                orientation_rad: 1.0,
+            },
+        },
+    };
+    (params, problem)
+}
+
+/// A simulated campaign of `poses` poses (and `validation` noise-free
+/// ones) with random deviations of σ `size` (m, rad) on `params`.
+fn campaign(
+    problem: &Problem,
+    params: &[Param],
+    size: f64,
+    seed: u64,
+    poses: usize,
+    validation: usize,
+) -> robocal_solver::simulate::Simulation {
+    let spec = SimulationSpec {
+        deviations: Vec::new(),
+        random: Some(RandomDeviations {
+            params: params.to_vec(),
+            length_m: size,
+            angle_rad: size,
+        }),
+        seed,
+        noise_seed: None,
+        batches: 1,
+        poses_per_batch: poses,
+        validation_poses: validation,
+        outliers: None,
+        configurations: Vec::new(),
+    };
+    simulate(
+        &problem.start.model,
+        &problem.start.frames,
+        &problem.setup,
+        &spec,
+    )
+}
+
 /// Monte Carlo over 100 draws of a simulated UR5e (25 poses, 1 mm noise,
 /// frames known), each with its own true deviations drawn from a known
 /// prior (σ 1 mm, 1 mrad on every joint parameter) and its own noise:
@@ -70,25 +126,7 @@ fn a_weak_or_empirical_prior_leaves_rich_data_alone() {
 /// for angles.
 #[test]
 fn empirical_prior_beats_least_squares_and_its_sigma_is_honest() {
-    let chain = robocal_model::load_chain(&repo().join("robots/ur5e.urdf"), None, None).unwrap();
-    let nominal = KinematicModel::from_chain(&chain);
-    let params = param_set(&nominal, "joints").unwrap();
-    let setup = MeasurementSetup {
-        kind: MeasurementKind::Position,
-        noise: Noise {
-            position_m: 1e-3,
-            orientation_rad: 1.0,
-        },
-    };
-    let frames = Frames::single_point(Vector3::new(0.03, -0.02, 0.08));
-    let problem = Problem {
-        start: Estimate {
-            model: nominal.clone(),
-            frames: frames.clone(),
-        },
-        unknowns: params.iter().map(|&p| Unknown::Model(p)).collect(),
-        setup: setup.clone(),
-    };
+    let (params, problem) = ur5e(1e-3, Vector3::new(0.03, -0.02, 0.08));
     let map_options = IdentifyOptions {
         prior: Some(Prior::empirical()),
         ..IdentifyOptions::default()
@@ -100,22 +138,7 @@ fn empirical_prior_beats_least_squares_and_its_sigma_is_honest() {
     let mut count = [0usize; 2];
     let mut prior_dominated = 0;
     for draw in 0..100 {
-        let spec = SimulationSpec {
-            deviations: Vec::new(),
-            random: Some(RandomDeviations {
-                params: params.clone(),
-                length_m: 1e-3,
-                angle_rad: 1e-3,
-            }),
-            seed: 1600 + draw,
-            noise_seed: None,
-            batches: 1,
-            poses_per_batch: 25,
-            validation_poses: 200,
-            outliers: None,
-            configurations: Vec::new(),
-        };
-        let sim = simulate(&nominal, &frames, &setup, &spec);
+        let sim = campaign(&problem, &params, 1e-3, 1600 + draw, 25, 200);
         let held_out = |e: &Estimate| rms(&position_errors(&e.model, &e.frames, &sim.validation));
         let ls = identify(&problem, &sim.batches, &IdentifyOptions::default()).unwrap();
         let map = identify(&problem, &sim.batches, &map_options).unwrap();
@@ -166,46 +189,14 @@ fn empirical_prior_beats_least_squares_and_its_sigma_is_honest() {
 /// reported `prior`.
 #[test]
 fn declared_sigmas_bound_the_posterior() {
-    let chain = robocal_model::load_chain(&repo().join("robots/ur5e.urdf"), None, None).unwrap();
-    let nominal = KinematicModel::from_chain(&chain);
-    let params = param_set(&nominal, "joints").unwrap();
-    let setup = MeasurementSetup {
-        kind: MeasurementKind::Position,
-        noise: Noise {
-            position_m: 1e-4,
-            orientation_rad: 1.0,
-        },
-    };
     // The marker on the last axis: the last joint's theta moves nothing.
-    let frames = Frames::single_point(Vector3::new(0.0, 0.0, 0.08));
+    let (params, problem) = ur5e(1e-4, Vector3::new(0.0, 0.0, 0.08));
+    let nominal = problem.start.model.clone();
     let last_theta = *params
         .iter()
         .rfind(|p| matches!(p, Param::Row(_, robocal_model::RowParam::Theta)))
         .unwrap();
-    let spec = SimulationSpec {
-        deviations: Vec::new(),
-        random: Some(RandomDeviations {
-            params: params.clone(),
-            length_m: 5e-4,
-            angle_rad: 5e-4,
-        }),
-        seed: 5,
-        noise_seed: None,
-        batches: 1,
-        poses_per_batch: 40,
-        validation_poses: 0,
-        outliers: None,
-        configurations: Vec::new(),
-    };
-    let sim = simulate(&nominal, &frames, &setup, &spec);
-    let problem = Problem {
-        start: Estimate {
-            model: nominal.clone(),
-            frames,
-        },
-        unknowns: params.iter().map(|&p| Unknown::Model(p)).collect(),
-        setup,
-    };
+    let sim = campaign(&problem, &params, 5e-4, 5, 40, 0);
     let options = IdentifyOptions {
         prior: Some(Prior {
             length: Some(Sigma::Declared(1e-3)),

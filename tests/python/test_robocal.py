@@ -185,6 +185,32 @@ def test_a_dict_configuration_runs_like_its_yaml():
     assert abs(a["estimate"] - a["nominal"] - 2e-3) < 4 * a["std"]
 
 
+def test_a_dict_configuration_takes_a_prior():
+    # The same simulation under a declared prior: MAP, each parameter with its
+    # prior σ, the posterior σ below it (the data add to it), the estimate
+    # still within 4σ of the injected deviation.
+    config = {
+        "robot": {"urdf": "robots/puma560.urdf"},
+        "parameters": {"identify": ["joints.theta", "joints.a"],
+                       "prior": {"length": "5 mm", "angle": "5 mrad"}},
+        "measurements": {
+            "type": "position",
+            "point": "50 0 100 mm",
+            "noise": {"position": "0.01 mm"},
+            "source": {"simulate": {"seed": 2, "poses": 40, "validation_poses": 50,
+                                    "deviations": {"joint_2.a": "2 mm", "joint_3.theta": "-3 mrad"}}},
+        },
+    }
+    report, _ = robocal.run(config, base_dir=REPO)
+    assert report["prior"]["length_m"] == 5e-3 and not report["prior"]["empirical"]
+    a = next(p for p in report["parameters"] if p["id"] == "joint_2.a")
+    assert a["prior_std"] == 5e-3 and a["std"] < a["prior_std"]
+    assert abs(a["estimate"] - a["nominal"] - 2e-3) < 4 * a["std"]
+    config["parameters"]["prior"] = {"length": "5", "angle": "5 mrad"}
+    with pytest.raises(ValueError, match="parameters.prior.length"):
+        robocal.run(config, base_dir=REPO)
+
+
 def test_simulate_plan_and_compensate(tmp_path):
     config = os.path.join(REPO, "configs/puma-tool.yaml")
     text, truth = robocal.simulate(config)

@@ -864,7 +864,7 @@ fn bic_of(
 }
 
 /// The log evidence of an estimate without a prior on `data`, by BIC
-/// ([`crate::prior::bic_log_evidence`]).
+/// ([`crate::prior::bic_log_evidence`]): −BIC/2 − (m/2)(1 + ln 2π).
 fn log_evidence_of(
     e: &Estimate,
     weights: Option<&[f64]>,
@@ -872,8 +872,9 @@ fn log_evidence_of(
     setup: &MeasurementSetup,
     data: &[Observation],
 ) -> f64 {
-    let r = residuals(e, setup, data, weights);
-    crate::prior::bic_log_evidence(r.norm_squared(), r.len(), rank)
+    let m = crate::problem::rows(setup, data) as f64;
+    -0.5 * bic_of(e, weights, rank, setup, data)
+        - 0.5 * m * (1.0 + (2.0 * std::f64::consts::PI).ln())
 }
 
 /// ln C(n, k), the log of the number of subsets of size k of n.

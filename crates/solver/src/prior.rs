@@ -151,6 +151,8 @@ struct LinearMap {
     variance: Vec<f64>,
     /// The data part ‖b − A·δ‖².
     rss: f64,
+    /// ln det of the scaled stacked matrix's Gram matrix, from its R factor.
+    log_det: f64,
 }
 
 impl Active {
@@ -278,7 +280,8 @@ impl Active {
     }
 
     /// The MAP step of the linearisation (J ≈ `a`, e ≈ `b`) along `cols`
-    /// at deviations `w`, with the current noise and scales.
+    /// at deviations `w`, with the current noise and scales: least squares
+    /// of the columns scaled by `sizes`, the prior rows stacked under them.
     fn solve(
         &self,
         a: &DMatrix<f64>,
@@ -287,42 +290,43 @@ impl Active {
         cols: &[usize],
         sizes: &[f64],
     ) -> LinearMap {
-        let sub = DMatrix::from_fn(a.nrows(), cols.len(), |i, k| {
-            a[(i, cols[k])] * sizes[cols[k]]
-        });
+        let (k, n) = (a.nrows(), cols.len());
         let pen: Vec<(usize, f64)> = cols
             .iter()
             .enumerate()
-            .filter_map(|(k, &j)| self.sigma(j).map(|t| (k, t)))
+            .filter_map(|(c, &j)| self.sigma(j).map(|t| (c, t)))
             .collect();
-        let rows = sub.nrows() + pen.len();
-        let mut s = DMatrix::zeros(rows, cols.len());
-        s.view_mut((0, 0), (sub.nrows(), cols.len()))
-            .copy_from(&sub);
-        let mut rhs = DVector::zeros(rows);
+        let mut s = DMatrix::zeros(k + pen.len(), n);
+        for (c, &j) in cols.iter().enumerate() {
+            for i in 0..k {
+                s[(i, c)] = a[(i, j)] * sizes[j];
+            }
+        }
+        let mut rhs = DVector::zeros(k + pen.len());
         rhs.rows_mut(0, b.len()).copy_from(b);
-        for (r, &(k, t)) in pen.iter().enumerate() {
-            let j = cols[k];
-            s[(sub.nrows() + r, k)] = self.noise * sizes[j] / t;
-            rhs[sub.nrows() + r] = -self.noise * w[j] / t;
+        for (r, &(c, t)) in pen.iter().enumerate() {
+            let j = cols[c];
+            s[(k + r, c)] = self.noise * sizes[j] / t;
+            rhs[k + r] = -self.noise * w[j] / t;
         }
         let (y, r) = least_squares(&s, &rhs);
         let diag = inverse_gram_diagonal(&r);
         let step: Vec<f64> = cols
             .iter()
             .enumerate()
-            .map(|(k, &j)| y[k] * sizes[j])
+            .map(|(c, &j)| y[c] * sizes[j])
             .collect();
         let variance = cols
             .iter()
             .enumerate()
-            .map(|(k, &j)| self.noise.powi(2) * diag[k] * sizes[j].powi(2))
+            .map(|(c, &j)| self.noise.powi(2) * diag[c] * sizes[j].powi(2))
             .collect();
-        let rss = (b - &sub * &y).norm_squared();
+        let rss = (b - s.rows(0, k) * &y).norm_squared();
         LinearMap {
             step,
             variance,
             rss,
+            log_det: (0..n).map(|i| 2.0 * r[(i, i)].abs().ln()).sum(),
         }
     }
 
@@ -421,36 +425,22 @@ impl Active {
             .copied()
             .filter(|&j| self.sigma(j).is_none())
             .collect();
-        // ln det(I + P·S/s²) = ln det H − ln det H_ff + ln det P, with H the
-        // Hessian of Φ/2·… in physical units: each determinant from the R
-        // factor of its stacked, scaled matrix, sizes and s taken back out.
-        let logdet_r = |m: &DMatrix<f64>| -> f64 {
-            if m.ncols() == 0 {
-                return 0.0;
-            }
-            let (_, r) = least_squares(m, &DVector::zeros(m.nrows()));
-            (0..r.ncols()).map(|i| 2.0 * r[(i, i)].abs().ln()).sum()
-        };
-        let stacked = {
-            let sub = DMatrix::from_fn(a.nrows(), cols.len(), |i, k| {
-                a[(i, cols[k])] * sizes[cols[k]]
-            });
-            let mut s = DMatrix::zeros(a.nrows() + pen.len(), cols.len());
-            s.view_mut((0, 0), (a.nrows(), cols.len())).copy_from(&sub);
-            for (r, &(k, j, t)) in pen.iter().enumerate() {
-                s[(a.nrows() + r, k)] = self.noise * sizes[j] / t;
-            }
-            s
-        };
+        // ln det(I + P·S/s²) = ln det H − ln det H_ff + ln det P, with H
+        // the Hessian of Φ/2 in physical units: each determinant from the
+        // R factor of its scaled matrix (the stacked one: the MAP solve's),
+        // sizes and s taken back out.
         let frames = DMatrix::from_fn(a.nrows(), free.len(), |i, k| {
             a[(i, free[k])] * sizes[free[k]]
         });
-        let log_sizes =
-            |js: &mut dyn Iterator<Item = usize>| js.map(|j| 2.0 * sizes[j].ln()).sum::<f64>();
-        let logdet_h =
-            logdet_r(&stacked) - log_sizes(&mut cols.iter().copied()) - cols.len() as f64 * s2.ln();
-        let logdet_hff =
-            logdet_r(&frames) - log_sizes(&mut free.iter().copied()) - free.len() as f64 * s2.ln();
+        let logdet_frames = if free.is_empty() {
+            0.0
+        } else {
+            let (_, r) = least_squares(&frames, &DVector::zeros(frames.nrows()));
+            (0..r.ncols()).map(|i| 2.0 * r[(i, i)].abs().ln()).sum()
+        };
+        let log_sizes = |js: &[usize]| js.iter().map(|&j| 2.0 * sizes[j].ln()).sum::<f64>();
+        let logdet_h = map.log_det - log_sizes(cols) - cols.len() as f64 * s2.ln();
+        let logdet_hff = logdet_frames - log_sizes(&free) - free.len() as f64 * s2.ln();
         let logdet_p: f64 = pen.iter().map(|&(_, _, t)| 2.0 * t.ln()).sum();
         let quad: f64 = pen
             .iter()
