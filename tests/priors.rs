@@ -281,3 +281,41 @@ fn prior_mean_comes_from_an_earlier_report() {
     assert_eq!(checked, 12);
     assert!(run.report.prior.as_ref().unwrap().mean.ends_with("old"));
 }
+
+/// A wide prior on real data (the TIAGo, 50 mm / 50 mrad, no validation):
+/// the capture frame and the marker are still estimated, as by least
+/// squares; what the data cannot tell apart from them (the last joint's
+/// offset against the marker) stays at its prior mean instead of taking the
+/// frame's offset into the robot's geometry.
+#[test]
+fn a_wide_prior_leaves_the_frames_estimated() {
+    let data = repo().join("tests/data/mocap");
+    let text = std::fs::read_to_string(repo().join("configs/tiago-mocap.yaml"))
+        .unwrap()
+        .replace("../tests/data/mocap/", &format!("{}/", data.display()))
+        .replace(
+            "select_model: evidence",
+            "prior: {length: 50 mm, angle: 50 mrad}",
+        )
+        .replace("validation:\n  loo: true", "");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("wide.yaml");
+    std::fs::write(&path, text).unwrap();
+    let run = run_file(&path);
+    for p in &run.report.parameters {
+        if p.id.starts_with("frame.") || p.id.starts_with("marker") {
+            assert_ne!(p.status, Status::Unidentifiable, "{}", p.id);
+        }
+    }
+    let d7 = run
+        .report
+        .parameters
+        .iter()
+        .find(|p| p.id == "arm_7_joint.d")
+        .unwrap();
+    assert!(
+        (d7.estimate - d7.nominal).abs() < 1e-6,
+        "arm_7_joint.d moved {}",
+        d7.estimate - d7.nominal
+    );
+}

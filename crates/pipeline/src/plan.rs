@@ -181,7 +181,7 @@ pub struct RunPlan {
     /// Model selection, as the configuration says it.
     pub select_model: config::SelectModelConfig,
     /// The earlier calibration's report the prior mean comes from, if any.
-    pub prior_mean: Option<PathBuf>,
+    pub prior_mean: Option<PriorMean>,
     /// Where the measurements come from.
     pub source: Source,
     /// How to validate.
@@ -245,7 +245,7 @@ impl RunPlan {
         }
         unused_settings(&mut r, &config);
         let mut options = solver_options(&mut r, &config, setup.noise.position_m)?;
-        options.prior = prior(
+        let (prior, prior_mean) = prior(
             &mut r,
             &config,
             &dir,
@@ -254,6 +254,7 @@ impl RunPlan {
             &params,
             options.expected,
         )?;
+        options.prior = prior;
         check_newest(&r, &options, &source, setup.kind, params.len())?;
         let (candidates, selection) = candidates(config.parameters.select_model, &params);
         let identification = calibrate::Plan {
@@ -288,7 +289,7 @@ impl RunPlan {
             robot,
             identification,
             select_model: config.parameters.select_model,
-            prior_mean: prior_mean_path(&config, &dir),
+            prior_mean,
             source,
             validation,
             compensation,
@@ -354,6 +355,9 @@ impl RunPlan {
         }
         if let Some(Validation::File(f)) = &self.validation {
             paths.push(f.path.clone());
+        }
+        if let Some(m) = &self.prior_mean {
+            paths.push(m.report.clone());
         }
         paths
     }
@@ -832,9 +836,9 @@ fn prior(
     nominal: &KinematicModel,
     params: &[Param],
     expected: ExpectedSize,
-) -> Result<Option<Prior>, Error> {
+) -> Result<(Option<Prior>, Option<PriorMean>), Error> {
     let Some(config::PriorSetting(p)) = &config.parameters.prior else {
-        return Ok(None);
+        return Ok((None, None));
     };
     use config::SelectModelConfig as S;
     let select = config.parameters.select_model;
@@ -863,10 +867,15 @@ fn prior(
             Dimension::Length => (expected.length_m, "m"),
         };
         if !(1e-3 * size..=1e3 * size).contains(&v) {
+            let bare = if q.unitless() {
+                format!("; a number without a unit is in {unit}")
+            } else {
+                String::new()
+            };
             return Err(r.error(
                 key,
                 format!(
-                    "{v} {unit} is outside 0.001–1000 × the expected deviation size ({size} {unit}, solver.expected): a tighter prior fixes the parameter (leave it out of parameters.identify), a wider one does nothing; a bare number is in {unit}"
+                    "{v:e} {unit} is outside 0.001–1000 × the expected deviation size ({size} {unit}, solver.expected): a tighter prior fixes the parameter (leave it out of parameters.identify), a wider one does nothing{bare}"
                 ),
             ));
         }
@@ -925,37 +934,61 @@ fn prior(
             "gives no σ: set length and angle (a quantity or `empirical`), or parameters with their own",
         ));
     }
-    let means = match prior_mean_path(config, dir) {
-        None => Vec::new(),
-        Some(path) => prior_means(r, &path, chain, nominal, params)?,
+    let (means, source) = match &p.mean {
+        None => (Vec::new(), None),
+        Some(m) if m.as_os_str().is_empty() => return Err(r.error(
+            "parameters.prior.mean",
+            "is empty: write `nominal`, or an earlier calibration's report.json or output folder",
+        )),
+        Some(m) if m.to_string_lossy().eq_ignore_ascii_case("nominal") => (Vec::new(), None),
+        Some(m) => {
+            let (means, source) = prior_means(r, m, dir, chain, nominal, params)?;
+            (means, Some(source))
+        }
     };
-    Ok(Some(Prior {
+    let prior = Prior {
         length,
         angle,
         sigmas,
         means,
-    }))
+    };
+    Ok((Some(prior), source))
 }
 
-/// The earlier calibration's report (or folder) `parameters.prior.mean`
-/// names, relative to the configuration's folder; `None` for the nominal.
-fn prior_mean_path(config: &Config, dir: &Path) -> Option<PathBuf> {
-    let mean = config.parameters.prior.as_ref()?.0.mean.as_ref()?;
-    (mean.as_os_str() != "nominal").then(|| dir.join(mean))
+/// The earlier calibration a prior mean comes from.
+#[derive(Clone, Debug)]
+pub struct PriorMean {
+    /// `parameters.prior.mean` as written.
+    pub written: PathBuf,
+    /// Its report file, resolved (an input of the run: never written over).
+    pub report: PathBuf,
+    /// sha256 of the report's bytes.
+    pub sha256: String,
 }
 
-/// The prior means from an earlier calibration's report (`path`: the file
-/// or its folder): its estimates of `params`, for the same chain.
+/// The prior means from an earlier calibration's report (`written`: the
+/// file or its folder, relative to `dir`): its estimates of `params`, for
+/// the same chain, nominal model and an accepted calibration.
 fn prior_means(
     r: &Resolver,
-    path: &Path,
+    written: &Path,
+    dir: &Path,
     chain: &SerialChain,
     nominal: &KinematicModel,
     params: &[Param],
-) -> Result<Vec<(Param, f64)>, Error> {
+) -> Result<(Vec<(Param, f64)>, PriorMean), Error> {
     let key = "parameters.prior.mean";
-    let saved = crate::saved::Saved::read(path)
-        .map_err(|e| r.error(key, format!("{}: {e}", path.display())))?;
+    let path = crate::inputs::tidy(&dir.join(written));
+    let saved = crate::saved::Saved::read(&path).map_err(|e| r.error(key, e.to_string()))?;
+    if let Some(why) = saved.poor() {
+        return Err(r.error(
+            key,
+            format!(
+                "{} is a poor calibration ({why}): it cannot serve as a prior mean",
+                saved.path.display()
+            ),
+        ));
+    }
     if saved
         .chain
         .joints
@@ -982,7 +1015,7 @@ fn prior_means(
         return Err(r.error(
             key,
             format!(
-                "{} was calibrated from another nominal model (its URDF differs from robot.urdf): the prior means are deviations from this robot's nominal values",
+                "{} was calibrated from another nominal model (a different URDF, or other base and tip links): the prior means are deviations from this robot's nominal values",
                 path.display()
             ),
         ));
@@ -995,7 +1028,14 @@ fn prior_means(
             }
         }
     }
-    Ok(means)
+    let bytes = std::fs::read(&saved.path)
+        .map_err(|e| r.error(key, format!("{}: {e}", saved.path.display())))?;
+    let source = PriorMean {
+        written: written.to_path_buf(),
+        report: saved.path.clone(),
+        sha256: crate::inputs::sha256_hex(&bytes),
+    };
+    Ok((means, source))
 }
 
 /// `fit: newest` fits one batch at a time: each must have enough equations.

@@ -236,8 +236,12 @@ pub struct PriorReport {
     pub length_m: Option<f64>,
     /// σ of the angles without their own, rad (none: unpenalised).
     pub angle_rad: Option<f64>,
-    /// `nominal`, or the earlier calibration's report the mean came from.
+    /// `nominal`, or the earlier calibration's report the mean came from
+    /// (as `parameters.prior.mean` wrote it).
     pub mean: String,
+    /// sha256 of that report's bytes.
+    #[serde(default)]
+    pub mean_sha256: Option<String>,
     /// The effective number of parameters γ (frame and markers count 1 each).
     pub effective_parameters: f64,
     /// ln p(data | model), residuals in units of the declared noise.
@@ -853,7 +857,8 @@ impl Report {
                 mean: plan
                     .prior_mean
                     .as_ref()
-                    .map_or("nominal".to_string(), |m| m.display().to_string()),
+                    .map_or("nominal".to_string(), |m| m.written.display().to_string()),
+                mean_sha256: plan.prior_mean.as_ref().map(|m| m.sha256.clone()),
                 effective_parameters: p.effective_parameters,
                 log_evidence: p.log_evidence,
                 prior_dominated: cal

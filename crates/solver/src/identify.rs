@@ -868,7 +868,7 @@ impl<'a> Solver<'a> {
             &sys.jacobian,
             &self.sizes,
             opts.rank_tolerance,
-            &self.estimated,
+            &self.priority(),
             &self.frozen,
         );
         if ident.rank == 0 {
@@ -914,6 +914,20 @@ impl<'a> Solver<'a> {
         Ok(true)
     }
 
+    /// The columns the rank analysis pivots first: those estimated last (so
+    /// that, of a redundant pair, the one being estimated stays so); under
+    /// a prior, the unpenalised ones (frame, markers), so that what the data
+    /// cannot tell apart from them is left to the prior rather than freezing
+    /// the frame and pushing its offsets into the robot's parameters.
+    fn priority(&self) -> Vec<bool> {
+        match &self.prior {
+            Some(p) => (0..self.estimated.len())
+                .map(|j| p.sigma(j).is_none())
+                .collect(),
+            None => self.estimated.clone(),
+        }
+    }
+
     /// The least-squares system of linearisation `lin`: with a prior, its
     /// noise (and empirical scales) first brought to the marginal
     /// likelihood's stationary point on this linearisation, along the
@@ -921,6 +935,7 @@ impl<'a> Solver<'a> {
     /// current prior identify).
     fn system(&mut self, lin: &Reduced) -> System {
         let problem = self.problem;
+        let priority = self.priority();
         let Some(prior) = self.prior.as_mut() else {
             return System::new(lin, None);
         };
@@ -933,7 +948,7 @@ impl<'a> Solver<'a> {
                 &sys.jacobian,
                 &self.sizes,
                 self.opts.rank_tolerance,
-                &self.estimated,
+                &priority,
                 &self.frozen,
             )
             .identifiable
@@ -1044,7 +1059,7 @@ impl<'a> Solver<'a> {
             &sys.jacobian,
             &self.sizes,
             self.opts.rank_tolerance,
-            &self.estimated,
+            &self.priority(),
             &self.frozen,
         );
         let start = &problem.start;
