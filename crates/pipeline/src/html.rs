@@ -604,11 +604,18 @@ fn cross_validation(s: &mut String, r: &Report) {
         );
         let y = Axis::fit(unit, pts.iter().map(|p| p.1), false, false);
         let mut c = Chart::new(
-            &format!(
-                "Model selection path ({}; chosen: {} parameters)",
-                ms.method.as_str(),
-                ms.chosen_parameters
-            ),
+            &match ms.evidence.iter().find(|e| e.chosen) {
+                Some(e) => format!(
+                    "The sparse candidate's forward path (evidence chose: {}, {} parameters)",
+                    e.candidate.as_str(),
+                    ms.chosen_parameters
+                ),
+                None => format!(
+                    "Model selection path ({}; chosen: {} parameters)",
+                    ms.method.as_str(),
+                    ms.chosen_parameters
+                ),
+            },
             x,
             y,
         );

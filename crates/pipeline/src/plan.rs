@@ -893,6 +893,9 @@ fn prior(
     let mut sigmas = Vec::new();
     for (id, q) in &p.parameters {
         let key = format!("parameters.prior.parameters.{id}");
+        if is_shorthand(id) {
+            return Err(r.error(&key, "takes one parameter id (joint_2.a); for a whole kind, set parameters.prior.length or .angle"));
+        }
         let param = match Unknown::from_id(id, nominal) {
             Ok(Unknown::Model(param)) if params.contains(&param) => param,
             Ok(Unknown::Model(_)) => {

@@ -873,12 +873,16 @@ pub fn prepare(run: &RunPlan, request: &PlanRequest) -> Result<Prepared, Error> 
         &pool.feasible,
         &validation,
     );
+    let mut notes = settings.notes.clone();
+    if run.identification.options.prior.is_some() {
+        notes.push("parameters.prior has no effect: the poses are planned for least squares of the parameters, without the prior (which only adds information)".to_string());
+    }
     Ok(Prepared {
         pool,
         candidates,
         unknowns,
         validation_poses: validation.len(),
-        notes: settings.notes.clone(),
+        notes,
     })
 }
 

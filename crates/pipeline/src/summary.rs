@@ -286,9 +286,19 @@ fn parameters(s: &mut String, r: &Report) {
 
 fn prior(s: &mut String, r: &Report) {
     let Some(p) = &r.prior else { return };
+    let sizes = &r.identifiability.scaling;
     let scale = |v: Option<f64>, unit: Unit, empirical: bool| {
         v.map_or("unpenalised".to_string(), |v| {
-            let how = if empirical { "empirical" } else { "declared" };
+            let size = match unit {
+                Unit::Metre => sizes.length_m,
+                Unit::Radian => sizes.angle_rad,
+            };
+            // The empirical scale's floor: the data show no deviation of the kind.
+            let how = match (empirical, v <= 1.000_001e-3 * size) {
+                (true, true) => "empirical, at its floor of 0.001 × the expected size: the data show no deviation of this kind",
+                (true, false) => "empirical",
+                _ => "declared",
+            };
             format!("{} ({how})", dev(unit, v).trim())
         })
     };
