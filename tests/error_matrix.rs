@@ -265,6 +265,7 @@ fn cases() -> Vec<Case> {
         case("prior σ without a unit, meant in mrad", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {angle: 5}}"), None, 2, &["c.yaml", "parameters.prior.angle", "a number without a unit is in rad"]),
         case("prior per-id empirical", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {parameters: {j1.theta: empirical}}}"), None, 2, &["c.yaml", "parameters.prior.parameters.j1.theta", "declared"]),
         case("prior penalising none identified", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {length: 1 mm}}"), None, 2, &["c.yaml", "parameters.prior", "penalises none"]),
+        case("prior id given twice", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {parameters: {j1.theta: 1 mrad, j1.theta: 2 mrad}}}"), None, 2, &["c.yaml", "j1.theta", "given twice"]),
         case("strict with redundancy", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "solver: {select: strict}\n").replace("[joints.theta]", "[joints.theta, base.rz]"), None, 1, &["select: strict", "base.rz"]),
     ]
 }

@@ -76,6 +76,18 @@ fn tiago_leave_one_out_beats_the_peer_and_frames_only() {
         after <= 3.85e-3 && after < before,
         "after {after}, before {before}"
     );
+    // The fold-by-fold choice is reported, one per fold.
+    let run = run_config("tiago-mocap.yaml");
+    let v = run.report.validation.as_ref().unwrap();
+    assert_eq!(v.candidate_per_fold.len(), v.parameters_per_fold.len());
+    for (c, k) in v.candidate_per_fold.iter().zip(&v.parameters_per_fold) {
+        let expected = match c {
+            robocal_solver::calibrate::Candidate::Prior => 32,
+            robocal_solver::calibrate::Candidate::FramesOnly => 0,
+            robocal_solver::calibrate::Candidate::Sparse => *k,
+        };
+        assert_eq!(*k, expected, "{c:?}");
+    }
     let (before3, after3) = loo_of("tiago-mocap-3markers.yaml");
     assert!(
         after3 <= 4.25e-3 && after3 < before3,

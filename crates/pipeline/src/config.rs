@@ -205,8 +205,9 @@ pub struct PriorConfig {
     /// (default: angles unpenalised).
     #[serde(default)]
     pub angle: Option<PriorSigma>,
-    /// Parameters with their own σ, by id (`joint_2.a: 0.5 mm`).
-    #[serde(default)]
+    /// Parameters with their own σ, by id (`joint_2.a: 0.5 mm`); an id
+    /// written twice is refused.
+    #[serde(default, deserialize_with = "unique_ids")]
     pub parameters: BTreeMap<String, PriorSigma>,
     /// The prior mean: `nominal` (default) or an earlier calibration's
     /// report.json or output folder.
@@ -224,6 +225,33 @@ impl PriorConfig {
             mean: None,
         }
     }
+}
+
+/// A map of ids that refuses an id written twice (YAML parsers keep the last).
+fn unique_ids<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<BTreeMap<String, PriorSigma>, D::Error> {
+    struct V;
+    impl<'de> serde::de::Visitor<'de> for V {
+        type Value = BTreeMap<String, PriorSigma>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a table of parameter ids and their σ")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            mut map: A,
+        ) -> Result<Self::Value, A::Error> {
+            let mut out = BTreeMap::new();
+            while let Some((id, sigma)) = map.next_entry::<String, PriorSigma>()? {
+                if out.contains_key(&id) {
+                    return Err(serde::de::Error::custom(format!("`{id}` is given twice")));
+                }
+                out.insert(id, sigma);
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_map(V)
 }
 
 /// A prior σ: a quantity, or `empirical`.

@@ -412,6 +412,10 @@ pub struct ValidationReport {
     pub max_after_m: f64,
     /// Cross-validation: the robot parameters each fold's selection kept.
     pub parameters_per_fold: Vec<usize>,
+    /// Cross-validation with `select_model: evidence`: the candidate each
+    /// fold chose (`frames_only`, `sparse`, `prior`).
+    #[serde(default)]
+    pub candidate_per_fold: Vec<robocal_solver::calibrate::Candidate>,
     /// Cross-validation: each fold's held-out RMS before calibration, m.
     #[serde(default)]
     pub fold_rms_before_m: Vec<f64>,
@@ -1146,6 +1150,7 @@ fn validation(plan: &RunPlan, outcome: &Outcome) -> Option<ValidationReport> {
         max_before_m: mb,
         max_after_m: ma,
         parameters_per_fold: v.held_out.model_sizes.clone(),
+        candidate_per_fold: v.held_out.candidates.clone(),
         source: match &plan.validation {
             Some(crate::plan::Validation::File(f)) => Some(file_source(f)),
             _ => None,

@@ -437,6 +437,21 @@ fn errors(s: &mut String, r: &Report) {
             mm(v.max_before_m),
             mm(v.max_after_m)
         );
+        if !v.candidate_per_fold.is_empty() {
+            let n = v.candidate_per_fold.len();
+            let counts: Vec<String> = ["frames_only", "sparse", "prior"]
+                .iter()
+                .map(|w| {
+                    let k = v
+                        .candidate_per_fold
+                        .iter()
+                        .filter(|c| c.as_str() == *w)
+                        .count();
+                    format!("{w} in {k}")
+                })
+                .collect();
+            let _ = writeln!(s, "evidence per fold: {} of {n} folds", counts.join(", "));
+        }
     }
     for c in &r.uncertainty.correlations_above_0_95 {
         let _ = writeln!(s, "correlated: {} and {}, ρ = {:.3}", c.a, c.b, c.rho);

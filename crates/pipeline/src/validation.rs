@@ -118,6 +118,7 @@ pub fn validate(
         held_out: CrossValidation {
             readings: held_out(baseline, after, data),
             model_sizes: Vec::new(),
+            candidates: Vec::new(),
         },
     };
     Ok(match (&plan.validation, &measured.truth) {

@@ -678,15 +678,21 @@ impl Plan {
                 })
                 .collect();
             progress.advance();
-            Ok((held_out, after.model_size))
+            let chosen = after
+                .evidence
+                .iter()
+                .find(|e| e.chosen)
+                .map(|e| e.candidate);
+            Ok((held_out, after.model_size, chosen))
         };
-        let results: Vec<Result<(Vec<HeldOut>, usize), IdentifyError>> =
-            folds.par_iter().enumerate().map(fold).collect();
+        type FoldResult = Result<(Vec<HeldOut>, usize, Option<Candidate>), IdentifyError>;
+        let results: Vec<FoldResult> = folds.par_iter().enumerate().map(fold).collect();
         let mut out = CrossValidation::default();
         for result in results {
-            let (held_out, size) = result?;
+            let (held_out, size, chosen) = result?;
             out.readings.extend(held_out);
             out.model_sizes.push(size);
+            out.candidates.extend(chosen);
         }
         Ok(out)
     }
@@ -726,6 +732,8 @@ pub struct CrossValidation {
     pub readings: Vec<HeldOut>,
     /// The number of robot unknowns each fold's model selection kept.
     pub model_sizes: Vec<usize>,
+    /// The candidate each fold's evidence selection chose (empty for other selections).
+    pub candidates: Vec<Candidate>,
 }
 
 impl CrossValidation {
