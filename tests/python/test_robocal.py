@@ -167,10 +167,12 @@ def test_run_gives_the_command_lines_report(tmp_path):
         assert urdf == f.read()
 
 
-def test_a_dict_configuration_runs_like_its_yaml():
-    config = {
+def puma_simulation(**parameters):
+    """A PUMA simulation as a dict configuration: joint_2.a +2 mm and
+    joint_3.theta -3 mrad injected, `parameters` added to its parameters."""
+    return {
         "robot": {"urdf": "robots/puma560.urdf"},
-        "parameters": {"identify": ["joints.theta", "joints.a"]},
+        "parameters": {"identify": ["joints.theta", "joints.a"], **parameters},
         "measurements": {
             "type": "position",
             "point": "50 0 100 mm",
@@ -179,6 +181,10 @@ def test_a_dict_configuration_runs_like_its_yaml():
                                     "deviations": {"joint_2.a": "2 mm", "joint_3.theta": "-3 mrad"}}},
         },
     }
+
+
+def test_a_dict_configuration_runs_like_its_yaml():
+    config = puma_simulation()
     report, _ = robocal.run(config, base_dir=REPO)
     assert not report["quality"]["poor"]
     a = next(p for p in report["parameters"] if p["id"] == "joint_2.a")
@@ -189,18 +195,7 @@ def test_a_dict_configuration_takes_a_prior():
     # The same simulation under a declared prior: MAP, each parameter with its
     # prior σ, the posterior σ below it (the data add to it), the estimate
     # still within 4σ of the injected deviation.
-    config = {
-        "robot": {"urdf": "robots/puma560.urdf"},
-        "parameters": {"identify": ["joints.theta", "joints.a"],
-                       "prior": {"length": "5 mm", "angle": "5 mrad"}},
-        "measurements": {
-            "type": "position",
-            "point": "50 0 100 mm",
-            "noise": {"position": "0.01 mm"},
-            "source": {"simulate": {"seed": 2, "poses": 40, "validation_poses": 50,
-                                    "deviations": {"joint_2.a": "2 mm", "joint_3.theta": "-3 mrad"}}},
-        },
-    }
+    config = puma_simulation(prior={"length": "5 mm", "angle": "5 mrad"})
     report, _ = robocal.run(config, base_dir=REPO)
     assert report["prior"]["length_m"] == 5e-3 and not report["prior"]["empirical"]
     a = next(p for p in report["parameters"] if p["id"] == "joint_2.a")
