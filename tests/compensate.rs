@@ -60,16 +60,6 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
 }
 
-fn settings(input: Input) -> Settings {
-    Settings {
-        input,
-        frame: None,
-        controlled: Controlled::Marker(0),
-        joints: None,
-        seed: None,
-    }
-}
-
 /// 200 PUMA targets a program would hold: where the nominal model puts
 /// the tool point at random joints 0.05 rad or more inside the limits (so
 /// that the true robot reaches them), with those joints (the branch).
@@ -107,9 +97,13 @@ fn puma_targets_are_reached_by_the_true_robot() {
         let saved = saved(&run);
         let truth = truth(&run);
         let (text, qs) = puma_program(&saved, 100 + seed);
-        let program: Program =
-            program::compensate(&saved, &text, Path::new("t.csv"), &settings(Input::Targets))
-                .unwrap();
+        let program: Program = program::compensate(
+            &saved,
+            &text,
+            Path::new("t.csv"),
+            &Settings::new(Input::Targets),
+        )
+        .unwrap();
         assert_eq!(program.rows.len(), 200);
         let mut used = 0;
         for (row, q) in program.rows.iter().zip(&qs) {
@@ -178,7 +172,7 @@ fn a_ur5e_trajectory_stays_on_its_branch_and_path() {
         &saved,
         &text,
         Path::new("traj.csv"),
-        &settings(Input::Trajectory),
+        &Settings::new(Input::Trajectory),
     )
     .unwrap();
     assert_eq!(program.carried, ["time_s"]);
@@ -257,8 +251,13 @@ fn ur10_pose_targets_are_reached_by_the_identified_model() {
         );
         targets.push(f);
     }
-    let program =
-        program::compensate(&saved, &text, Path::new("t.csv"), &settings(Input::Targets)).unwrap();
+    let program = program::compensate(
+        &saved,
+        &text,
+        Path::new("t.csv"),
+        &Settings::new(Input::Targets),
+    )
+    .unwrap();
     assert!(program.pose);
     assert!(program
         .header()
@@ -289,7 +288,7 @@ fn ur10_pose_targets_are_reached_by_the_identified_model() {
         &saved,
         &joints_only,
         Path::new("traj.csv"),
-        &settings(Input::Trajectory),
+        &Settings::new(Input::Trajectory),
     )
     .unwrap();
     assert!(program.pose);
@@ -384,7 +383,7 @@ fn puma_joint_subsets_tip_targets_and_limits() {
     let saved = saved(&run);
     let truth = truth(&run);
     let (text, qs) = puma_program(&saved, 7);
-    let mut subset = settings(Input::Targets);
+    let mut subset = Settings::new(Input::Targets);
     subset.joints = Some(vec!["joint_1".into(), "joint_2".into(), "joint_3".into()]);
     let program = program::compensate(&saved, &text, Path::new("t.csv"), &subset).unwrap();
     for (row, q) in program.rows.iter().zip(&qs) {
@@ -411,8 +410,13 @@ fn puma_joint_subsets_tip_targets_and_limits() {
         p.z,
         cells.join(",")
     );
-    let program =
-        program::compensate(&saved, &bad, Path::new("t.csv"), &settings(Input::Targets)).unwrap();
+    let program = program::compensate(
+        &saved,
+        &bad,
+        Path::new("t.csv"),
+        &Settings::new(Input::Targets),
+    )
+    .unwrap();
     assert_eq!(program.rows[0].flag, Some(Flag::Limits));
     assert!(
         program.rows[0].message.contains("joint_3"),
@@ -420,7 +424,7 @@ fn puma_joint_subsets_tip_targets_and_limits() {
         program.rows[0].message
     );
     // The tip link's frame.
-    let mut tip = settings(Input::Targets);
+    let mut tip = Settings::new(Input::Targets);
     tip.controlled = Controlled::Tip;
     let mut text = String::from("label,x,y,z\n");
     for q in &qs[..20] {

@@ -52,6 +52,19 @@ fn csv_rows(text: &str) -> Vec<BTreeMap<String, String>> {
         .collect()
 }
 
+/// `robocal compensate --calibration CAL <input_flag> INPUT -o OUT`.
+fn compensate(cal: &str, input_flag: &str, input: &str, out: &str) -> std::process::Output {
+    robocal(&[
+        "compensate",
+        "--calibration",
+        cal,
+        input_flag,
+        input,
+        "-o",
+        out,
+    ])
+}
+
 /// The PUMA calibration, then a program with good rows and every kind of
 /// bad one: each keeps its row, flagged with its reason; the exit code is
 /// 3; the input file is unchanged.
@@ -68,15 +81,12 @@ fn bad_targets_are_flagged_row_by_row() {
                 f,0.5,abc,0.1\n";
     std::fs::write(&targets, text).unwrap();
     let out = dir.path().join("out.csv");
-    let o = robocal(&[
-        "compensate",
-        "--calibration",
+    let o = compensate(
         cal.to_str().unwrap(),
         "--targets",
         targets.to_str().unwrap(),
-        "-o",
         out.to_str().unwrap(),
-    ]);
+    );
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     assert!(stderr(&o).contains("4 of 6 rows"), "{}", stderr(&o));
     assert_eq!(read(&targets), text, "the input was changed");
@@ -235,28 +245,22 @@ fn bad_calibrations_and_outputs_are_refused() {
     // A calibration that is not a report, and one that is missing.
     let not_report = write("report.json", "{\"a\": 1}");
     for cal in [not_report, dir.path().join("nothing")] {
-        let o = robocal(&[
-            "compensate",
-            "--calibration",
+        let o = compensate(
             cal.to_str().unwrap(),
             "--targets",
             good.to_str().unwrap(),
-            "-o",
             out.to_str().unwrap(),
-        ]);
+        );
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
         assert!(stderr(&o).contains(cal.to_str().unwrap()), "{}", stderr(&o));
     }
     // The output may not be an input.
-    let o = robocal(&[
-        "compensate",
-        "--calibration",
+    let o = compensate(
         cal.to_str().unwrap(),
         "--targets",
         good.to_str().unwrap(),
-        "-o",
         good.to_str().unwrap(),
-    ]);
+    );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert_eq!(read(&good), "x,y,z\n0.5,0.1,0.2\n");
 }
@@ -509,15 +513,12 @@ fn a_trajectory_through_the_binary() {
     }
     std::fs::write(&traj, &text).unwrap();
     let out = dir.path().join("corrected.csv");
-    let o = robocal(&[
-        "compensate",
-        "--calibration",
+    let o = compensate(
         cal.join("report.json").to_str().unwrap(),
         "--trajectory",
         traj.to_str().unwrap(),
-        "-o",
         out.to_str().unwrap(),
-    ]);
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stdout(&o).contains("in the measurement frame"),

@@ -16,7 +16,6 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use robocal_model::{tip_pose, Workspace};
-use robocal_pipeline::compensation::Controlled;
 use robocal_pipeline::program::{compensate, Input, Settings};
 use robocal_pipeline::saved::Saved;
 use robocal_pipeline::{calibrate, Silent};
@@ -47,16 +46,6 @@ fn path(model: &robocal_model::KinematicModel) -> Vec<Vec<f64>> {
                 .collect()
         })
         .collect()
-}
-
-fn settings(input: Input) -> Settings {
-    Settings {
-        input,
-        frame: None,
-        controlled: Controlled::Marker(0),
-        joints: None,
-        seed: None,
-    }
 }
 
 fn programs(c: &mut Criterion) {
@@ -97,7 +86,7 @@ fn programs(c: &mut Criterion) {
         ("ur5e_trajectory", &ur5e, &trajectory, Input::Trajectory),
     ];
     for (name, saved, text, input) in cases {
-        let s = settings(input);
+        let s = Settings::new(input);
         let check = compensate(saved, text, Path::new("bench.csv"), &s).unwrap();
         assert_eq!(check.rows.len(), ROWS);
         let flagged = check.rows.iter().filter(|r| r.flag.is_some()).count();

@@ -82,6 +82,20 @@ pub struct Settings {
     pub seed: Option<Vec<f64>>,
 }
 
+impl Settings {
+    /// `input` with every default: the calibration's frame, marker 1
+    /// controlled, every joint free, the default IK start.
+    pub fn new(input: Input) -> Settings {
+        Settings {
+            input,
+            frame: None,
+            controlled: Controlled::Marker(0),
+            joints: None,
+            seed: None,
+        }
+    }
+}
+
 /// One output row.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {

@@ -439,10 +439,22 @@ impl Plan {
         scored: &[Observation],
         progress: &dyn Progress,
     ) -> Result<Fit, IdentifyError> {
+        let frames_only = self.fitted(&[], start, batches, scored)?;
+        self.forward_from(frames_only, start, batches, progress)
+    }
+
+    /// Forward selection from `frames_only`, the fit of no robot unknown.
+    fn forward_from(
+        &self,
+        frames_only: State,
+        start: &Frames,
+        batches: &[Vec<Observation>],
+        progress: &dyn Progress,
+    ) -> Result<Fit, IdentifyError> {
         let pool: Vec<Unknown> = self.candidates.last().cloned().unwrap_or_default();
         progress.begin("model selection (BIC forward)", Some(pool.len()));
         let mut set: Vec<Unknown> = Vec::new();
-        let mut best = self.fitted(&set, start, batches, scored)?;
+        let mut best = frames_only;
         let mut best_bic = best.bic(&self.setup);
         let mut steps = vec![SelectionStep {
             added: Vec::new(),
@@ -508,13 +520,15 @@ impl Plan {
         let pool: Vec<Unknown> = self.candidates.last().cloned().unwrap_or_default();
         let mut full = self.clone();
         full.options.prior = Some(self.options.prior.clone().unwrap_or_else(Prior::empirical));
-        // The three fits are independent: in parallel.
+        // The forward path starts from the frames-only fit; the complete
+        // model's fit is independent of both: in parallel.
         let ((frames, sparse), complete) = rayon::join(
             || {
-                rayon::join(
-                    || plain.fitted(&[], start, batches, scored),
-                    || plain.forward(start, batches, scored, progress),
-                )
+                let frames = plain.fitted(&[], start, batches, scored);
+                let sparse = frames
+                    .clone()
+                    .and_then(|f| plain.forward_from(f, start, batches, progress));
+                (frames, sparse)
             },
             || full.fit_set(&pool, start, batches),
         );
@@ -833,6 +847,7 @@ impl Scored {
 // One value per model selection, never stored in bulk: its size does not matter.
 #[allow(clippy::large_enum_variant)]
 /// Each with the data it is scored on.
+#[derive(Clone)]
 enum State {
     Fitted(Calibration, Vec<Observation>),
     Nominal(Estimate, Vec<Observation>),
