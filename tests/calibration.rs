@@ -89,12 +89,15 @@ fn puma_yaml_reproduces_the_paper_honestly() {
     assert_eq!(run.plan.compensation.as_ref().unwrap().joints, [0, 1, 2]);
     let c = &run.outcome.compensation[0];
     assert!((c.solved.target.position() - nalgebra::Vector3::new(0.8, 0.3, -0.3)).norm() < 1e-15);
-    let (before, after) = (c.true_before.unwrap().0, c.true_after.unwrap().0);
+    let (before, after) = (
+        c.true_before.unwrap().position_m,
+        c.true_after.unwrap().position_m,
+    );
     assert!(before > 1e-3, "before {before}");
     assert!(after < 0.05e-3, "after {after}");
     // The identified model reaches the target; its uncertainty there is
     // what the true robot's remaining error should be of the size of.
-    assert!(c.predicted_error.0 < 1e-9);
+    assert!(c.predicted.position_m < 1e-9);
     assert!(
         after < 4.0 * c.uncertainty_m.unwrap(),
         "{after} vs ±{:?}",
@@ -138,7 +141,7 @@ fn puma_tool_yaml_identifies_all_twelve() {
         .sum::<f64>()
         / 12.0;
     assert!((0.5..1.5).contains(&z2.sqrt()), "RMS z = {}", z2.sqrt());
-    assert!(run.outcome.compensation[0].true_after.unwrap().0 < 0.05e-3);
+    assert!(run.outcome.compensation[0].true_after.unwrap().position_m < 0.05e-3);
 }
 
 /// Over 200 noise draws on the same configurations, each estimate's
@@ -350,9 +353,15 @@ fn pose_data_and_pose_target_compensate_orientation() {
     within_4_sigma(&run);
     let c = &run.outcome.compensation[0];
     let (before, after) = (c.true_before.unwrap(), c.true_after.unwrap());
-    assert!(before.0 > 1e-3 && before.1 > 1e-4, "{before:?}");
-    assert!(after.0 < 0.05e-3 && after.1 < 0.05e-3, "{after:?}");
-    assert!(c.predicted_error.0 < 1e-9 && c.predicted_error.1 < 1e-9);
+    assert!(
+        before.position_m > 1e-3 && before.orientation_rad > 1e-4,
+        "{before:?}"
+    );
+    assert!(
+        after.position_m < 0.05e-3 && after.orientation_rad < 0.05e-3,
+        "{after:?}"
+    );
+    assert!(c.predicted.position_m < 1e-9 && c.predicted.orientation_rad < 1e-9);
 }
 
 /// 5 % gross outliers (5 mm): with a Huber loss the validation RMS stays

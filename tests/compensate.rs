@@ -123,7 +123,7 @@ fn puma_targets_are_reached_by_the_true_robot() {
             used += usize::from(row.flag.is_none());
             let after = (marker_at(&truth, &s.q_corrected, false) - target).norm();
             assert!(after < 0.05e-3, "seed {seed} line {}: {after} m", row.line);
-            assert!(s.predicted_error_m < 1e-9, "{s:?}");
+            assert!(s.predicted.position_m < 1e-9, "{s:?}");
             errors.push(after);
             sigmas.push(row.uncertainty_m.unwrap());
         }

@@ -10,7 +10,7 @@ use support::{plan_of, repo, run_config, run_file};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use robocal_model::{reference, FrameCoord};
 use robocal_pipeline::validation::ValidationKind;
-use robocal_solver::calibrate::{frame_unknowns, rms, ModelSelection, Plan};
+use robocal_solver::calibrate::{frame_unknowns, rms, Calibrator, ModelSelection};
 use robocal_solver::simulate::{simulate, SimulationSpec};
 use robocal_solver::{Frames, IdentifyOptions, MeasurementKind, MeasurementSetup, Noise};
 
@@ -126,7 +126,7 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
         configurations: Vec::new(),
     };
     let sim = simulate(&nominal, &truth, &setup, &spec);
-    let plan = Plan {
+    let plan = Calibrator {
         nominal: nominal.clone(),
         setup,
         known_frames: None,

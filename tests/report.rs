@@ -185,7 +185,7 @@ fn compensation_uncertainty_matches_the_true_spread() {
         plan.simulation_mut().unwrap().spec.noise_seed = Some(500 + k);
         let run = robocal_pipeline::run_plan(plan.clone(), &robocal_pipeline::Silent).unwrap();
         let c = &run.outcome.compensation[0];
-        true_sq += c.true_after.unwrap().0.powi(2) / draws as f64;
+        true_sq += c.true_after.unwrap().position_m.powi(2) / draws as f64;
         predicted_sq += c.uncertainty_m.unwrap().powi(2) / draws as f64;
     }
     let ratio = (true_sq / predicted_sq).sqrt();
@@ -215,7 +215,10 @@ fn estimated_frames_compensate_in_the_measurement_frame() {
         run.plan.compensation.as_ref().unwrap().frame,
         TargetFrame::Measurement
     );
-    let (before, after) = (c.true_before.unwrap().0, c.true_after.unwrap().0);
+    let (before, after) = (
+        c.true_before.unwrap().position_m,
+        c.true_after.unwrap().position_m,
+    );
     assert!(before > 0.2e-3, "before {before}");
     assert!(
         after < 0.05e-3 && after < 4.0 * c.uncertainty_m.unwrap(),
@@ -236,7 +239,10 @@ fn a_compensation_that_worsens_the_true_robot_is_a_problem() {
     );
     let run = run_file(&write(dir.path(), "perfect.yaml", &text));
     let c = &run.outcome.compensation[0];
-    let (before, after) = (c.true_before.unwrap().0, c.true_after.unwrap().0);
+    let (before, after) = (
+        c.true_before.unwrap().position_m,
+        c.true_after.unwrap().position_m,
+    );
     assert!(before < 1e-9, "the nominal robot is the true one: {before}");
     assert!(after > before);
     let worse: Vec<&Problem> = run

@@ -1,7 +1,7 @@
 //! Identification at 1 000, 10 000 and 100 000 poses: the campaign of
 //! configs/bench-100k.yaml (UR5e, complete model of 45 unknowns, rank 27,
 //! tracker frame and marker estimated, position data) with its poses
-//! changed, simulated once; each iteration is `Plan::fit` (the start frames'
+//! changed, simulated once; each iteration is `Calibrator::fit` (the start frames'
 //! registration, the Gauss–Newton iterations, the rank analysis and the
 //! covariance), what timing.json calls `identify_s`. Run with
 //! `cargo bench -p robocal-pipeline`; BENCHMARKS.md has the numbers.

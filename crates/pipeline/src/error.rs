@@ -139,6 +139,10 @@ pub enum Error {
         /// Why.
         cause: IkError,
     },
+    /// A compensator the calibration cannot make (a marker it lacks, joints
+    /// that are not its own).
+    #[error(transparent)]
+    Compensator(#[from] robocal_solver::compensate::CompensatorError),
     /// A compensation setting that the calibration cannot honour.
     #[error("{setting}: {message}")]
     Setting {

@@ -77,7 +77,7 @@ fn gib(bytes: u64) -> String {
 /// Refuses, before any work, a plan whose memory or time exceeds the limits.
 pub(crate) fn check(
     r: &Resolver,
-    identification: &calibrate::Plan,
+    identification: &calibrate::Calibrator,
     source: &Source,
     validation: Option<&Validation>,
 ) -> Result<(), Error> {

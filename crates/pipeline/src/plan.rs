@@ -144,16 +144,7 @@ impl Validation {
     }
 }
 
-/// The frame compensation targets are given, compensated and judged in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TargetFrame {
-    /// The base link frame (frames known).
-    Base,
-    /// The measurement frame (frames estimated: the base link's placement
-    /// trades with the instrument's frame and is not observable alone).
-    Measurement,
-}
+pub use robocal_solver::compensate::TargetFrame;
 
 /// What to compensate.
 #[derive(Clone, Debug)]
@@ -177,7 +168,7 @@ pub struct RunPlan {
     pub robot: Robot,
     /// The identification plan: nominal model, measurement setup, frames,
     /// candidate parameter sets, selection and solver options.
-    pub identification: calibrate::Plan,
+    pub identification: calibrate::Calibrator,
     /// Model selection, as the configuration says it.
     pub select_model: config::SelectModelConfig,
     /// The earlier calibration's report the prior mean comes from, if any.
@@ -257,7 +248,7 @@ impl RunPlan {
         options.prior = prior;
         check_newest(&r, &options, &source, setup.kind, params.len())?;
         let (candidates, selection) = candidates(config.parameters.select_model, &params);
-        let identification = calibrate::Plan {
+        let identification = calibrate::Calibrator {
             nominal,
             setup,
             known_frames,
@@ -1108,7 +1099,7 @@ fn validation(
     v: &config::ValidationConfig,
     dir: &Path,
     chain: &SerialChain,
-    identification: &calibrate::Plan,
+    identification: &calibrate::Calibrator,
     config: &Config,
     source: &Source,
 ) -> Result<Validation, Error> {
@@ -1204,7 +1195,7 @@ fn validation(
 fn compensation(
     r: &mut Resolver,
     config: &Config,
-    identification: &calibrate::Plan,
+    identification: &calibrate::Calibrator,
     estimate_frames: bool,
 ) -> Result<Option<CompensationPlan>, Error> {
     let Some(c) = &config.compensation else {

@@ -609,11 +609,11 @@ pub fn compensate(
             row.message = match solution.flag {
                 Some(Flag::Unreached) => format!(
                     "the identified model stops {:.3} mm from the target",
-                    solution.predicted_error_m * 1e3
+                    solution.predicted.position_m * 1e3
                 ),
                 Some(Flag::Limits) => format!(
                     "a joint limit stops the identified model {:.3} mm from the target",
-                    solution.predicted_error_m * 1e3
+                    solution.predicted.position_m * 1e3
                 ),
                 Some(Flag::Singular) => {
                     "close to a singularity: the correction is sensitive to every error".into()
@@ -733,10 +733,10 @@ impl Program {
             match &row.solution {
                 Some(s) => {
                     cells.extend(s.q_corrected.iter().map(|&v| number(v)));
-                    cells.push(number(s.predicted_error_m));
+                    cells.push(number(s.predicted.position_m));
                     cells.push(opt(row.uncertainty_m));
                     if self.pose {
-                        cells.push(number(s.predicted_orientation_error_rad));
+                        cells.push(number(s.predicted.orientation_rad));
                         cells.push(opt(row.orientation_uncertainty_rad));
                     }
                     cells.push(number(self.largest_correction(s, false)));
@@ -790,7 +790,7 @@ impl Program {
                     .filter_map(|r| f(r))
                     .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
             };
-            let predicted = max(&|r| r.solution.as_ref().map(|s| s.predicted_error_m));
+            let predicted = max(&|r| r.solution.as_ref().map(|s| s.predicted.position_m));
             let sigma = max(&|r| r.uncertainty_m);
             let correction = max(&|r| {
                 r.solution

@@ -156,7 +156,7 @@ impl fmt::Display for Problem {
                 target_m[0] * 1e3,
                 target_m[1] * 1e3,
                 target_m[2] * 1e3,
-                frame_word(*frame),
+                frame.word(),
                 before_m * 1e3,
                 after_m * 1e3,
                 match (before_rad, after_rad) {
@@ -179,14 +179,6 @@ fn above_prediction(
         validation_m * 1e3,
         predicted_m * 1e3
     )
-}
-
-/// `base link` or `measurement`.
-pub fn frame_word(frame: TargetFrame) -> &'static str {
-    match frame {
-        TargetFrame::Base => "base link",
-        TargetFrame::Measurement => "measurement",
-    }
 }
 
 /// A sign of overfitting in the validation: a warning, and for
@@ -301,19 +293,19 @@ pub fn judge(plan: &RunPlan, outcome: &Outcome) -> Vec<Problem> {
         };
         let pose = matches!(c.solved.target, Target::Pose(_));
         let worse = if pose {
-            after.0.hypot(after.1) > before.0.hypot(before.1)
+            after.combined() > before.combined()
         } else {
-            after.0 > before.0
+            after.position_m > before.position_m
         };
         if worse {
             out.push(Problem::CompensationWorse {
                 target,
                 target_m: c.solved.target.position().into(),
                 frame,
-                before_m: before.0,
-                after_m: after.0,
-                before_rad: pose.then_some(before.1),
-                after_rad: pose.then_some(after.1),
+                before_m: before.position_m,
+                after_m: after.position_m,
+                before_rad: pose.then_some(before.orientation_rad),
+                after_rad: pose.then_some(after.orientation_rad),
             });
         }
     }

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 
 use robocal_model::XyzRpy;
 use robocal_solver::calibrate::{rms, ModelSelection};
-use robocal_solver::compensate::Target;
+use robocal_solver::compensate::{PoseError, Target};
 use robocal_solver::measurement::{orientation_errors, position_errors, rms_max};
 use robocal_solver::{
     Calibration, Dependence, Frames, Loss, MeasurementKind, RobustScale, Scheme, Status,
@@ -1261,19 +1261,19 @@ fn compensation(plan: &RunPlan, outcome: &Outcome) -> Option<CompensationReport>
                 Target::Pose(p) => Some(robocal_model::frame::rotation_rpy(&p.rotation)),
                 Target::Position(_) => None,
             };
-            let orientation = |e: (f64, f64)| rpy.map(|_| e.1);
+            let orientation = |e: PoseError| rpy.map(|_| e.orientation_rad);
             TargetReport {
                 target_m: t.solved.target.position().into(),
                 target_rpy_rad: rpy,
                 joints_nominal: t.solved.q_nominal.clone(),
                 joints_corrected: t.solved.q_corrected.clone(),
                 joint_correction: t.solved.correction(),
-                predicted_error_m: t.predicted_error.0,
-                predicted_orientation_error_rad: orientation(t.predicted_error),
+                predicted_error_m: t.predicted.position_m,
+                predicted_orientation_error_rad: orientation(t.predicted),
                 uncertainty_m: t.uncertainty_m,
                 orientation_uncertainty_rad: t.orientation_uncertainty_rad,
-                true_error_before_m: t.true_before.map(|e| e.0),
-                true_error_after_m: t.true_after.map(|e| e.0),
+                true_error_before_m: t.true_before.map(|e| e.position_m),
+                true_error_after_m: t.true_after.map(|e| e.position_m),
                 true_orientation_error_before_rad: t.true_before.and_then(orientation),
                 true_orientation_error_after_rad: t.true_after.and_then(orientation),
             }

@@ -28,6 +28,31 @@ use robocal_model::{joint_jacobian, tip_pose, KinematicModel, Workspace};
 
 use crate::simulate::random_configuration;
 
+mod compensator;
+
+pub use compensator::{
+    place, reach_bound, Compensator, CompensatorError, Controlled, Flag, Solution, TargetFrame,
+    SINGULAR_RATIO,
+};
+
+/// How far a controlled frame is from its target: a position error (m) and,
+/// for pose targets, an orientation error (rad; 0 for position targets).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PoseError {
+    /// Distance of the controlled point from the target position, m.
+    pub position_m: f64,
+    /// Rotation angle between the controlled frame and the target's, rad.
+    pub orientation_rad: f64,
+}
+
+impl PoseError {
+    /// √(position² + orientation²), metres and radians weighed alike as
+    /// the inverse kinematics weighs them.
+    pub fn combined(&self) -> f64 {
+        self.position_m.hypot(self.orientation_rad)
+    }
+}
+
 /// What the controlled frame should reach, in the frame targets are given in
 /// (the base link frame, or the measurement frame: see [`Placement`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -369,9 +394,9 @@ pub fn compensate(
     })
 }
 
-/// Position (m) and orientation (rad) error at `q` of the robot `placement`
-/// with respect to `target`, in the target frame.
-pub fn target_error(placement: &Placement<'_>, target: &Target, q: &[f64]) -> (f64, f64) {
+/// The error at `q` of the robot `placement` with respect to `target`, in
+/// the target frame.
+pub fn target_error(placement: &Placement<'_>, target: &Target, q: &[f64]) -> PoseError {
     let mut ws = Workspace::new(placement.model);
     let frame = placement.pose(q, &mut ws);
     let dp = (target.position() - (frame * Point3::origin()).coords).norm();
@@ -379,7 +404,10 @@ pub fn target_error(placement: &Placement<'_>, target: &Target, q: &[f64]) -> (f
         Target::Position(_) => 0.0,
         Target::Pose(t) => robocal_model::frame::rotation_distance(&t.rotation, &frame.rotation),
     };
-    (dp, dr)
+    PoseError {
+        position_m: dp,
+        orientation_rad: dr,
+    }
 }
 
 /// A pose target from a position (m) and URDF-style rpy (rad).
@@ -388,4 +416,130 @@ pub fn pose_target(position: Vector3<f64>, rpy: [f64; 3]) -> Target {
         position.into(),
         UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robocal_model::{reference, Param, RowParam};
+
+    fn at(model: &KinematicModel, q: &[f64], marker: &Isometry3<f64>) -> Isometry3<f64> {
+        let mut ws = Workspace::new(model);
+        tip_pose(model, q, &mut ws) * marker
+    }
+
+    /// IK of a pose that forward kinematics made reaches it (a second
+    /// formula: FK at the solution), from the default start.
+    #[test]
+    fn inverse_kinematics_reaches_what_forward_kinematics_made() {
+        let model = reference::puma560();
+        let marker = Isometry3::translation(0.0, 0.0, 0.05);
+        let q = [0.3, -0.5, 0.4, 0.2, -0.7, 0.1];
+        let goal = at(&model, &q, &marker);
+        let opts = IkOptions::default();
+        for target in [
+            Target::Position(goal.translation.vector),
+            Target::Pose(goal),
+        ] {
+            let solution =
+                inverse_kinematics(&model, &marker, &target, &default_start(&model), &opts)
+                    .unwrap();
+            let reached_frame = at(&model, &solution, &marker);
+            let placement = Placement {
+                model: &model,
+                base: Isometry3::identity(),
+                marker,
+            };
+            let e = target_error(&placement, &target, &solution);
+            assert!(e.position_m < 1e-9, "{e:?}");
+            assert!((reached_frame.translation.vector - goal.translation.vector).norm() < 1e-9);
+            if matches!(target, Target::Pose(_)) {
+                assert!(e.orientation_rad < 1e-9, "{e:?}");
+            }
+        }
+    }
+
+    /// Compensation moves the joints so that the identified model reaches
+    /// the target the nominal model was aimed at, moving only the joints
+    /// allowed; the correction is small for a small deviation.
+    #[test]
+    fn compensation_reaches_the_target_on_the_identified_model() {
+        let nominal = reference::puma560();
+        let mut identified = nominal.clone();
+        identified.set(Param::Row(1, RowParam::Theta), 2e-3);
+        identified.set(
+            Param::Row(2, RowParam::A),
+            nominal.get(Param::Row(2, RowParam::A)) + 1e-3,
+        );
+        let marker = Isometry3::identity();
+        let goal = at(&nominal, &[0.2, -0.6, 0.5, 0.3, 0.6, -0.2], &marker);
+        let target = Target::Position(goal.translation.vector);
+        let place = |m| Placement {
+            model: m,
+            base: Isometry3::identity(),
+            marker,
+        };
+        let joints = [0, 1, 2];
+        let c = compensate(
+            &place(&nominal),
+            &place(&identified),
+            &target,
+            &joints,
+            &IkOptions::default(),
+        )
+        .unwrap();
+        assert!(c.residual_m < 1e-9, "{}", c.residual_m);
+        let e = target_error(&place(&identified), &target, &c.q_corrected);
+        assert!(e.position_m < 1e-9);
+        let d = c.correction();
+        assert!(d[3..].iter().all(|&v| v == 0.0), "the wrist stays: {d:?}");
+        assert!(d.iter().all(|v| v.abs() < 0.01), "{d:?}");
+        // Without correction the identified model misses by about the
+        // deviations' effect: millimetres.
+        let before = target_error(&place(&identified), &target, &c.q_nominal);
+        assert!(before.position_m > 5e-4, "{before:?}");
+    }
+
+    /// The PUMA's wrist is singular with joint 5 at 0 (axes 4 and 6
+    /// aligned): the pose Jacobian loses rank there and not elsewhere; the
+    /// limits are found where they are.
+    #[test]
+    fn conditioning_sees_the_wrist_singularity_and_limits_are_found() {
+        let model = reference::puma560();
+        let all: Vec<usize> = (0..6).collect();
+        let marker = Isometry3::identity();
+        let singular = conditioning(
+            &model,
+            &marker,
+            &[0.1, -0.4, 0.3, 0.2, 0.0, 0.1],
+            &all,
+            true,
+            1.0,
+        );
+        let regular = conditioning(
+            &model,
+            &marker,
+            &[0.1, -0.4, 0.3, 0.2, 0.8, 0.1],
+            &all,
+            true,
+            1.0,
+        );
+        assert!(singular < 1e-9, "{singular}");
+        assert!(regular > 1e-3, "{regular}");
+        let mut limited = model.clone();
+        limited.rows[2].lower = Some(-1.0);
+        limited.rows[2].upper = Some(1.5);
+        let mut q = vec![0.0; 6];
+        assert!(!at_limit(&limited, &q, &all));
+        q[2] = 1.5;
+        assert!(at_limit(&limited, &q, &all));
+        assert!(!at_limit(&limited, &q, &[0, 1]));
+        q[2] = -1.0;
+        assert!(at_limit(&limited, &q, &[2]));
+        let e = PoseError {
+            position_m: 3.0,
+            orientation_rad: 4.0,
+        };
+        assert_eq!(e.combined(), 5.0);
+    }
 }
