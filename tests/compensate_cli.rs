@@ -14,9 +14,9 @@ use std::path::Path;
 mod binary;
 use binary::{robocal, run_into, stderr, stdout};
 use robocal_model::frame::pose_distance;
+use robocal_model::tables::DhTable;
 use robocal_model::urdf::parse_str;
 use robocal_model::{chain_fk, tip_pose, SerialChain, Workspace};
-use robocal_pipeline::tables::DhTable;
 use support::repo;
 
 /// A temporary folder holding `config`'s run in its `cal` subfolder.

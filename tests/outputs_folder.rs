@@ -29,14 +29,13 @@ fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
         .unwrap_or_default()
 }
 
-/// FNV-1a 64, as the manifest records (an independent copy of the formula).
-fn fnv(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
+/// sha256 in lower-case hex, as the manifest records.
+fn sha256(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// The manifest lists exactly the outputs present, with their hashes.
@@ -51,7 +50,7 @@ fn assert_manifest_matches(dir: &Path) {
         .collect();
     assert_eq!(written.len(), outputs.len(), "{written:?} vs {outputs:?}");
     for name in outputs {
-        assert_eq!(written[name], fnv(&files[name]), "{name}");
+        assert_eq!(written[name], sha256(&files[name]), "{name}");
     }
 }
 

@@ -2,8 +2,8 @@
 
 use std::io::Write;
 
+use robocal_model::tables::DhTable;
 use robocal_model::{Convention, KinematicModel, XyzRpy};
-use robocal_pipeline::tables::DhTable;
 
 use crate::args::ChainArgs;
 

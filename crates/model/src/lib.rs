@@ -28,6 +28,8 @@ pub mod frame;
 pub mod kinematics;
 pub mod params;
 pub mod reference;
+pub mod tables;
+pub mod tree;
 mod trig;
 pub mod urdf;
 

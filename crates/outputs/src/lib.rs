@@ -95,6 +95,13 @@ pub enum Error {
         /// The file.
         path: PathBuf,
     },
+    /// A file an earlier robocal wrote, whose manifest hash (FNV-1a) this
+    /// one cannot check.
+    #[error("{} was written by an earlier robocal, whose manifest records another kind of hash (FNV-1a, now sha256): robocal cannot tell whether it was changed since; pass --force once to replace it", path.display())]
+    EarlierManifest {
+        /// The file.
+        path: PathBuf,
+    },
     /// A link where robocal's lock file should be.
     #[error("{} is a symbolic link: robocal's lock must be a plain file; remove it", path.display())]
     Link {
@@ -165,15 +172,20 @@ pub fn check_name(name: &str) -> Result<(), Error> {
     Ok(())
 }
 
-/// 64-bit FNV-1a of `bytes`, as 16 hex digits (the manifest's content hash:
-/// it detects edits, it is not a security measure).
+/// sha256 of `bytes`, as 64 lower-case hex digits: the manifest's content
+/// hash, which tells a file robocal wrote from one edited since.
 pub fn content_hash(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Whether a manifest entry is an earlier robocal's FNV-1a hash (16 hex
+/// digits), which this one no longer computes.
+fn earlier_hash(entry: &str) -> bool {
+    entry.len() == 16 && entry.bytes().all(|b| b.is_ascii_hexdigit())
 }
 
 /// Temporaries of the write in progress, removed by [`abandon`] on Ctrl-C.
@@ -562,6 +574,9 @@ impl Folder {
                 return Err(Error::IsAFolder { path });
             }
             if path.exists() && !force && !self.is_ours(&manifest, name) {
+                if manifest.get(*name).is_some_and(|h| earlier_hash(h)) {
+                    return Err(Error::EarlierManifest { path });
+                }
                 return Err(Error::InTheWay { path });
             }
         }
@@ -709,7 +724,7 @@ fn step_rename(n: usize, k: usize) {
 
 fn manifest_text(entries: &BTreeMap<String, String>) -> Vec<u8> {
     let json = serde_json::json!({
-        "about": "files robocal wrote in this folder and the hash (FNV-1a 64) of their contents; robocal replaces only these, unless --force",
+        "about": "files robocal wrote in this folder and the sha256 of their contents; robocal replaces only these, unless --force",
         "written": entries,
     });
     let mut text = serde_json::to_string_pretty(&json).unwrap_or_default();
@@ -735,11 +750,35 @@ mod tests {
     }
 
     #[test]
-    fn fnv1a_known_values() {
-        // Published FNV-1a 64 test vectors.
-        assert_eq!(content_hash(b""), "cbf29ce484222325");
-        assert_eq!(content_hash(b"a"), "af63dc4c8601ec8c");
-        assert_eq!(content_hash(b"foobar"), "85944171f73967e8");
+    fn content_hashes_are_sha256() {
+        // FIPS 180-2 test vectors.
+        assert_eq!(
+            content_hash(b""),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"
+        );
+        assert_eq!(
+            content_hash(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        assert!(earlier_hash("cbf29ce484222325") && !earlier_hash(&content_hash(b"")));
+    }
+
+    /// A folder an earlier robocal wrote (FNV-1a manifest) is refused with
+    /// what to do, and replaced with --force.
+    #[test]
+    fn an_earlier_manifest_asks_for_force_once() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("a.txt"), b"old").unwrap();
+        std::fs::write(
+            dir.path().join(MANIFEST),
+            br#"{"written": {"a.txt": "0123456789abcdef"}}"#,
+        )
+        .unwrap();
+        let f = Folder::new(dir.path());
+        let e = f.check(&["a.txt"], false).unwrap_err();
+        assert!(matches!(e, Error::EarlierManifest { .. }), "{e}");
+        f.write(&[file("a.txt", b"new")], &[], true).unwrap();
+        f.check(&["a.txt"], false).unwrap();
     }
 
     #[test]

@@ -34,7 +34,7 @@ use robocal_model::urdf::RobotTree;
 use robocal_model::{chain_fk, tip_pose, KinematicModel, SerialChain, Workspace, XyzRpy};
 use serde::Deserialize;
 
-use crate::tables::{chain_urdf, DhTable, FrameTable, RowTable, UrdfJointTable};
+use robocal_model::tables::{chain_urdf, DhTable, FrameTable, RowTable, UrdfJointTable};
 
 /// An export format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -53,7 +53,6 @@ pub mod sources;
 pub mod stats;
 pub mod summary;
 mod svg;
-pub mod tables;
 pub mod truth;
 pub mod units;
 pub mod validation;

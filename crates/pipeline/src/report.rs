@@ -23,8 +23,8 @@ use crate::plan::{RunPlan, TargetFrame};
 use crate::quality::{overfitting, Overfitting, Problem};
 use crate::sources::Source;
 use crate::stats::{paper_check, strong_correlations, Correlation, PaperCheck};
-use crate::tables::{DhTable, UrdfJointTable};
 use crate::validation::ValidationKind;
+use robocal_model::tables::{DhTable, UrdfJointTable};
 
 /// Most per-reading errors of all iterations together that a report holds;
 /// beyond, only the last iteration's (so that the report's size stays in
@@ -1058,12 +1058,7 @@ fn iterations(cal: &Calibration) -> Vec<IterationReport> {
             rms_m: it.rms_m,
             max_m: it.max_m,
             lambda: it.lambda,
-            estimates: cal
-                .parameters
-                .iter()
-                .zip(&it.estimates)
-                .map(|(p, &v)| (p.id.clone(), v))
-                .collect(),
+            estimates: it.estimates.clone(),
             reading_errors_m: if short && k != last {
                 Vec::new()
             } else {

@@ -17,7 +17,7 @@ use crate::error::Error;
 use crate::inputs::read_text;
 use crate::plan::TargetFrame;
 use crate::report::Report;
-use crate::tables::chain_urdf;
+use robocal_model::tables::chain_urdf;
 
 /// The report's name in a run's folder, unless the configuration chose another.
 pub const REPORT_FILE: &str = "report.json";

@@ -127,11 +127,11 @@ pub fn paper_check(cal: &Calibration, batches: usize, tolerance: f64) -> Option<
         .iterations
         .iter()
         .map(|it| {
-            it.step
+            cal.parameters
                 .iter()
-                .zip(&cal.parameters)
-                .filter(|(_, p)| p.status == Status::Identifiable)
-                .map(|(d, _)| d.abs() * 1e3)
+                .filter(|p| p.status == Status::Identifiable)
+                .filter_map(|p| it.steps.get(&p.id))
+                .map(|d| d.abs() * 1e3)
                 .fold(0.0, f64::max)
         })
         .collect();

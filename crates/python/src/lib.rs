@@ -22,6 +22,7 @@ use pyo3::exceptions::{
 };
 use pyo3::prelude::*;
 use pyo3::types::PyByteArray;
+use robocal_model::tables::DhTable;
 use robocal_model::{joint_jacobian, tip_pose, KinematicModel, Workspace};
 use robocal_pipeline::compensation::Controlled;
 use robocal_pipeline::inputs::{read_text, MAX_MEASUREMENT_BYTES};
@@ -29,7 +30,6 @@ use robocal_pipeline::plan::TargetFrame;
 use robocal_pipeline::planning::{self, PlanRequest};
 use robocal_pipeline::program::{self, Input, Settings};
 use robocal_pipeline::saved::Saved;
-use robocal_pipeline::tables::DhTable;
 use robocal_pipeline::{ConfigFile, Error, RunPlan, Silent};
 
 pyo3::create_exception!(

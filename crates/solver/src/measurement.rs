@@ -13,7 +13,9 @@ use rayon::prelude::*;
 use robocal_model::{point_position, tip_pose, KinematicModel, Workspace};
 
 /// What each marker measurement holds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum MeasurementKind {
     /// Marker positions (3 equations a marker).

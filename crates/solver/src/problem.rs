@@ -59,7 +59,39 @@ pub enum Unknown {
     Marker(usize, FrameCoord),
 }
 
+/// The unit of an unknown's value.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+pub enum Unit {
+    /// Metres.
+    #[serde(rename = "m")]
+    Metre,
+    /// Radians.
+    #[serde(rename = "rad")]
+    Radian,
+}
+
+impl Unit {
+    /// `m` or `rad`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Unit::Metre => "m",
+            Unit::Radian => "rad",
+        }
+    }
+}
+
 impl Unknown {
+    /// Its unit: rad for an angle, m for a length.
+    pub fn unit(self) -> Unit {
+        if self.is_angle() {
+            Unit::Radian
+        } else {
+            Unit::Metre
+        }
+    }
+
     /// Whether the unknown is an angle (rad) rather than a length (m).
     pub fn is_angle(self) -> bool {
         match self {

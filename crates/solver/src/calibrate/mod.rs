@@ -61,7 +61,9 @@ pub enum ModelSelection {
 }
 
 /// A candidate of evidence selection.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Candidate {
     /// Nominal geometry, frames estimated (or known).
@@ -84,9 +86,9 @@ impl Candidate {
 }
 
 /// One candidate's score in evidence selection.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct EvidenceScore {
-    /// Which candidate.
+    /// `frames_only`, `sparse` (BIC forward) or `prior` (complete, under the prior).
     pub candidate: Candidate,
     /// Its log evidence ln p(data | model) (dimensionless); `None` when its fit failed.
     pub log_evidence: Option<f64>,
@@ -99,8 +101,8 @@ pub struct EvidenceScore {
     pub parameters: usize,
     /// Its effective number of parameters (frames and markers included).
     pub effective_parameters: Option<f64>,
-    /// Why its fit failed, if it did.
-    pub failure: Option<IdentifyError>,
+    /// Why its fit failed, in words, if it did.
+    pub failure: Option<String>,
     /// Whether it was chosen.
     pub chosen: bool,
 }

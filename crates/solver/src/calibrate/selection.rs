@@ -228,7 +228,7 @@ impl Calibrator {
                 score: s.score(),
                 parameters: s.parameters,
                 effective_parameters: s.log_evidence.as_ref().ok().map(|v| v.1),
-                failure: s.log_evidence.as_ref().err().cloned(),
+                failure: s.log_evidence.as_ref().err().map(ToString::to_string),
                 chosen: i == chosen,
             })
             .collect();

@@ -50,6 +50,7 @@
 //! statistics.
 
 use std::borrow::Cow;
+use std::collections::BTreeMap;
 use std::ops::Range;
 
 use nalgebra::DMatrix;
@@ -58,7 +59,7 @@ use crate::identifiability::ExpectedSize;
 use crate::identifiability::Identifiability;
 use crate::measurement::Observation;
 use crate::prior::{Prior, PriorFit};
-use crate::problem::{reduce, Estimate, Problem, Unknown};
+use crate::problem::{reduce, Estimate, Problem, Unit, Unknown};
 
 mod solver;
 mod step;
@@ -86,7 +87,9 @@ pub enum Select {
 }
 
 /// How measurement batches are used over the iterations.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Scheme {
     /// Iteration k fits all batches measured so far (1..k), one step each;
@@ -108,7 +111,9 @@ impl Scheme {
 }
 
 /// A robust loss for iteratively reweighted least squares.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Loss {
     /// w = min(1, c/u).
@@ -188,7 +193,9 @@ impl Default for IdentifyOptions {
 }
 
 /// Why the iterations stopped.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Termination {
     /// The scaled step fell below the tolerance.
@@ -214,7 +221,9 @@ impl Termination {
 }
 
 /// Identifiability status of one parameter at the final estimate.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     /// Estimated with a standard deviation small against its expected size;
@@ -260,8 +269,9 @@ pub const ABSORBS_SIGMA: f64 = 0.5;
 /// prior σ has the status `prior`: the data narrowed it by less than 10 %.
 pub const PRIOR_DOMINATED: f64 = 0.9;
 
-/// One iteration's record (the data behind the paper's figs. 5–6).
-#[derive(Clone, Debug, PartialEq)]
+/// One iteration's record (the data behind the paper's figs. 5–6), its
+/// per-parameter values by id.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct Iteration {
     /// 1-based batch fitted in this iteration (`None` in the refinement phase).
     pub batch: Option<usize>,
@@ -269,66 +279,117 @@ pub struct Iteration {
     pub poses: usize,
     /// max_j |δ_j| / e_j of the step taken.
     pub step_norm: f64,
-    /// The step of every parameter (m or rad; 0 for those not estimated),
-    /// in the order of [`Calibration::parameters`].
-    pub step: Vec<f64>,
-    /// Parameter values after the step, in the same order.
-    pub estimates: Vec<f64>,
     /// Levenberg–Marquardt damping used, if the step was damped.
     pub lambda: Option<f64>,
     /// RMS position error (m) of the fitted poses after the step.
     pub rms_m: f64,
     /// Largest position error (m) of the fitted poses after the step.
     pub max_m: f64,
+    /// Every parameter's value after the step (m, rad), by id.
+    pub estimates: BTreeMap<String, f64>,
+    /// Every parameter's step (m, rad; 0 for those not estimated), by id.
+    #[serde(default)]
+    pub steps: BTreeMap<String, f64>,
     /// Position error (m) of every marker reading of the campaign after the
     /// step, pose by pose (one a pose with one marker).
     pub reading_errors_m: Vec<f64>,
 }
 
-/// One term of a linear dependence between parameters.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Dependence {
+/// One term of a linear dependence between parameters. `U` names the other
+/// parameter for computation: an [`Unknown`] (the default), or nothing
+/// (`()`) in a term read back from a saved file, named by its `id` alone.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(bound(serialize = "", deserialize = "U: Default"))]
+#[schemars(bound = "")]
+pub struct Dependence<U = Unknown> {
     /// The other parameter.
-    pub unknown: Unknown,
+    #[serde(skip)]
+    #[schemars(skip)]
+    pub unknown: U,
     /// Its stable id.
     pub id: String,
-    /// k in J_j ≈ Σ k·J_i (units of i per unit of j).
+    /// k in J_j ≈ Σ k·J_i: in a parameter's `absorbs` list, units of that
+    /// parameter per unit of the other (its estimate carries factor × the
+    /// other's deviation); in `trades_with`, units of the other per unit of
+    /// this one (a change of this one looks like factor × that change of
+    /// the other).
     pub factor: f64,
 }
 
-/// Everything identification found about one parameter.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ParameterEstimate {
+impl<U> Dependence<U> {
+    /// The term named by its id alone.
+    pub fn detached(&self) -> Dependence<()> {
+        Dependence {
+            unknown: (),
+            id: self.id.clone(),
+            factor: self.factor,
+        }
+    }
+}
+
+/// Everything identification found about one parameter, its values in its
+/// unit (m or rad). `U` names the parameter for computation: an
+/// [`Unknown`] (the default); an estimate read back from a saved file is
+/// detached (`()`), named by its `id` alone, which
+/// [`Unknown::from_id`] resolves against a model.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(bound(serialize = "", deserialize = "U: Default"))]
+#[schemars(bound = "")]
+pub struct ParameterEstimate<U = Unknown> {
     /// The unknown.
-    pub unknown: Unknown,
+    #[serde(skip)]
+    #[schemars(skip)]
+    pub unknown: U,
     /// Its stable id (`joint_2.theta`, `frame.rx`, `marker1.x`).
     pub id: String,
+    /// `m` or `rad`.
+    pub unit: Unit,
     /// Start value (m, rad; rotations of frames and markers relative to the start: 0).
     pub nominal: f64,
     /// Estimate (the start value when unidentifiable).
     pub estimate: f64,
     /// Standard deviation (m, rad); `None` when not estimated or m = p.
     pub std: Option<f64>,
-    /// Identifiability status.
+    /// `identifiable`, `weak`, `combined`, `prior` or `unidentifiable`.
     pub status: Status,
     /// For a `combined` parameter: the unidentifiable ones whose effect its
     /// estimate carries, estimate_i ≈ truth_i + Σ factor·(truth_j − start_j).
-    pub absorbs: Vec<Dependence>,
+    pub absorbs: Vec<Dependence<U>>,
     /// For an unidentifiable parameter: the estimated ones it trades with
     /// (largest first, at most six).
-    pub trades_with: Vec<Dependence>,
+    pub trades_with: Vec<Dependence<U>>,
     /// An unidentifiable parameter with no effect at all on the measurements.
     pub no_effect: bool,
     /// Its prior σ (m, rad) under a prior; `None` without one (frames, markers).
+    #[serde(default)]
     pub prior_std: Option<f64>,
     /// Its prior mean (m, rad) under a prior.
+    #[serde(default)]
     pub prior_mean: Option<f64>,
 }
 
-impl ParameterEstimate {
-    /// Whether the unknown is an angle (rad) rather than a length (m).
+impl<U> ParameterEstimate<U> {
+    /// Whether the value is an angle (rad) rather than a length (m).
     pub fn is_angle(&self) -> bool {
-        self.unknown.is_angle()
+        self.unit == Unit::Radian
+    }
+
+    /// The estimate named by its id alone, as it is saved.
+    pub fn detached(&self) -> ParameterEstimate<()> {
+        ParameterEstimate {
+            unknown: (),
+            id: self.id.clone(),
+            unit: self.unit,
+            nominal: self.nominal,
+            estimate: self.estimate,
+            std: self.std,
+            status: self.status,
+            absorbs: self.absorbs.iter().map(Dependence::detached).collect(),
+            trades_with: self.trades_with.iter().map(Dependence::detached).collect(),
+            no_effect: self.no_effect,
+            prior_std: self.prior_std,
+            prior_mean: self.prior_mean,
+        }
     }
 }
 
@@ -468,7 +529,7 @@ impl IdentifyError {
 }
 
 /// Describes an unidentifiable parameter: "id (trades with a ×k, b ×k)".
-pub fn describe_unidentified(p: &ParameterEstimate) -> String {
+pub fn describe_unidentified<U>(p: &ParameterEstimate<U>) -> String {
     if p.no_effect {
         return format!("{} (no effect on the measurements)", p.id);
     }
@@ -479,7 +540,7 @@ pub fn describe_unidentified(p: &ParameterEstimate) -> String {
 }
 
 /// "a ×k, b ×k" for a list of dependence terms.
-pub fn describe_terms(terms: &[Dependence]) -> String {
+pub fn describe_terms<U>(terms: &[Dependence<U>]) -> String {
     let terms: Vec<String> = terms
         .iter()
         .map(|d| format!("{} ×{:.4}", d.id, d.factor))

@@ -106,6 +106,8 @@ pub(super) struct Solver<'a> {
     limit: usize,
     /// The prior, with its current noise and scales, if any unknown has one.
     prior: Option<Active>,
+    /// The unknowns' ids, in order.
+    ids: Vec<String>,
 }
 
 impl<'a> Solver<'a> {
@@ -131,6 +133,11 @@ impl<'a> Solver<'a> {
             batches,
             opts,
             sizes: opts.expected.sizes(&problem.unknowns),
+            ids: problem
+                .unknowns
+                .iter()
+                .map(|u| u.id(&problem.start.model))
+                .collect(),
             campaign,
             final_data,
             fitted,
@@ -332,16 +339,17 @@ impl<'a> Solver<'a> {
         let (step, step_norm, lambda) = (step.step, step.scaled_norm, step.lambda);
         let (rms_m, max_m) = rms_max(&fitted);
         let start = &self.problem.start.frames;
+        let unknowns = &self.problem.unknowns;
         self.iterations.push(Iteration {
             batch,
             poses: data.len(),
             step_norm,
-            step,
+            steps: self.ids.iter().cloned().zip(step).collect(),
             estimates: self
-                .problem
-                .unknowns
+                .ids
                 .iter()
-                .map(|&u| current.value(u, start))
+                .zip(unknowns)
+                .map(|(id, &u)| (id.clone(), current.value(u, start)))
                 .collect(),
             lambda,
             rms_m,
@@ -537,7 +545,8 @@ impl<'a> Solver<'a> {
                 };
                 ParameterEstimate {
                     unknown: u,
-                    id: u.id(model),
+                    id: self.ids[j].clone(),
+                    unit: u.unit(),
                     nominal: start.value(u, &start.frames),
                     estimate: self.current.value(u, &start.frames),
                     std: std[j],

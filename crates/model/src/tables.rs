@@ -5,13 +5,15 @@
 //! a table read back is bit for bit the model it was written from.
 
 use nalgebra::Vector3;
-use robocal_model::urdf::{UrdfJoint, UrdfJointType};
-use robocal_model::{Convention, DhRow, JointKind, KinematicModel, XyzRpy};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+
+use crate::tree::{UrdfJoint, UrdfJointType};
+use crate::{Convention, DhRow, JointKind, KinematicModel, XyzRpy};
 
 /// A rigid transform as URDF writes it: translation (m), roll, pitch, yaw
 /// (rad, R = Rz(yaw)·Ry(pitch)·Rx(roll)).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct FrameTable {
     /// Translation, m.
     pub xyz: [f64; 3],
@@ -38,7 +40,7 @@ impl From<&FrameTable> for XyzRpy {
 }
 
 /// One row of the table.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct RowTable {
     /// The URDF joint that moves the row.
     pub joint: String,
@@ -63,7 +65,7 @@ pub struct RowTable {
 }
 
 /// A whole model: `A = base · Π A_i(q_i) · tool`, SI units.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct DhTable {
     /// Robot name.
     pub robot: String,
@@ -186,7 +188,7 @@ impl DhTable {
 
 /// A URDF joint of the chain's path, as written (its `<origin>` as xyz and
 /// rpy).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct UrdfJointTable {
     /// Joint name.
     pub name: String,
@@ -297,7 +299,7 @@ mod tests {
 
     #[test]
     fn a_table_reads_back_as_the_same_model() {
-        let model = robocal_model::reference::puma560();
+        let model = crate::reference::puma560();
         let table = DhTable::of(&model);
         let json = serde_json::to_string(&table).unwrap();
         let back: DhTable = serde_json::from_str(&json).unwrap();
@@ -309,11 +311,11 @@ mod tests {
 
     #[test]
     fn bad_tables_name_the_row_and_field() {
-        let mut table = DhTable::of(&robocal_model::reference::puma560());
+        let mut table = DhTable::of(&crate::reference::puma560());
         table.rows[1].convention = "dh".into();
         let e = table.to_model().unwrap_err().to_string();
         assert!(e.contains("joint_2") && e.contains("dh row"), "{e}");
-        let mut table = DhTable::of(&robocal_model::reference::puma560());
+        let mut table = DhTable::of(&crate::reference::puma560());
         table.rows[0].a = f64::NAN;
         let e = table.to_model().unwrap_err().to_string();
         assert!(e.contains("joint_1") && e.contains(": a"), "{e}");
