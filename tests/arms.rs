@@ -4,9 +4,9 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
 mod support;
-use support::{plan_of, repo, run_file, within_4_sigma};
+use support::{repo, run_file, setup_of, within_4_sigma};
 
-use robocal_pipeline::{run_plan, Silent};
+use robocal_pipeline::{run_setup, Silent};
 use robocal_solver::calibrate::rms;
 
 /// Over several noise draws, the validation RMS after calibration is within
@@ -19,12 +19,12 @@ fn simulated_arms_reach_the_noise_limited_prediction() {
         ("panda-sim.yaml", 31),
         ("iiwa14-sim.yaml", 31),
     ] {
-        let mut plan = plan_of(&repo().join("configs").join(config));
+        let mut plan = setup_of(&repo().join("configs").join(config));
         let (mut measured, mut predicted) = (0.0, 0.0);
         let draws = 6;
         for k in 0..draws {
             plan.simulation_mut().unwrap().spec.noise_seed = Some(100 + k);
-            let run = run_plan(plan.clone(), &Silent).unwrap();
+            let run = run_setup(plan.clone(), &Silent).unwrap();
             let out = &run.outcome;
             assert_eq!(out.fit.calibration.identifiability.rank, rank, "{config}");
             // Redundant groups are named, and their estimates are right for
@@ -110,7 +110,7 @@ fn a_thirty_joint_chain_calibrates() {
     )
     .unwrap();
     let run = run_file(&config);
-    assert_eq!(run.plan.nominal().dof(), n);
+    assert_eq!(run.setup.nominal().dof(), n);
     let out = &run.outcome;
     assert_eq!(
         out.fit.calibration.termination,
@@ -152,7 +152,7 @@ fn vendor_chains_calibrate_completely() {
         )
         .unwrap();
         let run = run_file(&path);
-        let chain = &run.plan.robot.chain;
+        let chain = &run.setup.robot.chain;
         let prismatic = chain
             .joints
             .iter()

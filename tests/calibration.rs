@@ -6,11 +6,11 @@
 
 mod support;
 use std::path::{Path, PathBuf};
-use support::{plan_of, repo, run_config, run_file, within_4_sigma};
+use support::{repo, run_config, run_file, setup_of, within_4_sigma};
 
 use rand::{Rng, SeedableRng};
 use robocal_model::{chain_fk, tip_pose, urdf, SerialChain, Workspace};
-use robocal_pipeline::validation::ValidationKind;
+use robocal_pipeline::common::ValidationKind;
 use robocal_solver::calibrate::rms;
 use robocal_solver::simulate::simulate;
 use robocal_solver::{identify, Scheme, Status, Termination};
@@ -86,7 +86,7 @@ fn puma_yaml_reproduces_the_paper_honestly() {
     );
     assert!(after <= 0.02e-3, "validation after {after} m");
     // Compensation of P through joints 1-3, measured on the true robot.
-    assert_eq!(run.plan.compensation.as_ref().unwrap().joints, [0, 1, 2]);
+    assert_eq!(run.setup.compensation.as_ref().unwrap().joints, [0, 1, 2]);
     let c = &run.outcome.compensation[0];
     assert!((c.solved.target.position() - nalgebra::Vector3::new(0.8, 0.3, -0.3)).norm() < 1e-15);
     let (before, after) = (
@@ -149,10 +149,10 @@ fn puma_tool_yaml_identifies_all_twelve() {
 /// estimator reaches the Cramér–Rao bound the covariance describes.
 #[test]
 fn monte_carlo_spread_matches_reported_sigma() {
-    let mut plan = plan_of(&repo().join("configs/puma-tool.yaml"));
+    let mut plan = setup_of(&repo().join("configs/puma-tool.yaml"));
     let draws = 200;
-    let frames = plan.identification.known_frames.clone().unwrap();
-    let problem = plan.identification.problem(plan.parameters(), &frames);
+    let frames = plan.calibrator.known_frames.clone().unwrap();
+    let problem = plan.calibrator.problem(plan.parameters(), &frames);
     let p = problem.unknowns.len();
     let mut estimates = vec![Vec::with_capacity(draws); p];
     let mut reported = vec![0.0; p];
@@ -161,7 +161,7 @@ fn monte_carlo_spread_matches_reported_sigma() {
         sim.spec.noise_seed = Some(1000 + k as u64);
         let sim = plan.simulation().unwrap();
         let data = simulate(plan.nominal(), &sim.frames, plan.setup(), &sim.spec);
-        let cal = identify(&problem, &data.batches, &plan.identification.options).unwrap();
+        let cal = identify(&problem, &data.batches, &plan.calibrator.options).unwrap();
         for (j, q) in cal.parameters.iter().enumerate() {
             estimates[j].push(q.estimate);
             reported[j] += q.std.unwrap() / draws as f64;
@@ -183,7 +183,7 @@ fn monte_carlo_spread_matches_reported_sigma() {
 #[test]
 fn newest_batch_variant_is_noisier_and_needs_the_cap() {
     let run = run_config("puma-newest.yaml");
-    assert_eq!(run.plan.identification.options.scheme, Scheme::Newest);
+    assert_eq!(run.setup.calibrator.options.scheme, Scheme::Newest);
     let cal = &run.outcome.fit.calibration;
     assert_eq!(cal.iterations.len(), 8, "the batches cap the iterations");
     assert_eq!(cal.termination, Termination::MaxIterations);
@@ -209,12 +209,12 @@ fn newest_batch_variant_is_noisier_and_needs_the_cap() {
 
 #[test]
 fn levenberg_marquardt_finds_the_gauss_newton_estimate() {
-    let plan = plan_of(&repo().join("configs/puma-tool.yaml"));
+    let plan = setup_of(&repo().join("configs/puma-tool.yaml"));
     let sim = plan.simulation().unwrap();
     let data = simulate(plan.nominal(), &sim.frames, plan.setup(), &sim.spec);
-    let problem = plan.identification.problem(plan.parameters(), &sim.frames);
-    let gn = identify(&problem, &data.batches, &plan.identification.options).unwrap();
-    let mut opts = plan.identification.options.clone();
+    let problem = plan.calibrator.problem(plan.parameters(), &sim.frames);
+    let gn = identify(&problem, &data.batches, &plan.calibrator.options).unwrap();
+    let mut opts = plan.calibrator.options.clone();
     opts.method = robocal_solver::Method::LevenbergMarquardt;
     let lm = identify(&problem, &data.batches, &opts).unwrap();
     assert_eq!(lm.termination, Termination::Converged);
@@ -246,7 +246,7 @@ fn complete_puma_model_has_the_theoretical_rank() {
         );
         let path = write_config(dir.path(), &format!("{kind}.yaml"), &text);
         let run = run_file(&path);
-        assert_eq!(run.plan.parameters().len(), 36);
+        assert_eq!(run.setup.parameters().len(), 36);
         let cal = &run.outcome.fit.calibration;
         assert_eq!(cal.identifiability.rank, expected, "{kind}");
         let sigma = cal.sigma_hat.unwrap();
@@ -288,9 +288,9 @@ fn complete_puma_model_has_the_theoretical_rank() {
 fn calibrated_urdf_reproduces_the_identified_model() {
     for config in ["puma.yaml", "puma-tool.yaml"] {
         let run = run_config(config);
-        let calibrated = &run.outcome.calibrated_urdf;
+        let calibrated = &run.calibrated_urdf;
         let tree = urdf::parse_str(calibrated).unwrap();
-        let chain = &run.plan.robot.chain;
+        let chain = &run.setup.robot.chain;
         let chain =
             SerialChain::from_tree(&tree, Some(&chain.base_link), Some(&chain.tip_link)).unwrap();
         let model = &run.outcome.fit.calibration.estimate.model;
@@ -322,7 +322,7 @@ fn calibrated_urdf_reproduces_the_identified_model() {
             rest.push_str(&text[at..]);
             rest
         };
-        let original = &run.plan.robot.urdf.text;
+        let original = &run.setup.robot.urdf.text;
         assert_eq!(strip(original), strip(calibrated), "{config}");
         assert_ne!(original, calibrated);
     }

@@ -416,43 +416,9 @@ fn fk_joint_file_errors_name_the_file_and_column() {
     assert_has(&stderr(&out), &["q.csv:3", "joint_2", "outside its limits"]);
 }
 
-/// `robocal run configs/puma.yaml` writes the report and the calibrated URDF,
-/// atomically, and can be repeated.
-#[test]
-fn run_writes_report_and_calibrated_urdf() {
-    let dir = tempfile::tempdir().unwrap();
-    let out_dir = dir.path().join("out");
-    let out_s = out_dir.to_str().unwrap();
-    for _ in 0..2 {
-        let out = robocal(&["run", "configs/puma.yaml", "--out", out_s]);
-        assert!(out.status.success(), "{}", stderr(&out));
-        let text = stdout(&out);
-        assert_has(
-            &text,
-            &["mm", "mrad", "validation", "compensation", "report.json"],
-        );
-    }
-    let mut names: Vec<String> = std::fs::read_dir(&out_dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    assert_eq!(
-        names,
-        [
-            ".robocal-lock",
-            ".robocal-manifest.json",
-            "puma560_calibrated.urdf",
-            "report.html",
-            "report.json",
-            "residuals.csv",
-            "timing.json"
-        ],
-        "no temporary files or journal left"
-    );
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("report.json")).unwrap())
-            .unwrap();
+/// The keys a report.json of a simulated run with validation and
+/// compensation holds.
+fn assert_report_keys(report: &serde_json::Value) {
     for key in [
         "parameters",
         "identifiability",
@@ -516,6 +482,55 @@ fn run_writes_report_and_calibrated_urdf() {
             "compensation.targets[0].{key}"
         );
     }
+}
+
+/// `robocal run` writes a report, a saved calibration and a calibrated
+/// URDF, atomically, and can be repeated.
+#[test]
+fn run_writes_report_and_calibrated_urdf() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("out");
+    let out_s = out_dir.to_str().unwrap();
+    for _ in 0..2 {
+        let out = robocal(&["run", "configs/puma.yaml", "--out", out_s]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let text = stdout(&out);
+        assert_has(
+            &text,
+            &["mm", "mrad", "validation", "compensation", "report.json"],
+        );
+    }
+    let mut names: Vec<String> = std::fs::read_dir(&out_dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            ".robocal-lock",
+            ".robocal-manifest.json",
+            "calibration.json",
+            "puma560_calibrated.urdf",
+            "report.html",
+            "report.json",
+            "residuals.csv",
+            "timing.json"
+        ],
+        "no temporary files or journal left"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("report.json")).unwrap())
+            .unwrap();
+    assert_report_keys(&report);
+    // The saved calibration beside it: versioned, and listed by both.
+    let calibration: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("calibration.json")).unwrap())
+            .unwrap();
+    assert_eq!(calibration["schema_version"], 1);
+    assert_eq!(report["outputs"]["calibration"], "calibration.json");
+    assert_eq!(calibration["outputs"], report["outputs"]);
+    assert_eq!(calibration["models"], report["models"]);
     assert_eq!(report["compensation"]["frame"], "base");
     assert_eq!(report["termination"], "converged");
     let outputs = &report["outputs"];

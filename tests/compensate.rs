@@ -13,26 +13,27 @@ use nalgebra::{Isometry3, Point3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use robocal_model::{tip_pose, Workspace};
-use robocal_pipeline::compensation::{Controlled, Flag};
-use robocal_pipeline::program::{self, Input, Program, Settings};
-use robocal_pipeline::saved::Saved;
-use robocal_pipeline::{run_plan, ConfigFile, Report, Run, RunPlan, Silent};
+use robocal_pipeline::tools::program::{self, Input, Program, Settings};
+use robocal_pipeline::Saved;
+use robocal_pipeline::{run_setup, ConfigFile, Run, Setup, Silent};
+use robocal_solver::compensate::{Controlled, Flag};
 use robocal_solver::simulate::random_configuration;
 use robocal_solver::Estimate;
 use support::repo;
 
 /// A run of `config` with simulation seed `seed`.
 fn run_seeded(config: &str, seed: u64) -> Run {
-    let mut plan = RunPlan::new(ConfigFile::read(&repo().join(config)).unwrap()).unwrap();
+    let mut plan = Setup::new(ConfigFile::read(&repo().join(config)).unwrap()).unwrap();
     plan.simulation_mut().unwrap().spec.seed = seed;
-    run_plan(plan, &Silent).unwrap()
+    run_setup(plan, &Silent).unwrap()
 }
 
-/// The run's calibration as `robocal compensate` reads it: through report.json's text.
+/// The run's calibration as `robocal compensate` reads it: through
+/// calibration.json's text.
 fn saved(run: &Run) -> Saved {
-    let json = run.report.to_json();
-    let report: Report = serde_json::from_str(&json).unwrap();
-    Saved::from_report(report, Path::new("report.json")).unwrap()
+    let json = run.calibration.to_json();
+    let file: robocal_pipeline::CalibrationFile = serde_json::from_str(&json).unwrap();
+    Saved::from_file(file, Path::new("calibration.json"), String::new()).unwrap()
 }
 
 /// The simulation's true robot.
@@ -326,8 +327,8 @@ fn a_saved_calibration_is_the_run_itself() {
         .unknowns
         .iter()
         .any(|u| matches!(u, robocal_solver::Unknown::Marker(..))));
-    for name in &run.plan.robot.chain.path {
-        let original = run.plan.robot.tree.joint(name).unwrap();
+    for name in &run.setup.robot.chain.path {
+        let original = run.setup.robot.tree.joint(name).unwrap();
         let again = saved.tree.joint(name).unwrap();
         assert_eq!(again.origin, original.origin, "{name}");
         assert_eq!(again.axis, original.axis, "{name}");
@@ -338,11 +339,11 @@ fn a_saved_calibration_is_the_run_itself() {
     let qs: Vec<Vec<f64>> = (0..20)
         .map(|_| random_configuration(model, &mut rng))
         .collect();
-    let compensator = robocal_pipeline::compensation::Compensator::new(
+    let compensator = robocal_solver::compensate::Compensator::new(
         &saved.nominal,
         &saved.calibrated,
         saved.covariance.as_ref(),
-        robocal_pipeline::plan::TargetFrame::Measurement,
+        robocal_solver::compensate::TargetFrame::Measurement,
         Controlled::Marker(0),
         (0..6).collect(),
     )

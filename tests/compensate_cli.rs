@@ -129,86 +129,42 @@ fn bad_programs_and_settings_are_refused() {
         p
     };
     let good = write("good.csv", "x,y,z\n0.5,0.1,0.2\n");
+    let shown = |p: std::path::PathBuf| p.display().to_string();
+    let targets = |p: std::path::PathBuf, more: &[&str]| {
+        let mut v = vec!["--targets".to_string(), shown(p)];
+        v.extend(more.iter().map(|s| s.to_string()));
+        v
+    };
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
-            vec![
-                "--targets".into(),
-                write("q.csv", "x,y,z,qw,qx,qy,qz\n0.5,0,0,1,0,0,0\n")
-                    .display()
-                    .to_string(),
-            ],
+            targets(write("q.csv", "x,y,z,qw,qx,qy,qz\n0.5,0,0,1,0,0,0\n"), &[]),
             "measured positions only",
         ),
         (
-            vec![
-                "--targets".into(),
-                write("part.csv", "x,y,z,qw\n0.5,0,0,1\n")
-                    .display()
-                    .to_string(),
-            ],
+            targets(write("part.csv", "x,y,z,qw\n0.5,0,0,1\n"), &[]),
             "missing: qx,qy,qz",
         ),
+        (targets(write("nox.csv", "a,b,c\n1,2,3\n"), &[]), "x,y,z"),
         (
-            vec![
-                "--targets".into(),
-                write("nox.csv", "a,b,c\n1,2,3\n").display().to_string(),
-            ],
-            "x,y,z",
-        ),
-        (
-            vec![
-                "--targets".into(),
-                write("joints.csv", "x,y,z,joint_1\n0.5,0,0,0\n")
-                    .display()
-                    .to_string(),
-            ],
+            targets(write("joints.csv", "x,y,z,joint_1\n0.5,0,0,0\n"), &[]),
             "missing: joint_2",
         ),
         (
-            vec!["--trajectory".into(), good.display().to_string()],
+            vec!["--trajectory".into(), shown(good.clone())],
             "a trajectory needs a column for every moving joint",
         ),
+        (targets(dir.path().join("missing.csv"), &[]), "missing.csv"),
+        (targets(good.clone(), &["--tool", "marker2"]), "marker 2"),
         (
-            vec![
-                "--targets".into(),
-                dir.path().join("missing.csv").display().to_string(),
-            ],
-            "missing.csv",
-        ),
-        (
-            vec![
-                "--targets".into(),
-                good.display().to_string(),
-                "--tool".into(),
-                "marker2".into(),
-            ],
-            "marker 2",
-        ),
-        (
-            vec![
-                "--targets".into(),
-                good.display().to_string(),
-                "--tool".into(),
-                "flange".into(),
-            ],
+            targets(good.clone(), &["--tool", "flange"]),
             "--tool flange",
         ),
         (
-            vec![
-                "--targets".into(),
-                good.display().to_string(),
-                "--joints".into(),
-                "joint_9".into(),
-            ],
+            targets(good.clone(), &["--joints", "joint_9"]),
             "'joint_9' is not a moving joint",
         ),
         (
-            vec![
-                "--targets".into(),
-                good.display().to_string(),
-                "--seed-joints".into(),
-                "0,1".into(),
-            ],
+            targets(good.clone(), &["--seed-joints", "0,1"]),
             "2 values given, but the chain has 6 joints",
         ),
     ];

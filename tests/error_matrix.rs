@@ -149,13 +149,14 @@ fn urdf_case(name: &'static str, urdf: &str, words: &'static [&'static str]) -> 
     case(name, urdf, config("robot.urdf", SIM, ""), None, 2, words)
 }
 
-fn cases() -> Vec<Case> {
+/// Broken URDFs and chains.
+#[rustfmt::skip]
+fn urdf_cases() -> Vec<Case> {
     let g = GOOD_URDF;
     let sub = |a: &str, b: &str| g.replace(a, b);
     let mut binary = String::from("\u{1}\u{2}");
     binary.push_str(&"\u{0}".repeat(64));
     vec![
-        // URDF
         urdf_case("malformed XML", &g.replace("</robot>", ""), &["robot.urdf", "malformed XML"]),
         urdf_case("mismatched tag", &sub("<link name=\"l2\"/>", "<link name=\"l2\">"), &["robot.urdf", "malformed XML", "line"]),
         urdf_case("empty file", "", &["robot.urdf", "no <robot>"]),
@@ -183,7 +184,14 @@ fn cases() -> Vec<Case> {
         urdf_case("unknown joint type", &sub("name=\"j2\" type=\"revolute\"", "name=\"j2\" type=\"helical\""), &["line 5", "unknown joint type"]),
         case("unknown tip link", g, config("robot.urdf", SIM, "").replace("robot: {urdf: robot.urdf}", "robot: {urdf: robot.urdf, tip: hand}"), None, 2, &["unknown link 'hand'"]),
         case("tip above base", g, config("robot.urdf", SIM, "").replace("robot: {urdf: robot.urdf}", "robot: {urdf: robot.urdf, base: tip, tip: l1}"), None, 2, &["is not below base link"]),
-        // Config
+    ]
+}
+
+/// Configurations that are wrong in themselves.
+#[rustfmt::skip]
+fn config_cases() -> Vec<Case> {
+    let g = GOOD_URDF;
+    vec![
         case("unknown key", g, config("robot.urdf", SIM, "colour: red\n"), None, 2, &["c.yaml", "unknown field `colour`"]),
         case("wrong type", g, config("robot.urdf", &SIM.replace("poses: 10", "poses: ten"), ""), None, 2, &["c.yaml", "invalid type"]),
         case("urdf path missing", g, config("nowhere.urdf", SIM, ""), None, 2, &["nowhere.urdf", "cannot read"]),
@@ -209,7 +217,14 @@ fn cases() -> Vec<Case> {
         case("rank tolerance of 2", g, config("robot.urdf", SIM, "solver: {rank_tolerance: 2}\n"), None, 2, &["solver.rank_tolerance", "below 1"]),
         case("zero iterations", g, config("robot.urdf", SIM, "solver: {max_iterations: 0}\n"), None, 2, &["max_iterations"]),
         case("negative tolerance", g, config("robot.urdf", SIM, "solver: {tolerance: -1}\n"), None, 2, &["solver.tolerance: must be a positive"]),
-        // Measurements
+    ]
+}
+
+/// Measurement files that cannot be read as written.
+#[rustfmt::skip]
+fn measurement_cases() -> Vec<Case> {
+    let g = GOOD_URDF;
+    vec![
         case("missing joint column", g, config("robot.urdf", FILE, ""), Some(&GOOD_CSV.replace("j2,", "jx,")), 2, &["m.csv", "no column for joint 'j2'"]),
         case("NaN measurement", g, config("robot.urdf", FILE, ""), Some(&GOOD_CSV.replace("0.3,0.1,0.4", "0.3,NaN,0.4")), 2, &["m.csv", "line 2", "'y'"]),
         case("non-numeric cell", g, config("robot.urdf", FILE, ""), Some(&GOOD_CSV.replace("0.3,0.1,0.4", "0.3,abc,0.4")), 2, &["m.csv", "line 2", "\"abc\""]),
@@ -225,7 +240,14 @@ fn cases() -> Vec<Case> {
         case("extra column", g, config("robot.urdf", FILE, ""), Some(&with_extra_column(GOOD_CSV)), 2, &["m.csv", "column 't'", "ignore_extra_columns"]),
         case("fewer equations than parameters", g, config("robot.urdf", FILE, "").replace("[joints.theta]", "[joints]"), Some(&GOOD_CSV.lines().take(2).collect::<Vec<_>>().join("\n")), 2, &["equations", "parameters"]),
         case("millimetres read as metres", g, config("robot.urdf", FILE, ""), Some(&mm_csv()), 2, &["m.csv", "length unit", "units.length"]),
-        // Numerical
+    ]
+}
+
+/// Inputs too large, mis-scaled or numerically hopeless.
+#[rustfmt::skip]
+fn numerical_cases() -> Vec<Case> {
+    let g = GOOD_URDF;
+    vec![
         case("50 MB URDF", &big_urdf(), config("robot.urdf", SIM, ""), None, 2, &["robot.urdf", "52428800 bytes", "more than the"]),
         case("joint outside limits (joint_limits: error)", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, joint_limits: error"), ""), Some(&GOOD_CSV.replace("1.2,0.3,", "3.2,0.3,")), 2, &["m.csv", "line 5", "joint 'j1'", "3.2000 rad", "outside its URDF limits [-3.0000, 3.0000] rad"]),
         case("unknown joint_limits policy", g, config("robot.urdf", &FILE.replace("path: m.csv", "path: m.csv, joint_limits: maybe"), ""), Some(GOOD_CSV), 2, &["c.yaml", "joint_limits", "unknown variant `maybe`"]),
@@ -246,6 +268,14 @@ fn cases() -> Vec<Case> {
         case("all poses identical", g, config("robot.urdf", FILE, ""), Some(&format!("j1,j2,x,y,z\n{}", "0.1,0.2,0.3,0.1,0.4\n".repeat(8))), 1, &["c.yaml", "same joint values"]),
         case("rank 0", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "").replace("[joints.theta]", "[tool.rx]"), None, 1, &["rank 0", "tool.rx"]),
         case("a parameter with no effect", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "solver: {select: strict}\n").replace("[joints.theta]", "[joints.theta, tool.rx]"), None, 1, &["select: strict", "tool.rx"]),
+    ]
+}
+
+/// Priors and model selection that cannot hold, and the last numerical cases.
+#[rustfmt::skip]
+fn prior_cases() -> Vec<Case> {
+    let g = GOOD_URDF;
+    vec![
         case("diverging solve: data of another robot", g, config("robot.urdf", FILE, ""), Some(&random_csv()), 3, &["c.yaml", "poor calibration", "does not reach the declared noise", "--allow-poor"]),
         case("not converged within the iteration cap", g, config("robot.urdf", &SIM.replace("seed: 1,", "seed: 1, deviations: {j1.theta: 20 mrad, j2.theta: -30 mrad},"), "solver: {max_iterations: 1}\n"), None, 3, &["poor calibration", "`max_iterations`, not `converged`"]),
         case("unmodelled error above the noise", g, config("robot.urdf", &SIM.replace("seed: 1,", "seed: 1, deviations: {j2.a: 2 mm},"), ""), None, 3, &["poor calibration", "does not reach the declared noise", "measurements.noise"]),
@@ -268,6 +298,16 @@ fn cases() -> Vec<Case> {
         case("prior id given twice", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], prior: {parameters: {j1.theta: 1 mrad, j1.theta: 2 mrad}}}"), None, 2, &["c.yaml", "j1.theta", "given twice"]),
         case("strict with redundancy", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known"), "solver: {select: strict}\n").replace("[joints.theta]", "[joints.theta, base.rz]"), None, 1, &["select: strict", "base.rz"]),
     ]
+}
+
+/// Every case of the matrix.
+fn cases() -> Vec<Case> {
+    let mut all = urdf_cases();
+    all.extend(config_cases());
+    all.extend(measurement_cases());
+    all.extend(numerical_cases());
+    all.extend(prior_cases());
+    all
 }
 
 #[test]

@@ -126,14 +126,14 @@ fn new_outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     contents(&reference)
 }
 
-/// SIGKILL at each of the 23 steps of the write phase (5 outputs and the
-/// manifest: lock, clean-up, 6 temporaries created, 6 written, journal,
-/// 6 renames, withdrawals, journal removed), each followed by a rerun.
+/// SIGKILL at each of the 26 steps of the write phase (6 outputs and the
+/// manifest: lock, clean-up, 7 temporaries created, 7 written, journal,
+/// 7 renames, withdrawals, journal removed), each followed by a rerun.
 #[test]
 fn sigkill_at_every_step_of_the_write_phase_loses_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let new = new_outputs(dir.path());
-    for step in 1..=23 {
+    for step in 1..=26 {
         let out = dir.path().join(format!("o{step}"));
         assert!(run("configs/puma.yaml", &out, &[]).status.success());
         let old = contents(&out);
@@ -178,6 +178,7 @@ fn sigkill_at_every_step_of_the_write_phase_loses_nothing() {
             [
                 ".robocal-lock",
                 ".robocal-manifest.json",
+                "calibration.json",
                 "puma560_calibrated.urdf",
                 "report.html",
                 "report.json",
@@ -186,7 +187,12 @@ fn sigkill_at_every_step_of_the_write_phase_loses_nothing() {
             ],
             "step {step}"
         );
-        for name in ["puma560_calibrated.urdf", "report.json", "residuals.csv"] {
+        for name in [
+            "puma560_calibrated.urdf",
+            "report.json",
+            "calibration.json",
+            "residuals.csv",
+        ] {
             assert_eq!(after[name], new[name], "step {step}: {name}");
         }
         assert_manifest_matches(&out);
@@ -200,10 +206,10 @@ fn sigkill_at_every_step_of_the_write_phase_loses_nothing() {
 fn ctrl_c_before_the_commit_abandons_after_it_finishes() {
     let dir = tempfile::tempdir().unwrap();
     let new = new_outputs(dir.path());
-    // 5 outputs and the manifest: step 3 is the first temporary created,
-    // 11 the third written, 15 the journal written (the commit), 18 the
+    // 6 outputs and the manifest: step 3 is the first temporary created,
+    // 12 the third written, 17 the journal written (the commit), 20 the
     // third rename.
-    for (step, committed) in [(3, false), (11, false), (15, true), (18, true)] {
+    for (step, committed) in [(3, false), (12, false), (17, true), (20, true)] {
         let out = dir.path().join(format!("o{step}"));
         assert!(run("configs/puma.yaml", &out, &[]).status.success());
         let old = contents(&out);
@@ -225,7 +231,12 @@ fn ctrl_c_before_the_commit_abandons_after_it_finishes() {
                 rest.contains("after the outputs were committed"),
                 "step {step}: {rest}"
             );
-            for name in ["puma560_calibrated.urdf", "report.json", "residuals.csv"] {
+            for name in [
+                "puma560_calibrated.urdf",
+                "report.json",
+                "calibration.json",
+                "residuals.csv",
+            ] {
                 assert_eq!(now[name], new[name], "step {step}: {name}");
             }
             assert_manifest_matches(&out);

@@ -223,11 +223,26 @@ fn degenerate_candidates_are_warned_about() {
         &["--poses", "10"],
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let s = stdout(&o);
-    assert!(s.contains("warning: the candidates identify"), "{s}");
-    assert!(s.contains("note: plan.clearance has no effect"), "{s}");
     let plan: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/plan.json")).unwrap())
             .unwrap();
-    assert_eq!(plan["notes"].as_array().unwrap().len(), 2);
+    let findings = plan["findings"].as_array().unwrap();
+    assert_eq!(findings.len(), 2, "{findings:?}");
+    let kinds: Vec<(&str, &str)> = findings
+        .iter()
+        .map(|f| (f["kind"].as_str().unwrap(), f["severity"].as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        kinds,
+        [("no_effect", "note"), ("candidates_miss", "warning")]
+    );
+    assert_eq!(findings[0]["key"], "plan.clearance");
+    assert!(findings[1]["missing"]
+        .as_array()
+        .is_some_and(|m| !m.is_empty()));
+    // The summary shows every finding's message.
+    let s = stdout(&o);
+    for f in findings {
+        assert!(s.contains(f["message"].as_str().unwrap()), "{s}");
+    }
 }

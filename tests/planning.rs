@@ -10,8 +10,8 @@
 mod support;
 use std::path::Path;
 
-use robocal_pipeline::planning::{self, PlanRequest};
-use robocal_pipeline::{run_plan, ConfigFile, Run, RunPlan, Silent};
+use robocal_pipeline::tools::planning::{self, PlanRequest, PlanSize};
+use robocal_pipeline::{run_setup, ConfigFile, Run, Setup, Silent};
 use support::repo;
 
 const SEEDS: u64 = 20;
@@ -26,18 +26,17 @@ fn ur5e(seed: u64, poses: &str) -> String {
     )
 }
 
-fn plan_text(text: &str, dir: &Path) -> RunPlan {
-    RunPlan::new(ConfigFile::parse(text, &dir.join("config.yaml"), dir).unwrap()).unwrap()
+fn plan_text(text: &str, dir: &Path) -> Setup {
+    Setup::new(ConfigFile::parse(text, &dir.join("config.yaml"), dir).unwrap()).unwrap()
 }
 
 fn run_text(text: &str, dir: &Path) -> Run {
-    run_plan(plan_text(text, dir), &Silent).unwrap()
+    run_setup(plan_text(text, dir), &Silent).unwrap()
 }
 
 fn request(poses: usize, seed: u64) -> PlanRequest {
     PlanRequest {
-        poses: Some(poses),
-        target_rms_m: None,
+        size: PlanSize::Poses(poses),
         candidates: None,
         seed,
     }
@@ -181,8 +180,7 @@ fn target_rms_finds_the_poses_that_meet_it() {
     let planned = planning::plan(
         &plan_text(&text, dir.path()),
         &PlanRequest {
-            poses: None,
-            target_rms_m: Some(target),
+            size: PlanSize::TargetRms(target),
             candidates: None,
             seed: 3,
         },

@@ -7,7 +7,7 @@ mod support;
 
 use nalgebra::Vector3;
 use robocal_model::{KinematicModel, Param};
-use robocal_pipeline::params::param_set;
+use robocal_pipeline::config::params::param_set;
 use robocal_solver::calibrate::rms;
 use robocal_solver::measurement::position_errors;
 use robocal_solver::prior::{Prior, Sigma};

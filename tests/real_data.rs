@@ -5,11 +5,11 @@
 
 mod support;
 
-use support::{plan_of, repo, run_config, run_file};
+use support::{repo, run_config, run_file, setup_of};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use robocal_model::{reference, FrameCoord};
-use robocal_pipeline::validation::ValidationKind;
+use robocal_pipeline::common::ValidationKind;
 use robocal_solver::calibrate::{frame_unknowns, rms, Calibrator, ModelSelection};
 use robocal_solver::simulate::{simulate, SimulationSpec};
 use robocal_solver::{Frames, IdentifyOptions, MeasurementKind, MeasurementSetup, Noise};
@@ -46,8 +46,8 @@ fn loo_of(config: &str) -> (f64, f64) {
 #[test]
 fn ur10_leave_one_out_beats_the_peer_and_frames_only() {
     assert_eq!(
-        plan_of(&repo().join("configs/ur10-mocap.yaml"))
-            .identification
+        setup_of(&repo().join("configs/ur10-mocap.yaml"))
+            .calibrator
             .selection,
         ModelSelection::Evidence
     );
@@ -63,9 +63,9 @@ fn ur10_leave_one_out_beats_the_peer_and_frames_only() {
 #[test]
 fn tiago_leave_one_out_beats_the_peer_and_frames_only() {
     for config in ["tiago-mocap.yaml", "tiago-mocap-3markers.yaml"] {
-        let plan = plan_of(&repo().join("configs").join(config));
+        let plan = setup_of(&repo().join("configs").join(config));
         assert_eq!(
-            plan.identification.selection,
+            plan.calibrator.selection,
             ModelSelection::Evidence,
             "{config}"
         );
@@ -189,8 +189,8 @@ fn unknown_frames_are_recovered_from_the_automatic_start() {
 fn simulated_campaign_replays_from_its_file() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("campaign.csv");
-    let plan = plan_of(&repo().join("configs/panda-sim.yaml"));
-    let c = robocal_pipeline::campaign::campaign(&plan, plan.simulation().unwrap());
+    let plan = setup_of(&repo().join("configs/panda-sim.yaml"));
+    let c = robocal_pipeline::run::campaign::campaign(&plan, plan.simulation().unwrap());
     std::fs::write(&csv, &c.csv).unwrap();
     let truth = serde_json::to_value(&c.truth).unwrap();
     let config = dir.path().join("replay.yaml");
@@ -205,13 +205,13 @@ fn simulated_campaign_replays_from_its_file() {
     .unwrap();
     let run = run_file(&config);
     assert!(
-        run.plan.frames_estimated(),
+        run.setup.frames_estimated(),
         "files estimate the frames by default"
     );
     let sigma = run.outcome.fit.calibration.sigma_hat.unwrap();
     assert!((0.8..1.25).contains(&sigma), "σ̂ {sigma}");
     // The true robot and frames from the truth file.
-    let mut model = run.plan.nominal().clone();
+    let mut model = run.setup.nominal().clone();
     for (id, v) in truth["parameters"].as_object().unwrap() {
         model.set(model.param_by_id(id).unwrap(), v.as_f64().unwrap());
     }
@@ -294,15 +294,18 @@ fn every_validation_kind_runs_on_files() {
         // A validation file is an input: the report says which, and its hash.
         let source = &run.report.validation.as_ref().unwrap().source;
         match source {
-            Some(robocal_pipeline::report::SourceReport::File {
-                path, sha256, rows, ..
+            Some(robocal_pipeline::saved::records::SourceReport::File {
+                path,
+                sha256,
+                rows,
+                ..
             }) => {
                 assert_eq!(kind, "file");
                 assert!(path.ends_with("check.csv"), "{path}");
                 assert_eq!(*rows, 8);
                 assert_eq!(
                     *sha256,
-                    robocal_pipeline::inputs::sha256_hex(
+                    robocal_pipeline::common::sha256_hex(
                         &std::fs::read(dir.path().join("check.csv")).unwrap()
                     )
                 );

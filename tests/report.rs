@@ -8,9 +8,10 @@ mod support;
 use std::path::{Path, PathBuf};
 use support::{repo, run_config, run_file, within_4_sigma};
 
-use robocal_pipeline::plan::TargetFrame;
-use robocal_pipeline::report::{Report, SourceReport};
-use robocal_pipeline::Problem;
+use robocal_pipeline::common::Problem;
+use robocal_pipeline::saved::records::SourceReport;
+use robocal_pipeline::Report;
+use robocal_solver::compensate::TargetFrame;
 use robocal_solver::Status;
 
 /// sha256 of a file by the system's own tool (an independent implementation).
@@ -157,7 +158,7 @@ fn file_runs_say_what_they_read_and_claim_no_truth() {
         "{:?}",
         t.uncertainty_m
     );
-    let summary = robocal_pipeline::summary::render(r);
+    let summary = robocal_pipeline::report::summary::render(r);
     assert!(
         summary.contains("measured: 23 poses read from"),
         "{summary}"
@@ -178,12 +179,12 @@ fn file_runs_say_what_they_read_and_claim_no_truth() {
 /// the same quantity, by simulation).
 #[test]
 fn compensation_uncertainty_matches_the_true_spread() {
-    let mut plan = support::plan_of(&repo().join("configs/puma-tool.yaml"));
+    let mut plan = support::setup_of(&repo().join("configs/puma-tool.yaml"));
     let (mut true_sq, mut predicted_sq) = (0.0, 0.0);
     let draws = 40;
     for k in 0..draws {
         plan.simulation_mut().unwrap().spec.noise_seed = Some(500 + k);
-        let run = robocal_pipeline::run_plan(plan.clone(), &robocal_pipeline::Silent).unwrap();
+        let run = robocal_pipeline::run_setup(plan.clone(), &robocal_pipeline::Silent).unwrap();
         let c = &run.outcome.compensation[0];
         true_sq += c.true_after.unwrap().position_m.powi(2) / draws as f64;
         predicted_sq += c.uncertainty_m.unwrap().powi(2) / draws as f64;
@@ -212,7 +213,7 @@ fn estimated_frames_compensate_in_the_measurement_frame() {
     let run = run_file(&write(dir.path(), "ur5e-comp.yaml", &text));
     let c = &run.outcome.compensation[0];
     assert_eq!(
-        run.plan.compensation.as_ref().unwrap().frame,
+        run.setup.compensation.as_ref().unwrap().frame,
         TargetFrame::Measurement
     );
     let (before, after) = (
@@ -270,8 +271,8 @@ fn report_json_reads_back_unchanged() {
         assert!(back == run.report, "{config}: the values differ");
         // The summary of the report read back is the same too.
         assert_eq!(
-            robocal_pipeline::summary::render(&back),
-            robocal_pipeline::summary::render(&run.report)
+            robocal_pipeline::report::summary::render(&back),
+            robocal_pipeline::report::summary::render(&run.report)
         );
     }
 }
@@ -385,29 +386,31 @@ fn unitless_angles_above_a_turn_are_noted() {
         "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta]}}\nmeasurements:\n  type: position\n  noise: {{position: 0.01 mm}}\n  frames: estimate\n  source: {{simulate: {{seed: 1, poses: 30, frame: {{xyz: 1 0 0, rpy: 0 0 90}}}}}}\n",
         repo().join("robots/puma560.urdf").display()
     );
-    let plan = support::plan_of(&write(dir.path(), "deg.yaml", &text));
+    let plan = support::setup_of(&write(dir.path(), "deg.yaml", &text));
     let note = plan
-        .notes
+        .findings
         .iter()
-        .find_map(|n| match n {
-            robocal_pipeline::notes::Note::UnitlessAngle { key, values } => Some((key, values, n)),
+        .find_map(|n| match &n.kind {
+            robocal_pipeline::common::FindingKind::UnitlessAngle { key, values } => {
+                Some((key, values, &n.message))
+            }
             _ => None,
         })
-        .unwrap_or_else(|| panic!("{:?}", plan.notes));
+        .unwrap_or_else(|| panic!("{:?}", plan.findings));
     assert_eq!(note.0, "measurements.source.simulate.frame.rpy");
     assert_eq!(note.1, &[90.0]);
-    let message = note.2.to_string();
+    let message = note.2.clone();
     assert!(
         message.contains("90") && message.contains("rad") && message.contains("90 deg"),
         "{message}"
     );
     // With the unit, or below a turn, no note.
-    let fine = support::plan_of(&write(
+    let fine = support::setup_of(&write(
         dir.path(),
         "ok.yaml",
         &text.replace("rpy: 0 0 90", "rpy: 0 0 90 deg"),
     ));
-    assert!(fine.notes.is_empty(), "{:?}", fine.notes);
+    assert!(fine.findings.is_empty(), "{:?}", fine.findings);
 }
 
 /// The example program prints, through the library alone, the report

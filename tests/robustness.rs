@@ -217,6 +217,7 @@ fn ctrl_c_at_any_moment_leaves_all_outputs_or_none() {
     let complete = [
         ".robocal-lock",
         ".robocal-manifest.json",
+        "calibration.json",
         "report.html",
         "report.json",
         "residuals.csv",

@@ -128,11 +128,22 @@ fn quiet_and_json_serve_scripts() {
     assert!(j.status.success(), "{}", stderr(&j));
     let printed: serde_json::Value = serde_json::from_slice(&j.stdout).unwrap();
     assert_eq!(printed, json(&out.join("report.json")));
-    // The summary's warnings still reach the user, on stderr.
-    let err = stderr(&j);
-    assert!(err.contains("warning: weak"), "{err}");
-    assert!(err.lines().all(|l| l.starts_with("warning:")), "{err}");
-    // Without the summary, its notes go to stderr.
+    // The summary's findings still reach the user, on stderr: one line a
+    // finding, each with its message, and nothing else.
+    let findings_on_stderr = |err: &str, report: &serde_json::Value| {
+        let findings = report["findings"].as_array().unwrap();
+        assert!(!findings.is_empty());
+        assert_eq!(err.lines().count(), findings.len(), "{err}");
+        for (line, f) in err.lines().zip(findings) {
+            let severity = f["severity"].as_str().unwrap();
+            assert!(["note", "warning"].contains(&severity));
+            assert!(line.contains(f["message"].as_str().unwrap()), "{line}");
+        }
+        findings.clone()
+    };
+    let findings = findings_on_stderr(&stderr(&j), &printed);
+    assert!(findings.iter().any(|f| f["kind"] == "weak"));
+    // Without the summary, its notes go to stderr too.
     let noted = run_into(
         "configs/tiago-mocap.yaml",
         &dir.path().join("t"),
@@ -140,13 +151,15 @@ fn quiet_and_json_serve_scripts() {
     );
     assert!(noted.status.success(), "{}", stderr(&noted));
     assert!(noted.stdout.is_empty());
-    assert!(
-        stderr(&noted).contains(
-            "note: ../tests/data/mocap/tiago_measurements.csv line 4: joint 'torso_lift_joint'"
-        ),
-        "{}",
-        stderr(&noted)
-    );
+    let findings = findings_on_stderr(&stderr(&noted), &json(&dir.path().join("t/report.json")));
+    let limits = findings
+        .iter()
+        .find(|f| f["kind"] == "outside_limits")
+        .unwrap();
+    assert_eq!(limits["severity"], "note");
+    assert_eq!(limits["joint"], "torso_lift_joint");
+    assert_eq!(limits["line"], 4);
+    assert_eq!(limits["file"], "../tests/data/mocap/tiago_measurements.csv");
 }
 
 /// Runs `robocal ARGS` under a pseudo-terminal (util-linux `script`, as

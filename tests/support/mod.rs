@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use robocal_pipeline::{ConfigFile, Run, RunPlan, Silent};
+use robocal_pipeline::{ConfigFile, Run, Setup, Silent};
 
 /// A two-joint arm (revolute, revolute, a fixed tip 0.5 m out): the
 /// robot of the bad-input tables.
@@ -25,8 +25,8 @@ pub fn repo() -> PathBuf {
 }
 
 /// The plan of a configuration file.
-pub fn plan_of(path: &Path) -> RunPlan {
-    RunPlan::new(ConfigFile::read(path).unwrap()).unwrap()
+pub fn setup_of(path: &Path) -> Setup {
+    Setup::new(ConfigFile::read(path).unwrap()).unwrap()
 }
 
 /// The whole run of a configuration file.

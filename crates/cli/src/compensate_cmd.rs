@@ -4,13 +4,12 @@
 use std::path::PathBuf;
 
 use anyhow::anyhow;
-use robocal_pipeline::compensation::{Controlled, Flag};
-use robocal_pipeline::inputs::{read_text, MAX_MEASUREMENT_BYTES};
-use robocal_pipeline::plan::TargetFrame;
-use robocal_pipeline::program::{self, Input, Settings};
-use robocal_pipeline::saved::{report_path, Saved};
+use robocal_pipeline::common::input::{read_text, MAX_MEASUREMENT_BYTES};
+use robocal_pipeline::tools::program::{self, Input, Settings};
+use robocal_pipeline::Saved;
+use robocal_solver::compensate::{Controlled, Flag, TargetFrame};
 
-use crate::failure::{Failure, POOR};
+use crate::failure::{FailExt, Failure, POOR};
 use crate::files;
 
 /// The frame targets are given in.
@@ -25,8 +24,8 @@ enum FrameArg {
 /// Arguments of `robocal compensate`.
 #[derive(clap::Args, Debug)]
 pub struct CompensateArgs {
-    /// The calibration: a run's output folder, or its report.json.
-    #[arg(long, value_name = "DIR|REPORT.json")]
+    /// The calibration: a run's output folder, its calibration.json, or its report.json.
+    #[arg(long, value_name = "DIR|FILE.json")]
     calibration: PathBuf,
     /// Cartesian targets: x,y,z (m), optional qw,qx,qy,qz and the nominal joints.
     #[arg(
@@ -109,22 +108,17 @@ pub fn run(args: &CompensateArgs) -> Result<(), Failure> {
         joints: args.joints.clone(),
         seed: args.seed_joints.clone(),
     };
-    let report = report_path(&args.calibration);
-    files::check_not_inputs(&[&args.out], &[path, &report]).map_err(Failure::input)?;
+    files::check_not_inputs(&[&args.out], &[path, &args.calibration], "--out").input()?;
     let saved = Saved::read(&args.calibration)?;
     files::refuse_poor(&saved, args.allow_poor)?;
     files::refuse_run_outputs(&args.out, &saved)?;
     let text = read_text(path, MAX_MEASUREMENT_BYTES, None)?;
     let program = program::compensate(&saved, &text.text, path, &settings)?;
-    files::write_one(
-        &args.out,
-        program.csv().into_bytes(),
-        &[path, &report],
-        args.force,
-    )?;
-    for n in &program.notes {
-        eprintln!("note: {n}");
-    }
+    let mut inputs: Vec<&std::path::Path> = saved.read.iter().map(PathBuf::as_path).collect();
+    inputs.push(path);
+    files::write_one(&args.out, program.csv().into_bytes(), &inputs, args.force)?;
+    files::print_findings(&saved.findings);
+    files::print_findings(&program.findings);
     if !args.quiet {
         print!("{}", program.summary());
         println!("wrote {}", args.out.display());

@@ -4,10 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
-use robocal_pipeline::exports::{export, Exportable, Format, FORMATS};
-use robocal_pipeline::saved::{report_path, Saved};
-
-use robocal_outputs::Folder;
+use robocal_pipeline::common::{Format, FORMATS};
+use robocal_pipeline::tools::exports::{export, Exportable};
+use robocal_pipeline::Saved;
 
 use crate::failure::{FailExt, Failure, CALIBRATION_FAILED};
 use crate::files;
@@ -15,7 +14,7 @@ use crate::files;
 /// Arguments of `robocal export`.
 #[derive(clap::Args, Debug)]
 pub struct ExportArgs {
-    /// The calibration: a run's output folder, or its report.json.
+    /// The calibration: a run's output folder, its calibration.json, or its report.json.
     calibration: PathBuf,
     /// What to write: dh (DH table as YAML, JSON, CSV), joint-origins (YAML for xacro), ur-kinematics (UR's kinematics YAML); repeat or separate by commas.
     #[arg(
@@ -51,7 +50,6 @@ pub fn run(args: &ExportArgs) -> Result<(), Failure> {
             formats.push(f);
         }
     }
-    let report = report_path(&args.calibration);
     let saved = Saved::read(&args.calibration)?;
     files::refuse_poor(&saved, args.allow_poor)?;
     let exportable = Exportable {
@@ -61,25 +59,26 @@ pub fn run(args: &ExportArgs) -> Result<(), Failure> {
         calibrated: &saved.calibrated.model,
     };
     let mut outputs = Vec::new();
+    let mut findings = saved.findings.clone();
     for &f in &formats {
-        let files = export(&exportable, f).map_err(|e| Failure {
+        let written = export(&exportable, f).map_err(|e| Failure {
             code: CALIBRATION_FAILED,
-            error: anyhow!("{}: {}: {e}", report.display(), f.as_str()),
+            error: anyhow!("{}: {}: {e}", saved.path.display(), f.as_str()),
         })?;
-        outputs.extend(files.into_iter().map(|(n, t)| (n, t.into_bytes())));
+        outputs.extend(written.files.into_iter().map(|(n, t)| (n, t.into_bytes())));
+        findings.extend(written.findings);
     }
     let dir = args
         .out
         .clone()
-        .unwrap_or_else(|| files::folder_of(&report));
-    let paths: Vec<PathBuf> = outputs.iter().map(|(n, _)| dir.join(n)).collect();
-    let refs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
-    files::check_not_inputs(&refs, &[&report]).input()?;
-    let folder = Folder::new(&dir);
-    folder.recover().input()?;
+        .unwrap_or_else(|| files::folder_of(&saved.path));
+    let names: Vec<&str> = outputs.iter().map(|(n, _)| n.as_str()).collect();
+    let inputs: Vec<&Path> = saved.read.iter().map(PathBuf::as_path).collect();
+    let folder = files::ready_folder(&dir, &names, &inputs, args.force, "--out")?;
     folder.write(&outputs, &[], args.force).input()?;
-    for p in &paths {
-        println!("wrote {}", p.display());
+    files::print_findings(&findings);
+    for (name, _) in &outputs {
+        println!("wrote {}", dir.join(name).display());
     }
     Ok(())
 }

@@ -39,6 +39,28 @@ impl From<robocal_pipeline::Error> for Failure {
     }
 }
 
+/// Each layer's error through the library's, which knows whether the input
+/// is to blame.
+macro_rules! through_pipeline {
+    ($($t:ty),*) => {$(
+        impl From<$t> for Failure {
+            fn from(e: $t) -> Failure {
+                robocal_pipeline::Error::from(e).into()
+            }
+        }
+    )*};
+}
+
+through_pipeline!(
+    robocal_pipeline::common::InputError,
+    robocal_pipeline::config::ConfigError,
+    robocal_pipeline::saved::SavedError,
+    robocal_pipeline::run::RunError,
+    robocal_pipeline::tools::PlanError,
+    robocal_pipeline::tools::ProgramError,
+    robocal_pipeline::tools::ExportFailure
+);
+
 /// Marks a result's error as bad input.
 pub trait FailExt<T> {
     /// Error → [`Failure::input`].

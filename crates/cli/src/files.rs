@@ -5,6 +5,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::bail;
+use robocal_pipeline::common::Finding;
+use robocal_pipeline::Saved;
+
+use crate::failure::{FailExt, Failure, POOR};
 
 /// Exit code of a run stopped by Ctrl-C (128 + SIGINT).
 pub const INTERRUPTED_EXIT_CODE: i32 = 130;
@@ -67,13 +71,14 @@ pub fn would_replace(out: &Path, input: &Path) -> bool {
         || (out.file_name() == input.file_name() && same_file(&folder_of(out), &folder_of(input)))
 }
 
-/// Error if any output would replace any input file.
-pub fn check_not_inputs(outputs: &[&Path], inputs: &[&Path]) -> anyhow::Result<()> {
+/// Error if any output would replace any input file; `flag` is the option
+/// that chooses the output.
+pub fn check_not_inputs(outputs: &[&Path], inputs: &[&Path], flag: &str) -> anyhow::Result<()> {
     for out in outputs {
         for input in inputs {
             if would_replace(out, input) {
                 bail!(
-                    "{} is an input file ({}); robocal never writes over its inputs: choose another --out",
+                    "{} is an input file ({}); robocal never writes over its inputs: choose another {flag}",
                     out.display(),
                     input.display()
                 );
@@ -83,39 +88,58 @@ pub fn check_not_inputs(outputs: &[&Path], inputs: &[&Path]) -> anyhow::Result<(
     Ok(())
 }
 
+/// The output folder `dir` made ready to receive `names`, before any
+/// computation: not a file, none of `names` one of `inputs`, an
+/// interrupted write completed, and every name free to write (robocal's
+/// own output, or `force`). `flag` is the option that chooses the folder.
+pub fn ready_folder(
+    dir: &Path,
+    names: &[&str],
+    inputs: &[&Path],
+    force: bool,
+    flag: &str,
+) -> Result<robocal_outputs::Folder, Failure> {
+    if dir.exists() && !dir.is_dir() {
+        let what = if inputs.iter().any(|i| same_file(i, dir)) {
+            "an input file"
+        } else {
+            "a file"
+        };
+        return Err(Failure::input(anyhow::anyhow!(
+            "the output folder {} is {what}, not a folder; choose another {flag}",
+            dir.display()
+        )));
+    }
+    let outputs: Vec<PathBuf> = names.iter().map(|n| dir.join(n)).collect();
+    let outputs: Vec<&Path> = outputs.iter().map(PathBuf::as_path).collect();
+    check_not_inputs(&outputs, inputs, flag).input()?;
+    let folder = robocal_outputs::Folder::new(dir);
+    folder.recover().input()?;
+    folder.check(names, force).input()?;
+    Ok(folder)
+}
+
 /// Writes one file atomically (robocal's output folder transaction, in
 /// the file's folder), never over one of `inputs`, nor over a file robocal
 /// did not write unless `force`.
-pub fn write_one(
-    out: &Path,
-    bytes: Vec<u8>,
-    inputs: &[&Path],
-    force: bool,
-) -> Result<(), crate::failure::Failure> {
-    use crate::failure::FailExt;
-    check_not_inputs(&[out], inputs).input()?;
+pub fn write_one(out: &Path, bytes: Vec<u8>, inputs: &[&Path], force: bool) -> Result<(), Failure> {
     let name = out
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .ok_or_else(|| anyhow::anyhow!("{}: not a file name", out.display()))
         .input()?;
-    let folder = robocal_outputs::Folder::new(&folder_of(out));
-    folder.recover().input()?;
-    folder.check(&[&name], force).input()?;
+    let folder = ready_folder(&folder_of(out), &[&name], inputs, force, "--out")?;
     folder.write(&[(name, bytes)], &[], force).input()?;
     Ok(())
 }
 
 /// Refuses a calibration its run judged poor, unless `allow`: exit 3, the
 /// problems listed.
-pub fn refuse_poor(
-    saved: &robocal_pipeline::saved::Saved,
-    allow: bool,
-) -> Result<(), crate::failure::Failure> {
+pub fn refuse_poor(saved: &Saved, allow: bool) -> Result<(), Failure> {
     match saved.poor().filter(|_| !allow) {
         None => Ok(()),
-        Some(why) => Err(crate::failure::Failure {
-            code: crate::failure::POOR,
+        Some(why) => Err(Failure {
+            code: POOR,
             error: anyhow::anyhow!(
                 "{}: the run judged this calibration poor: {why}\n--allow-poor uses it anyway",
                 saved.path.display()
@@ -124,32 +148,27 @@ pub fn refuse_poor(
     }
 }
 
-/// Refuses `out` when it names one of the saved run's own outputs (its
-/// report, URDF, residuals, page, timings or exports), which robocal wrote
-/// and so would otherwise replace without `--force`.
-pub fn refuse_run_outputs(
-    out: &Path,
-    saved: &robocal_pipeline::saved::Saved,
-) -> Result<(), crate::failure::Failure> {
-    let Some(o) = &saved.report.outputs else {
-        return Ok(());
-    };
+/// Refuses `out` when it names one of the saved run's own files (its
+/// report, calibration, URDF, residuals, page, timings or exports), which
+/// robocal wrote and so would otherwise replace without `--force`.
+pub fn refuse_run_outputs(out: &Path, saved: &Saved) -> Result<(), Failure> {
     let dir = folder_of(&saved.path);
-    let names = [
-        Some(&o.report),
-        o.calibrated_urdf.as_ref(),
-        Some(&o.residuals),
-        Some(&o.timing),
-        o.html.as_ref(),
-    ];
-    let taken = names.into_iter().flatten().chain(&o.exports);
-    for name in taken {
-        if would_replace(out, &dir.join(name)) {
-            return Err(crate::failure::Failure::input(anyhow::anyhow!(
-                "{} is one of the calibration's own files; choose another -o",
-                out.display()
-            )));
-        }
+    let mut taken: Vec<PathBuf> = saved.read.clone();
+    if let Some(o) = saved.outputs() {
+        taken.extend(o.names().iter().map(|n| dir.join(n)));
+    }
+    if taken.iter().any(|t| would_replace(out, t)) {
+        return Err(Failure::input(anyhow::anyhow!(
+            "{} is one of the calibration's own files; choose another -o",
+            out.display()
+        )));
     }
     Ok(())
+}
+
+/// Prints `findings` on stderr, each marked by its severity.
+pub fn print_findings(findings: &[Finding]) {
+    for f in findings {
+        eprintln!("{f}");
+    }
 }

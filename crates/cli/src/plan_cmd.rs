@@ -4,11 +4,11 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
-use robocal_pipeline::planning::{self, PlanRequest, PLAN_FILE, POSES_FILE};
-use robocal_pipeline::units::{Dimension, Quantity};
-use robocal_pipeline::{ConfigFile, RunPlan};
-
-use robocal_outputs::Folder;
+use robocal_pipeline::common::names::{PLAN_FILE, POSES_FILE};
+use robocal_pipeline::config::units::{Dimension, Quantity};
+use robocal_pipeline::tools::planning::{self, PlanRequest, PlanSize};
+use robocal_pipeline::tools::planning::{PlanError, PlanProblem};
+use robocal_pipeline::{ConfigFile, Setup};
 
 use crate::failure::{FailExt, Failure};
 use crate::files;
@@ -47,52 +47,67 @@ pub struct PlanArgs {
     json: bool,
 }
 
-/// Runs `robocal plan`.
-pub fn run(args: &PlanArgs) -> Result<(), Failure> {
-    let target_rms_m = match &args.target_rms {
-        Some(t) => {
-            let parsed =
-                Quantity::parse(t).map_err(|e| Failure::input(anyhow!("--target-rms {t}: {e}")))?;
-            let q = parsed
-                .get(Dimension::Length)
-                .map_err(|e| Failure::input(anyhow!("--target-rms {t}: {e}")))?;
+/// The size of the plan `args` ask for: `--poses`, or `--target-rms` with
+/// its unit.
+fn size(args: &PlanArgs) -> Result<PlanSize, Failure> {
+    let bad = |t: &str, e: &dyn std::fmt::Display| Failure::input(anyhow!("--target-rms {t}: {e}"));
+    match (args.poses, &args.target_rms) {
+        (Some(0), _) => Err(Failure::input(anyhow!("--poses must be at least 1"))),
+        (Some(k), _) => Ok(PlanSize::Poses(k)),
+        (None, Some(t)) => {
+            let parsed = Quantity::parse(t).map_err(|e| bad(t, &e))?;
+            let q = parsed.get(Dimension::Length).map_err(|e| bad(t, &e))?;
             if q.is_nan() || q <= 0.0 {
-                return Err(Failure::input(anyhow!(
-                    "--target-rms {t}: must be a positive length, e.g. 0.02mm"
-                )));
+                return Err(bad(t, &"must be a positive length, e.g. 0.02mm"));
             }
             if parsed.unitless() {
-                return Err(Failure::input(anyhow!(
-                    "--target-rms {t}: give the unit, e.g. 0.02mm (a bare number would be metres)"
-                )));
+                return Err(bad(
+                    t,
+                    &"give the unit, e.g. 0.02mm (a bare number would be metres)",
+                ));
             }
-            Some(q)
+            Ok(PlanSize::TargetRms(q))
         }
-        None => None,
+        (None, None) => Err(Failure::input(anyhow!("give --poses or --target-rms"))),
+    }
+}
+
+/// `--candidates` checked against the library's limit (in the flag's
+/// words) and against a candidates file, before the output folder is
+/// touched.
+fn check_candidates(args: &PlanArgs, setup: &Setup) -> Result<(), Failure> {
+    let Some(n) = args.candidates else {
+        return Ok(());
     };
-    if args.poses == Some(0) {
-        return Err(Failure::input(anyhow!("--poses must be at least 1")));
+    if let Err(e) = planning::check_candidates(setup, n) {
+        return Err(Failure::input(match &e {
+            PlanError::Request { problem, .. } => match problem.as_ref() {
+                PlanProblem::CandidateCount { count, max } => {
+                    anyhow!("--candidates must be between 1 and {max}, got {count}")
+                }
+                _ => e.into(),
+            },
+            _ => e.into(),
+        }));
     }
-    if let Some(n) = args.candidates {
-        if n == 0 || n > planning::MAX_CANDIDATES {
-            return Err(Failure::input(anyhow!(
-                "--candidates must be between 1 and {}, got {n}",
-                planning::MAX_CANDIDATES
-            )));
-        }
-    }
-    let plan = RunPlan::new(ConfigFile::read(&args.config)?)?;
-    if args.candidates.is_some()
-        && plan
-            .planning
-            .as_ref()
-            .is_some_and(|p| p.candidates.is_some())
+    if setup
+        .planning
+        .as_ref()
+        .is_some_and(|p| p.candidates.is_some())
     {
         return Err(Failure::input(anyhow!(
             "--candidates: {}: plan.candidates lists the candidates; use one or the other",
             args.config.display()
         )));
     }
+    Ok(())
+}
+
+/// Runs `robocal plan`.
+pub fn run(args: &PlanArgs) -> Result<(), Failure> {
+    let size = size(args)?;
+    let setup = Setup::new(ConfigFile::read(&args.config)?)?;
+    check_candidates(args, &setup)?;
     let dir = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("out").join(format!(
             "{}-plan",
@@ -102,29 +117,17 @@ pub fn run(args: &PlanArgs) -> Result<(), Failure> {
                 .unwrap_or_else(|| "run".into())
         ))
     });
-    if dir.exists() && !dir.is_dir() {
-        return Err(Failure::input(anyhow!(
-            "the output folder {} is a file, not a folder; choose another --out",
-            dir.display()
-        )));
-    }
-    let folder = Folder::new(&dir);
     let names = [POSES_FILE, PLAN_FILE];
-    let outputs: Vec<PathBuf> = names.iter().map(|n| dir.join(n)).collect();
-    let outputs: Vec<&Path> = outputs.iter().map(PathBuf::as_path).collect();
-    let inputs = plan.input_paths();
+    let inputs = setup.input_paths();
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    files::check_not_inputs(&outputs, &inputs).input()?;
-    folder.recover().input()?;
-    folder.check(&names, args.force).input()?;
+    let folder = files::ready_folder(&dir, &names, &inputs, args.force, "--out")?;
     let request = PlanRequest {
-        poses: args.poses,
-        target_rms_m,
+        size,
         candidates: args.candidates,
         seed: args.seed,
     };
     let t = std::time::Instant::now();
-    let result = planning::plan(&plan, &request)?;
+    let result = planning::plan(&setup, &request)?;
     let seconds = t.elapsed().as_secs_f64();
     let json = result.report.to_json();
     folder

@@ -4,14 +4,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context};
-use robocal_pipeline::plan::{HTML_FILE, RESIDUALS_FILE};
-use robocal_pipeline::{html, residuals, Report};
+use robocal_pipeline::common::input::read_text;
+use robocal_pipeline::common::names::{HTML_FILE, MAX_SAVED_BYTES, RESIDUALS_FILE};
+use robocal_pipeline::report::{html, residuals};
+use robocal_pipeline::Report;
 
 use crate::failure::{FailExt, Failure};
 use crate::files;
-
-/// Most bytes of a report.json or residuals.csv read back.
-const MAX_BYTES: u64 = 4 * 1024 * 1024 * 1024;
 
 /// Arguments of `robocal report`.
 #[derive(clap::Args, Debug)]
@@ -28,7 +27,7 @@ pub struct ReportArgs {
 
 /// A file's text, size-limited and UTF-8 checked (the run's own reader).
 fn read(path: &Path) -> Result<String, Failure> {
-    Ok(robocal_pipeline::inputs::read_text(path, MAX_BYTES, None)?.text)
+    Ok(read_text(path, MAX_SAVED_BYTES, None)?.text)
 }
 
 /// Runs `robocal report`.

@@ -5,12 +5,12 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::anyhow;
-use robocal_pipeline::exports::FORMATS;
-use robocal_pipeline::plan::{HTML_FILE, RESIDUALS_FILE, TIMING_FILE};
-use robocal_pipeline::report::Outputs;
-use robocal_pipeline::{summary, ConfigFile, RunPlan};
-
 use robocal_outputs::Folder;
+use robocal_pipeline::common::names::{CALIBRATION_FILE, HTML_FILE, RESIDUALS_FILE, TIMING_FILE};
+use robocal_pipeline::common::FORMATS;
+use robocal_pipeline::report::{html, residuals, summary};
+use robocal_pipeline::saved::records::Outputs;
+use robocal_pipeline::{ConfigFile, Setup};
 
 use crate::failure::{FailExt, Failure, POOR};
 use crate::files;
@@ -42,8 +42,9 @@ pub struct RunArgs {
 
 /// Where a run's files go: one folder, plain names inside it.
 struct OutputPaths {
-    folder: Folder,
+    dir: PathBuf,
     report: String,
+    calibration: String,
     urdf: String,
     residuals: String,
     timing: String,
@@ -52,10 +53,10 @@ struct OutputPaths {
 }
 
 impl OutputPaths {
-    fn new(args: &RunArgs, plan: &RunPlan) -> OutputPaths {
-        let dir = match (&args.out, &plan.output.dir) {
+    fn new(args: &RunArgs, setup: &Setup) -> OutputPaths {
+        let dir = match (&args.out, &setup.output.dir) {
             (Some(d), _) => d.clone(),
-            (None, Some(d)) => plan.config_dir.join(d),
+            (None, Some(d)) => setup.config_dir.join(d),
             (None, None) => PathBuf::from("out").join(
                 args.config
                     .file_stem()
@@ -64,13 +65,14 @@ impl OutputPaths {
             ),
         };
         OutputPaths {
-            folder: Folder::new(&dir),
-            report: plan.report_name(),
-            urdf: plan.urdf_name(),
+            dir,
+            report: setup.report_name(),
+            calibration: CALIBRATION_FILE.into(),
+            urdf: setup.urdf_name(),
             residuals: RESIDUALS_FILE.into(),
             timing: TIMING_FILE.into(),
             html: HTML_FILE.into(),
-            exports: plan
+            exports: setup
                 .formats
                 .iter()
                 .flat_map(|f| f.files())
@@ -83,6 +85,7 @@ impl OutputPaths {
         let mut names = vec![
             self.urdf.as_str(),
             &self.report,
+            &self.calibration,
             &self.residuals,
             &self.timing,
             &self.html,
@@ -92,116 +95,81 @@ impl OutputPaths {
     }
 
     fn path(&self, name: &str) -> PathBuf {
-        self.folder.dir().join(name)
+        self.dir.join(name)
     }
 
-    /// Fails before any computation if an output is in the way; first
-    /// completes a write that a killed run left in the folder.
-    fn check(&self, plan: &RunPlan, force: bool) -> Result<(), Failure> {
-        let dir = self.folder.dir();
-        let inputs = plan.input_paths();
-        if dir.exists() && !dir.is_dir() {
-            let what = if inputs.iter().any(|i| files::same_file(i, dir)) {
-                "an input file"
-            } else {
-                "a file"
-            };
-            return Err(Failure::input(anyhow!(
-                "the output folder {} is {what}, not a folder; choose another --out",
-                dir.display()
-            )));
-        }
-        let outputs: Vec<PathBuf> = self.names().iter().map(|n| self.path(n)).collect();
-        let outputs: Vec<&Path> = outputs.iter().map(PathBuf::as_path).collect();
+    /// The folder, ready before any computation (see
+    /// [`files::ready_folder`]).
+    fn ready(&self, setup: &Setup, force: bool) -> Result<Folder, Failure> {
+        let inputs = setup.input_paths();
         let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-        files::check_not_inputs(&outputs, &inputs).input()?;
-        self.folder.recover().input()?;
-        self.folder.check(&self.names(), force).input()
+        files::ready_folder(&self.dir, &self.names(), &inputs, force, "--out")
+    }
+
+    /// The names the report and the saved calibration list.
+    fn outputs(&self, accepted: bool, exports: Vec<String>) -> Outputs {
+        Outputs {
+            report: self.report.clone(),
+            calibrated_urdf: accepted.then(|| self.urdf.clone()),
+            residuals: self.residuals.clone(),
+            timing: self.timing.clone(),
+            html: Some(self.html.clone()),
+            exports: if accepted { exports } else { Vec::new() },
+            calibration: Some(self.calibration.clone()),
+        }
     }
 }
 
 /// Runs `robocal run`.
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let t0 = Instant::now();
-    let plan = RunPlan::new(ConfigFile::read(&args.config)?)?;
-    let paths = OutputPaths::new(args, &plan);
-    paths.check(&plan, args.force)?;
+    let setup = Setup::new(ConfigFile::read(&args.config)?)?;
+    let paths = OutputPaths::new(args, &setup);
+    let folder = paths.ready(&setup, args.force)?;
     let bars = Bars::on_stderr(args.quiet);
-    let run = robocal_pipeline::run_plan(plan, &bars)?;
+    let run = robocal_pipeline::run_setup(setup, &bars)?;
     let accepted = run.problems.is_empty() || args.allow_poor;
-    let mut report = run.report.clone();
     // Names, not paths: the report is the same from any working folder.
-    report.outputs = Some(Outputs {
-        report: paths.report.clone(),
-        calibrated_urdf: accepted.then(|| paths.urdf.clone()),
-        residuals: paths.residuals.clone(),
-        timing: paths.timing.clone(),
-        html: Some(paths.html.clone()),
-        exports: if accepted {
-            run.outcome.exports.iter().map(|(n, _)| n.clone()).collect()
-        } else {
-            Vec::new()
-        },
-    });
+    let outputs = paths.outputs(
+        accepted,
+        run.exports.files.iter().map(|(n, _)| n.clone()).collect(),
+    );
+    let mut report = run.report.clone();
+    report.outputs = Some(outputs.clone());
+    let mut calibration = run.calibration.clone();
+    calibration.outputs = Some(outputs);
     let t1 = Instant::now();
-    let report_json = report.to_json().into_bytes();
-    // The readings' predictions once, for residuals.csv and the page.
-    let rows = robocal_pipeline::residuals::rows(&run.plan, &run.outcome);
-    let residuals = robocal_pipeline::residuals::csv(&rows).into_bytes();
-    let html = robocal_pipeline::html::render(&report, &rows).into_bytes();
-    // Every stage, then everything but the writing itself (which holds
-    // this file).
-    let mut timing = serde_json::to_value(run.outcome.timing).unwrap_or_default();
-    timing["format_s"] = t1.elapsed().as_secs_f64().into();
-    timing["total_s"] = t0.elapsed().as_secs_f64().into();
-    let mut outputs = vec![
-        (paths.report.clone(), report_json),
-        (paths.residuals.clone(), residuals),
-        (paths.html.clone(), html),
-        (paths.timing.clone(), format!("{timing:#}\n").into_bytes()),
-    ];
+    let written = outputs_of(&run, &paths, &report, &calibration, accepted, t0, t1);
     // Exports of an earlier run that this one does not write are withdrawn:
     // they would describe another calibration.
     let mut withdraw: Vec<String> = FORMATS
         .iter()
         .flat_map(|f| f.files())
         .map(|n| n.to_string())
+        .filter(|n| !written.iter().any(|(o, _)| o == n))
         .collect();
-    if accepted {
-        outputs.insert(
-            0,
-            (
-                paths.urdf.clone(),
-                run.outcome.calibrated_urdf.clone().into_bytes(),
-            ),
-        );
-        for (name, text) in &run.outcome.exports {
-            outputs.push((name.clone(), text.clone().into_bytes()));
-        }
-        withdraw.retain(|n| !outputs.iter().any(|(o, _)| o == n));
-    } else {
+    if !accepted {
         withdraw.push(paths.urdf.clone());
     }
-    let removed = paths
-        .folder
-        .write(&outputs, &withdraw, args.force)
-        .input()?;
+    let removed = folder.write(&written, &withdraw, args.force).input()?;
+    let mut findings = report.findings.clone();
+    findings.extend(run.exports.findings.iter().cloned());
     if args.json || args.quiet {
-        // The summary carries the notes and warnings; without it they go to stderr.
-        let summary = summary::render(&report);
-        for line in summary.lines().filter(|l| summary::is_warning(l)) {
-            eprintln!("{line}");
-        }
+        // The summary carries the findings; without it they go to stderr.
+        files::print_findings(&findings);
     }
     if args.json {
         print!("{}", report.to_json());
     } else if !args.quiet {
         print!("{}", summary::render(&report));
+        for f in &run.exports.findings {
+            println!("{f}");
+        }
         println!(
             "\ntiming: identification {:.3} s",
             run.outcome.timing.identify_s
         );
-        for (name, _) in &outputs {
+        for (name, _) in &written {
             println!("wrote {}", paths.path(name).display());
         }
         for name in &removed {
@@ -211,6 +179,57 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             );
         }
     }
+    verdict(args, &run, &paths)
+}
+
+/// The files a run writes: the calibrated URDF and the exports when the
+/// calibration is accepted, the report, the saved calibration, residuals,
+/// page and timings always.
+fn outputs_of(
+    run: &robocal_pipeline::Run,
+    paths: &OutputPaths,
+    report: &robocal_pipeline::Report,
+    calibration: &robocal_pipeline::CalibrationFile,
+    accepted: bool,
+    t0: Instant,
+    t1: Instant,
+) -> Vec<(String, Vec<u8>)> {
+    // The readings' predictions once, for residuals.csv and the page.
+    let rows = residuals::rows(&run.setup, &run.outcome);
+    let residuals = residuals::csv(&rows).into_bytes();
+    let page = html::render(report, &rows).into_bytes();
+    let mut out = Vec::new();
+    if accepted {
+        out.push((paths.urdf.clone(), run.calibrated_urdf.clone().into_bytes()));
+    }
+    out.push((paths.report.clone(), report.to_json().into_bytes()));
+    out.push((
+        paths.calibration.clone(),
+        calibration.to_json().into_bytes(),
+    ));
+    out.push((paths.residuals.clone(), residuals));
+    out.push((paths.html.clone(), page));
+    // Every stage, then everything but the writing itself (which holds
+    // this file).
+    let mut timing = serde_json::to_value(run.outcome.timing).unwrap_or_default();
+    timing["export_s"] = run.export_s.into();
+    timing["format_s"] = t1.elapsed().as_secs_f64().into();
+    timing["total_s"] = t0.elapsed().as_secs_f64().into();
+    out.push((paths.timing.clone(), format!("{timing:#}\n").into_bytes()));
+    if accepted {
+        for (name, text) in &run.exports.files {
+            out.push((name.clone(), text.clone().into_bytes()));
+        }
+    }
+    out
+}
+
+/// Exit 0 for a good calibration (or a poor one accepted), 3 for a poor one.
+fn verdict(
+    args: &RunArgs,
+    run: &robocal_pipeline::Run,
+    paths: &OutputPaths,
+) -> Result<(), Failure> {
     if run.problems.is_empty() {
         return Ok(());
     }

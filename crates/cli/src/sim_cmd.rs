@@ -3,10 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
-use robocal_pipeline::campaign::campaign;
-use robocal_pipeline::{ConfigFile, RunPlan};
-
-use robocal_outputs::Folder;
+use robocal_pipeline::run::campaign::campaign;
+use robocal_pipeline::{ConfigFile, Setup};
 
 use crate::failure::{FailExt, Failure};
 use crate::files;
@@ -28,33 +26,30 @@ pub struct SimulateArgs {
 /// `x<k>,y<k>,z<k>` (m) and, for pose data, `phix<k>,phiy<k>,phiz<k>` (rad),
 /// one row per simulated pose, every batch in order.
 pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
-    let plan = RunPlan::new(ConfigFile::read(&args.config)?)?;
-    let Some(sim) = plan.simulation() else {
+    let setup = Setup::new(ConfigFile::read(&args.config)?)?;
+    let Some(sim) = setup.simulation() else {
         return Err(Failure::input(anyhow!(
             "{}: robocal simulate needs a `simulate:` source, not a file",
             args.config.display()
         )));
     };
     let truth_path = args.out.with_extension("truth.json");
-    let inputs = plan.input_paths();
-    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    files::check_not_inputs(&[&args.out, &truth_path], &inputs).input()?;
     let name = |p: &Path| {
         p.file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default()
     };
     let (csv_name, truth_name) = (name(&args.out), name(&truth_path));
-    let dir = match args.out.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let folder = Folder::new(&dir);
-    folder.recover().input()?;
-    folder
-        .check(&[&csv_name, &truth_name], args.force)
-        .input()?;
-    let c = campaign(&plan, sim);
+    let inputs = setup.input_paths();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    let folder = files::ready_folder(
+        &files::folder_of(&args.out),
+        &[&csv_name, &truth_name],
+        &inputs,
+        args.force,
+        "--out",
+    )?;
+    let c = campaign(&setup, sim);
     if c.poses == 0 {
         return Err(Failure::input(anyhow!(
             "{}: the simulation produced no poses",

@@ -151,6 +151,88 @@ const JOINT_CHILDREN: &[(&str, &[(&str, usize)])] = &[
     ("mimic", &[("joint", 0), ("multiplier", 1), ("offset", 1)]),
 ];
 
+/// Where the tolerant pass is in the document.
+#[derive(Default)]
+struct Walk {
+    /// Element nesting below the document: names of open elements.
+    stack: Vec<String>,
+    saw_robot: bool,
+    current_joint: Option<(String, JointInfo)>,
+    /// An `<origin>` written with an end tag: its span ends at `</origin>`.
+    open_origin: bool,
+}
+
+impl Walk {
+    /// An element starts (or is empty) at `span`, on `line`.
+    fn start(
+        &mut self,
+        out: &mut Skeleton,
+        e: &BytesStart<'_>,
+        is_empty: bool,
+        line: usize,
+        span: Range<usize>,
+    ) -> Result<(), ModelError> {
+        let name = element_name(e);
+        check_xacro(e, &name, line)?;
+        let depth = self.stack.len();
+        if depth == 0 {
+            out.open_robot(e, &name, line)?;
+            self.saw_robot = true;
+        } else if depth == 1 && name == "link" {
+            let link = required(e, "name", &name, line)?;
+            out.xml.push_str("<link");
+            push_attr(&mut out.xml, "name", &link);
+            out.xml.push_str("/>");
+            out.links.push(UrdfLink { name: link, line });
+        } else if depth == 1 && name == "joint" {
+            let joint = out.open_joint(e, &name, line, span)?;
+            if is_empty {
+                out.xml.push_str("</joint>");
+                out.joints.push(joint);
+            } else {
+                self.current_joint = Some(joint);
+            }
+        } else if depth == 2 && self.stack[1] == "joint" {
+            if let Some((_, info)) = self.current_joint.as_mut() {
+                out.keep_joint_child(e, &name, line, info)?;
+                if name == "origin" && info.origin_span.is_none() {
+                    info.origin_span = Some(span);
+                    self.open_origin = !is_empty;
+                }
+            }
+        }
+        if !is_empty {
+            self.stack.push(name);
+        }
+        Ok(())
+    }
+
+    /// An element ends at byte `end`.
+    fn end(&mut self, out: &mut Skeleton, end: usize) {
+        let closed = self.stack.pop();
+        if self.open_origin && self.stack.len() == 2 && closed.as_deref() == Some("origin") {
+            if let Some(span) = self
+                .current_joint
+                .as_mut()
+                .and_then(|(_, i)| i.origin_span.as_mut())
+            {
+                span.end = end;
+            }
+            self.open_origin = false;
+        }
+        if self.stack.len() == 1 && closed.as_deref() == Some("joint") {
+            if let Some((joint, mut info)) = self.current_joint.take() {
+                info.span.end = end;
+                out.xml.push_str("</joint>");
+                out.joints.push((joint, info));
+            }
+        }
+        if self.stack.is_empty() && closed.is_some() {
+            out.xml.push_str("</robot>");
+        }
+    }
+}
+
 impl Skeleton {
     fn extract(text: &str) -> Result<Skeleton, ModelError> {
         let lines = LineIndex::new(text);
@@ -160,12 +242,7 @@ impl Skeleton {
             links: Vec::new(),
             joints: Vec::new(),
         };
-        // Element nesting below the document: names of open elements.
-        let mut stack: Vec<String> = Vec::new();
-        let mut saw_robot = false;
-        let mut current_joint: Option<(String, JointInfo)> = None;
-        // An `<origin>` written with an end tag: its span ends at `</origin>`.
-        let mut open_origin = false;
+        let mut walk = Walk::default();
         loop {
             let start = reader.buffer_position() as usize;
             let event = reader.read_event().map_err(|e| ModelError::Xml {
@@ -177,63 +254,11 @@ impl Skeleton {
             match event {
                 Event::Start(ref e) | Event::Empty(ref e) => {
                     let is_empty = matches!(event, Event::Empty(_));
-                    let name = element_name(e);
-                    check_xacro(e, &name, line)?;
-                    let depth = stack.len();
-                    if depth == 0 {
-                        out.open_robot(e, &name, line)?;
-                        saw_robot = true;
-                    } else if depth == 1 && name == "link" {
-                        let link = required(e, "name", &name, line)?;
-                        out.xml.push_str("<link");
-                        push_attr(&mut out.xml, "name", &link);
-                        out.xml.push_str("/>");
-                        out.links.push(UrdfLink { name: link, line });
-                    } else if depth == 1 && name == "joint" {
-                        let joint = out.open_joint(e, &name, line, start..end)?;
-                        if is_empty {
-                            out.xml.push_str("</joint>");
-                            out.joints.push(joint);
-                        } else {
-                            current_joint = Some(joint);
-                        }
-                    } else if depth == 2 && stack[1] == "joint" {
-                        if let Some((_, info)) = current_joint.as_mut() {
-                            out.keep_joint_child(e, &name, line, info)?;
-                            if name == "origin" && info.origin_span.is_none() {
-                                info.origin_span = Some(start..end);
-                                open_origin = !is_empty;
-                            }
-                        }
-                    }
-                    if !is_empty {
-                        stack.push(name);
-                    }
+                    walk.start(&mut out, e, is_empty, line, start..end)?;
                 }
-                Event::End(_) => {
-                    let closed = stack.pop();
-                    if open_origin && stack.len() == 2 && closed.as_deref() == Some("origin") {
-                        if let Some(span) = current_joint
-                            .as_mut()
-                            .and_then(|(_, i)| i.origin_span.as_mut())
-                        {
-                            span.end = end;
-                        }
-                        open_origin = false;
-                    }
-                    if stack.len() == 1 && closed.as_deref() == Some("joint") {
-                        if let Some((joint, mut info)) = current_joint.take() {
-                            info.span.end = end;
-                            out.xml.push_str("</joint>");
-                            out.joints.push((joint, info));
-                        }
-                    }
-                    if stack.is_empty() && closed.is_some() {
-                        out.xml.push_str("</robot>");
-                    }
-                }
+                Event::End(_) => walk.end(&mut out, end),
                 Event::Text(ref t) => {
-                    if stack.is_empty() && !t.iter().all(|b| b.is_ascii_whitespace()) {
+                    if walk.stack.is_empty() && !t.iter().all(|b| b.is_ascii_whitespace()) {
                         return Err(ModelError::Xml {
                             line,
                             message: "text outside the root element".into(),
@@ -250,15 +275,15 @@ impl Skeleton {
                 _ => {}
             }
         }
-        if !saw_robot {
+        if !walk.saw_robot {
             return Err(ModelError::NoRobot {
                 found: "an empty document".into(),
             });
         }
-        if !stack.is_empty() {
+        if !walk.stack.is_empty() {
             return Err(ModelError::Xml {
                 line: lines.line(text.len()),
-                message: format!("unexpected end of file inside <{}>", stack.join("> <")),
+                message: format!("unexpected end of file inside <{}>", walk.stack.join("> <")),
             });
         }
         Ok(out)

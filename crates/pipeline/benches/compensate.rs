@@ -16,8 +16,8 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use robocal_model::{tip_pose, Workspace};
-use robocal_pipeline::program::{compensate, Input, Settings};
-use robocal_pipeline::saved::Saved;
+use robocal_pipeline::tools::program::{compensate, Input, Settings};
+use robocal_pipeline::Saved;
 use robocal_pipeline::{calibrate, Silent};
 
 const ROWS: usize = 10_000;
@@ -25,7 +25,12 @@ const ROWS: usize = 10_000;
 fn saved(config: &str) -> Saved {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let run = calibrate(&repo.join(config), &Silent).unwrap();
-    Saved::from_report(run.report, Path::new("report.json")).unwrap()
+    Saved::from_file(
+        run.calibration,
+        Path::new("calibration.json"),
+        String::new(),
+    )
+    .unwrap()
 }
 
 /// A smooth joint path over the middle 70 % of each joint's range, `ROWS` rows.

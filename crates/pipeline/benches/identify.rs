@@ -11,9 +11,9 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use robocal_pipeline::{measured::measure, ConfigFile, RunPlan};
+use robocal_pipeline::{run::measure::measure, ConfigFile, Setup};
 
-fn plan(poses: usize, dir: &Path) -> RunPlan {
+fn setup(poses: usize, dir: &Path) -> Setup {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let text = std::fs::read_to_string(repo.join("configs/bench-100k.yaml")).unwrap();
     let urdf = repo.join("robots/ur5e.urdf");
@@ -22,7 +22,7 @@ fn plan(poses: usize, dir: &Path) -> RunPlan {
         .replace("../robots/ur5e.urdf", urdf.to_str().unwrap());
     let path = dir.join(format!("bench-{poses}.yaml"));
     std::fs::write(&path, text).unwrap();
-    RunPlan::new(ConfigFile::read(&path).unwrap()).unwrap()
+    Setup::new(ConfigFile::read(&path).unwrap()).unwrap()
 }
 
 fn identify(c: &mut Criterion) {
@@ -30,10 +30,10 @@ fn identify(c: &mut Criterion) {
     let mut group = c.benchmark_group("identify_ur5e_complete");
     group.sample_size(10);
     for poses in [1_000, 10_000, 100_000] {
-        let plan = plan(poses, dir.path());
-        let measured = measure(&plan);
+        let setup = setup(poses, dir.path());
+        let measured = measure(&setup);
         group.bench_with_input(BenchmarkId::from_parameter(poses), &measured, |b, m| {
-            b.iter(|| plan.identification.fit(&m.batches).unwrap())
+            b.iter(|| setup.calibrator.fit(&m.batches).unwrap())
         });
     }
     group.finish();

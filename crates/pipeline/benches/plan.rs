@@ -13,18 +13,17 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use robocal_pipeline::planning::{plan, PlanRequest};
-use robocal_pipeline::{ConfigFile, RunPlan};
+use robocal_pipeline::tools::planning::{plan, PlanRequest, PlanSize};
+use robocal_pipeline::{ConfigFile, Setup};
 
 fn planning(c: &mut Criterion) {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let run = RunPlan::new(ConfigFile::read(&repo.join("configs/ur5e-sim.yaml")).unwrap()).unwrap();
+    let run = Setup::new(ConfigFile::read(&repo.join("configs/ur5e-sim.yaml")).unwrap()).unwrap();
     let mut group = c.benchmark_group("plan_ur5e_complete_k30");
     group.sample_size(10);
     for candidates in [200, 10_000] {
         let request = PlanRequest {
-            poses: Some(30),
-            target_rms_m: None,
+            size: PlanSize::Poses(30),
             candidates: Some(candidates),
             seed: 1,
         };

@@ -15,8 +15,8 @@
 use std::path::Path;
 use std::time::Instant;
 
-use robocal_pipeline::planning::{prepare, PlanRequest};
-use robocal_pipeline::{ConfigFile, RunPlan};
+use robocal_pipeline::tools::planning::{prepare, PlanRequest, PlanSize};
+use robocal_pipeline::{ConfigFile, Setup};
 use robocal_solver::design::median;
 
 /// Ranks (0-based, ties broken by order) of `v`.
@@ -47,14 +47,13 @@ fn main() {
         args.get(1).copied().unwrap_or(20),
     );
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let run = RunPlan::new(ConfigFile::read(&repo.join("configs/ur5e-sim.yaml")).unwrap()).unwrap();
+    let run = Setup::new(ConfigFile::read(&repo.join("configs/ur5e-sim.yaml")).unwrap()).unwrap();
     let (mut d_ratio, mut i_ratio, mut i_gain, mut matching) = (vec![], vec![], vec![], vec![]);
     let mut rho = vec![Vec::new(); 5];
     println!("seed  D-opt mm  D+I mm  random mm  D+I/random  matching");
     for seed in 0..seeds as u64 {
         let request = PlanRequest {
-            poses: Some(k),
-            target_rms_m: None,
+            size: PlanSize::Poses(k),
             candidates: None,
             seed,
         };
@@ -108,40 +107,57 @@ fn main() {
         i_gain.push(1.0 - di / d);
         matching.push(m as f64 / k as f64);
     }
+    print_summary(k, seeds, &d_ratio, &i_ratio, &i_gain, &matching, &rho);
+    stage_times(&run);
+}
+
+/// Means and ranges over the seeds of the ratios and the correlations.
+fn print_summary(
+    k: usize,
+    seeds: usize,
+    d_ratio: &[f64],
+    i_ratio: &[f64],
+    i_gain: &[f64],
+    matching: &[f64],
+    rho: &[Vec<f64>],
+) {
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let max = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
     println!("K = {k}, {seeds} seeds:");
     println!(
         "  predicted RMS / random median: D-optimal {:.3} (max {:.3}), D + I {:.3} (max {:.3})",
-        mean(&d_ratio),
-        max(&d_ratio),
-        mean(&i_ratio),
-        max(&i_ratio)
+        mean(d_ratio),
+        max(d_ratio),
+        mean(i_ratio),
+        max(i_ratio)
     );
     println!(
         "  the I refinement lowers the predicted RMS by {:.1} % on average ({:.1} to {:.1} %)",
-        100.0 * mean(&i_gain),
-        100.0 * min(&i_gain),
-        100.0 * max(&i_gain)
+        100.0 * mean(i_gain),
+        100.0 * min(i_gain),
+        100.0 * max(i_gain)
     );
     println!(
         "  random poses matching the plan: {:.2} × K on average ({:.2} to {:.2})",
-        mean(&matching),
-        min(&matching),
-        max(&matching)
+        mean(matching),
+        min(matching),
+        max(matching)
     );
     for (j, r) in rho.iter().enumerate() {
         println!("  O{}: Spearman ρ with the predicted RMS over 100 random sets: mean {:.2} (from {:.2} to {:.2})", j + 1, mean(r), min(r), max(r));
     }
+}
+
+/// The time of each stage of planning 30 poses from 10 000 candidates.
+fn stage_times(run: &Setup) {
     let request = PlanRequest {
-        poses: Some(30),
-        target_rms_m: None,
+        size: PlanSize::Poses(30),
         candidates: Some(10_000),
         seed: 1,
     };
     let t = Instant::now();
-    let prepared = prepare(&run, &request).unwrap();
+    let prepared = prepare(run, &request).unwrap();
     let t_prepare = t.elapsed().as_secs_f64();
     let design = prepared.candidates.design(30, 1e-6).unwrap();
     let t = Instant::now();

@@ -24,13 +24,11 @@ use pyo3::prelude::*;
 use pyo3::types::PyByteArray;
 use robocal_model::tables::DhTable;
 use robocal_model::{joint_jacobian, tip_pose, KinematicModel, Workspace};
-use robocal_pipeline::compensation::Controlled;
-use robocal_pipeline::inputs::{read_text, MAX_MEASUREMENT_BYTES};
-use robocal_pipeline::plan::TargetFrame;
-use robocal_pipeline::planning::{self, PlanRequest};
-use robocal_pipeline::program::{self, Input, Settings};
-use robocal_pipeline::saved::Saved;
-use robocal_pipeline::{ConfigFile, Error, RunPlan, Silent};
+use robocal_pipeline::common::input::{read_text, MAX_MEASUREMENT_BYTES};
+use robocal_pipeline::tools::planning::{self, PlanRequest, PlanSize};
+use robocal_pipeline::tools::program::{self, Input, Settings};
+use robocal_pipeline::{ConfigFile, Error, Saved, Setup, Silent};
+use robocal_solver::compensate::{Controlled, TargetFrame};
 
 pyo3::create_exception!(
     _robocal,
@@ -39,8 +37,9 @@ pyo3::create_exception!(
     "The data cannot support the calibration asked for (robocal's exit code 1)."
 );
 
-/// The Python exception for a robocal error.
-fn py_error(e: &Error) -> PyErr {
+/// The Python exception for a robocal error (of any layer).
+fn py_error(e: impl Into<Error>) -> PyErr {
+    let e: Error = e.into();
     let message = e.to_string();
     match e.io_error_kind() {
         Some(ErrorKind::NotFound) => PyFileNotFoundError::new_err(message),
@@ -115,10 +114,17 @@ impl Robot {
         guarded(py, || {
             let chain = robocal_model::load_chain(&path, base.as_deref(), tip.as_deref()).map_err(
                 |cause| {
-                    py_error(&Error::Urdf {
-                        path: path.clone(),
-                        cause,
-                    })
+                    let kind = match &cause {
+                        robocal_model::ModelError::Io { source, .. } => Some(source.kind()),
+                        _ => None,
+                    };
+                    let message = format!("{}: {cause}", path.display());
+                    match kind {
+                        Some(ErrorKind::NotFound) => PyFileNotFoundError::new_err(message),
+                        Some(ErrorKind::PermissionDenied) => PyPermissionError::new_err(message),
+                        Some(_) => PyOSError::new_err(message),
+                        None => PyValueError::new_err(message),
+                    }
                 },
             )?;
             Ok(Robot {
@@ -196,18 +202,18 @@ impl Robot {
     }
 }
 
-/// The plan of a configuration: the file at `path`, or `text` (YAML or
+/// The set-up of a configuration: the file at `path`, or `text` (YAML or
 /// JSON) whose relative paths are relative to `dir`.
-fn run_plan_of(path: &Path, text: Option<&str>, dir: Option<&Path>) -> PyResult<RunPlan> {
+fn setup_of(path: &Path, text: Option<&str>, dir: Option<&Path>) -> PyResult<Setup> {
     let file = match text {
         Some(t) => ConfigFile::parse(t, path, dir.unwrap_or(Path::new("."))),
         None => ConfigFile::read(path),
     };
-    file.and_then(RunPlan::new).map_err(|e| py_error(&e))
+    file.and_then(Setup::new).map_err(py_error)
 }
 
-/// The whole calibration of a configuration: report.json's text and the
-/// calibrated URDF's.
+/// The whole calibration of a configuration: report.json's text, the
+/// calibrated URDF's and calibration.json's.
 #[pyfunction]
 #[pyo3(signature = (path, text=None, dir=None))]
 fn run(
@@ -215,11 +221,15 @@ fn run(
     path: PathBuf,
     text: Option<String>,
     dir: Option<PathBuf>,
-) -> PyResult<(String, String)> {
+) -> PyResult<(String, String, String)> {
     guarded(py, || {
-        let plan = run_plan_of(&path, text.as_deref(), dir.as_deref())?;
-        let run = robocal_pipeline::run_plan(plan, &Silent).map_err(|e| py_error(&e))?;
-        Ok((run.report.to_json(), run.outcome.calibrated_urdf))
+        let setup = setup_of(&path, text.as_deref(), dir.as_deref())?;
+        let run = robocal_pipeline::run_setup(setup, &Silent).map_err(py_error)?;
+        Ok((
+            run.report.to_json(),
+            run.calibrated_urdf,
+            run.calibration.to_json(),
+        ))
     })
 }
 
@@ -234,14 +244,14 @@ fn simulate(
     dir: Option<PathBuf>,
 ) -> PyResult<(String, String)> {
     guarded(py, || {
-        let plan = run_plan_of(&path, text.as_deref(), dir.as_deref())?;
-        let sim = plan.simulation().ok_or_else(|| {
+        let setup = setup_of(&path, text.as_deref(), dir.as_deref())?;
+        let sim = setup.simulation().ok_or_else(|| {
             PyValueError::new_err(format!(
                 "{}: simulate needs a `simulate:` source, not a file",
                 path.display()
             ))
         })?;
-        let c = robocal_pipeline::campaign::campaign(&plan, sim);
+        let c = robocal_pipeline::run::campaign::campaign(&setup, sim);
         let truth =
             serde_json::to_string(&c.truth).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         Ok((c.csv, truth))
@@ -263,23 +273,24 @@ fn plan(
     candidates: Option<usize>,
     seed: u64,
 ) -> PyResult<(String, Vec<Vec<f64>>)> {
-    if poses.is_none() == target_rms_m.is_none() {
-        return Err(PyValueError::new_err("give one of poses and target_rms_m"));
-    }
-    if let Some(t) = target_rms_m.filter(|t| !(t.is_finite() && *t > 0.0)) {
-        return Err(PyValueError::new_err(format!(
-            "target_rms_m = {t}: a positive length in m"
-        )));
-    }
+    let size = match (poses, target_rms_m) {
+        (Some(k), None) => PlanSize::Poses(k),
+        (None, Some(t)) if t.is_finite() && t > 0.0 => PlanSize::TargetRms(t),
+        (None, Some(t)) => {
+            return Err(PyValueError::new_err(format!(
+                "target_rms_m = {t}: a positive length in m"
+            )))
+        }
+        _ => return Err(PyValueError::new_err("give one of poses and target_rms_m")),
+    };
     guarded(py, || {
-        let run = run_plan_of(&path, text.as_deref(), dir.as_deref())?;
+        let setup = setup_of(&path, text.as_deref(), dir.as_deref())?;
         let request = PlanRequest {
-            poses,
-            target_rms_m,
+            size,
             candidates,
             seed,
         };
-        let planned = planning::plan(&run, &request).map_err(|e| py_error(&e))?;
+        let planned = planning::plan(&setup, &request).map_err(py_error)?;
         let json = serde_json::to_string(&planned.report)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         Ok((json, planned.configurations))
@@ -334,7 +345,7 @@ fn compensate(
         seed: seed_joints,
     };
     guarded(py, || {
-        let saved = Saved::read(&calibration).map_err(|e| py_error(&e))?;
+        let saved = Saved::read(&calibration).map_err(py_error)?;
         if let Some(why) = saved.poor().filter(|_| !allow_poor) {
             return Err(CalibrationError::new_err(format!(
                 "{}: the run judged this calibration poor: {why}; allow_poor=True uses it anyway",
@@ -343,14 +354,13 @@ fn compensate(
         }
         let (text, name) = match (path, text) {
             (Some(p), _) => {
-                let input = read_text(&p, MAX_MEASUREMENT_BYTES, None).map_err(|e| py_error(&e))?;
+                let input = read_text(&p, MAX_MEASUREMENT_BYTES, None).map_err(py_error)?;
                 (input.text, p)
             }
             (None, Some(t)) => (t, PathBuf::from(name.unwrap_or_else(|| "<array>".into()))),
             (None, None) => return Err(PyValueError::new_err("give a program: a path or a text")),
         };
-        let program =
-            program::compensate(&saved, &text, &name, &settings).map_err(|e| py_error(&e))?;
+        let program = program::compensate(&saved, &text, &name, &settings).map_err(py_error)?;
         let names = saved
             .calibrated
             .model
@@ -358,7 +368,13 @@ fn compensate(
             .iter()
             .map(|s| s.to_string())
             .collect();
-        Ok((program.csv(), program.notes, names))
+        let notes = saved
+            .findings
+            .iter()
+            .chain(&program.findings)
+            .map(ToString::to_string)
+            .collect();
+        Ok((program.csv(), notes, names))
     })
 }
 
@@ -366,8 +382,8 @@ fn compensate(
 #[pyfunction]
 fn joint_names(py: Python<'_>, calibration: PathBuf) -> PyResult<Vec<String>> {
     guarded(py, || {
-        let saved = Saved::read(&calibration).map_err(|e| py_error(&e))?;
-        Ok(saved.report.chain.joints.clone())
+        let saved = Saved::read(&calibration).map_err(py_error)?;
+        Ok(saved.file.chain.joints.clone())
     })
 }
 

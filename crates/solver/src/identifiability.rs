@@ -140,6 +140,64 @@ fn independent(a: &DMatrix<f64>, cols: &[usize], threshold: f64) -> Vec<usize> {
         .collect()
 }
 
+/// What every column not `identifiable` trades with: none for those without
+/// effect (not `effective`), the least-squares combination of the
+/// identifiable columns (`basis`, scaled) for the dependent ones, from one
+/// QR of the basis; in physical units, k_i = c_i · e_i / e_j.
+fn unidentified(
+    scaled: &DMatrix<f64>,
+    basis: &DMatrix<f64>,
+    sizes: &[f64],
+    effective: &[usize],
+    identifiable: &[usize],
+) -> Vec<Unidentified> {
+    let dependent: Vec<usize> = effective
+        .iter()
+        .copied()
+        .filter(|j| !identifiable.contains(j))
+        .collect();
+    let coefficients = if identifiable.is_empty() {
+        DMatrix::zeros(0, dependent.len())
+    } else {
+        least_squares_many(basis, &columns(scaled, &dependent))
+    };
+    let mut out: Vec<Unidentified> = (0..sizes.len())
+        .filter(|j| !effective.contains(j))
+        .map(|index| Unidentified {
+            index,
+            no_effect: true,
+            trades_with: Vec::new(),
+            dependence: Vec::new(),
+        })
+        .collect();
+    for (d, &j) in dependent.iter().enumerate() {
+        let c = coefficients.column(d);
+        let all: Vec<(usize, f64)> = c
+            .iter()
+            .enumerate()
+            .map(|(k, v)| (identifiable[k], v * sizes[identifiable[k]] / sizes[j]))
+            .collect();
+        let biggest = c.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let mut trades_with: Vec<(usize, f64)> = c
+            .iter()
+            .zip(&all)
+            .filter(|(v, _)| v.abs() >= 0.05 * biggest && v.abs() > 1e-9)
+            .map(|(_, &d)| d)
+            .collect();
+        let dependence: Vec<(usize, f64)> = all.into_iter().filter(|d| d.1 != 0.0).collect();
+        trades_with.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+        trades_with.truncate(6);
+        out.push(Unidentified {
+            index: j,
+            no_effect: false,
+            trades_with,
+            dependence,
+        });
+    }
+    out.sort_by_key(|u| u.index);
+    out
+}
+
 /// Rank analysis with preferences: `priority` columns are pivoted first (so
 /// that, of a redundant pair, the one already being estimated stays
 /// identifiable), the others only for what they add beyond them; `excluded`
@@ -194,54 +252,9 @@ pub fn analyze_with(
     }
     identifiable.truncate(scaled.nrows());
     identifiable.sort_unstable();
-    let dependent: Vec<usize> = effective
-        .iter()
-        .copied()
-        .filter(|j| !identifiable.contains(j))
-        .collect();
     let rank = identifiable.len();
     let basis = columns(&scaled, &identifiable);
-    // What every dependent column trades with, from one QR of the basis.
-    let coefficients = if rank > 0 {
-        least_squares_many(&basis, &columns(&scaled, &dependent))
-    } else {
-        DMatrix::zeros(0, dependent.len())
-    };
-    let mut unidentified: Vec<Unidentified> = (0..sizes.len())
-        .filter(|j| !effective.contains(j))
-        .map(|index| Unidentified {
-            index,
-            no_effect: true,
-            trades_with: Vec::new(),
-            dependence: Vec::new(),
-        })
-        .collect();
-    for (d, &j) in dependent.iter().enumerate() {
-        let c = coefficients.column(d);
-        // Back from scaled units: k_i = c_i · e_i / e_j.
-        let all: Vec<(usize, f64)> = c
-            .iter()
-            .enumerate()
-            .map(|(k, v)| (identifiable[k], v * sizes[identifiable[k]] / sizes[j]))
-            .collect();
-        let biggest = c.iter().map(|v| v.abs()).fold(0.0, f64::max);
-        let mut trades_with: Vec<(usize, f64)> = c
-            .iter()
-            .zip(&all)
-            .filter(|(v, _)| v.abs() >= 0.05 * biggest && v.abs() > 1e-9)
-            .map(|(_, &d)| d)
-            .collect();
-        let dependence: Vec<(usize, f64)> = all.into_iter().filter(|d| d.1 != 0.0).collect();
-        trades_with.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
-        trades_with.truncate(6);
-        unidentified.push(Unidentified {
-            index: j,
-            no_effect: false,
-            trades_with,
-            dependence,
-        });
-    }
-    unidentified.sort_by_key(|u| u.index);
+    let unidentified = unidentified(&scaled, &basis, sizes, &effective, &identifiable);
     let condition_number = if rank == 0 {
         f64::INFINITY
     } else {

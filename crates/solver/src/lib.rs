@@ -34,5 +34,5 @@ pub use identify::{
 pub use measurement::{
     Frames, MarkerReading, MeasurementKind, MeasurementSetup, Noise, Observation,
 };
-pub use problem::{Estimate, Problem, Unknown};
+pub use problem::{Estimate, Problem, Unit, Unknown, UnknownId};
 pub use progress::{Progress, Silent};

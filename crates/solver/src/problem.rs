@@ -110,13 +110,13 @@ impl Unknown {
     }
 
     /// The unknown with this id (the inverse of [`Unknown::id`]).
-    pub fn from_id(id: &str, model: &KinematicModel) -> Result<Unknown, String> {
+    pub fn from_id(id: &str, model: &KinematicModel) -> Result<Unknown, UnknownId> {
         let coord = |name: &str| {
             FrameCoord::ALL
                 .iter()
                 .copied()
                 .find(|c| c.as_str() == name)
-                .ok_or_else(|| format!("'{id}': a frame has coordinates x, y, z, rx, ry, rz"))
+                .ok_or_else(|| UnknownId::Coordinate { id: id.to_string() })
         };
         if let Some(c) = id.strip_prefix("frame.") {
             return Ok(Unknown::Frame(coord(c)?));
@@ -128,11 +128,23 @@ impl Unknown {
         {
             return Ok(Unknown::Marker(k - 1, coord(c)?));
         }
-        model
-            .param_by_id(id)
-            .map(Unknown::Model)
-            .map_err(|e| e.to_string())
+        Ok(Unknown::Model(model.param_by_id(id)?))
     }
+}
+
+/// An id that names no unknown of a model.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum UnknownId {
+    /// A frame or marker id with a coordinate that is none of the six.
+    #[error("'{id}': a frame has coordinates x, y, z, rx, ry, rz")]
+    Coordinate {
+        /// The id as given.
+        id: String,
+    },
+    /// An id that is no parameter of the model.
+    #[error(transparent)]
+    Param(#[from] robocal_model::UnknownParam),
 }
 
 /// A point in the unknowns' space: the model and the frames.

@@ -106,7 +106,7 @@ def run(config, base_dir=None):
     without its ``outputs``) and the calibrated URDF's text. A poor
     calibration is returned like any other: ``report["quality"]`` says so."""
     path, text, d = _config(config, base_dir)
-    report, urdf = _robocal.run(path, text, d)
+    report, urdf, _calibration = _robocal.run(path, text, d)
     return json.loads(report), urdf
 
 

@@ -626,8 +626,9 @@ mod tests {
     /// θ1 and the base yaw rotate the PUMA alike: with both asked for, one is
     /// kept at its start and the other estimate carries both (`combined`),
     /// absorbing it by the factor ±1; the theta of joint 2 stays identifiable.
-    #[test]
-    fn a_redundant_pair_is_combined_not_identifiable() {
+    /// A PUMA whose θ1 and θ2 deviate, measured at 30 poses, and the
+    /// problem of the base yaw, θ1 and θ2.
+    fn redundant_pair() -> (Problem, crate::simulate::Simulation) {
         let nominal = reference::puma560();
         let setup = MeasurementSetup {
             kind: MeasurementKind::Position,
@@ -664,6 +665,12 @@ mod tests {
             ],
             setup,
         };
+        (problem, sim)
+    }
+
+    #[test]
+    fn a_redundant_pair_is_combined_not_identifiable() {
+        let (problem, sim) = redundant_pair();
         let cal = identify(&problem, &sim.batches, &IdentifyOptions::default()).unwrap();
         let statuses: Vec<Status> = cal.parameters.iter().map(|p| p.status).collect();
         assert_eq!(

@@ -1,0 +1,157 @@
+//! Text as robocal writes it: CSV through the csv crate (quoting what a CSV
+//! reader would otherwise split or join), numbers in their shortest
+//! round-trip digits, and lengths for people in mm.
+
+/// A CSV text being written: optional `#` comment lines, a header, records.
+/// Cells holding a comma, a quote or a line break are quoted (doubling
+/// quotes), as the csv crate's readers and every spreadsheet expect.
+pub struct CsvText {
+    writer: csv::Writer<Vec<u8>>,
+}
+
+impl Default for CsvText {
+    fn default() -> Self {
+        CsvText::new()
+    }
+}
+
+impl CsvText {
+    /// An empty text.
+    pub fn new() -> CsvText {
+        CsvText::after(Vec::new())
+    }
+
+    /// A text whose first lines are `comment`, each written after `# `
+    /// (a comment line may not hold a line break: it is cut there).
+    pub fn with_comments(comment: &[&str]) -> CsvText {
+        let mut start = Vec::new();
+        for line in comment {
+            let line = line.split(['\n', '\r']).next().unwrap_or_default();
+            start.extend_from_slice(b"# ");
+            start.extend_from_slice(line.as_bytes());
+            start.push(b'\n');
+        }
+        CsvText::after(start)
+    }
+
+    fn after(start: Vec<u8>) -> CsvText {
+        CsvText {
+            writer: csv::WriterBuilder::new()
+                .flexible(true)
+                .terminator(csv::Terminator::Any(b'\n'))
+                .from_writer(start),
+        }
+    }
+
+    /// Writes one record (the header is a record too).
+    pub fn record<I, T>(&mut self, cells: I)
+    where
+        I: IntoIterator<Item = T>,
+        T: AsRef<[u8]>,
+    {
+        // Writing into memory cannot fail.
+        let _ = self.writer.write_record(cells);
+    }
+
+    /// Writes one cell of the record being written.
+    pub fn field(&mut self, cell: impl AsRef<[u8]>) {
+        let _ = self.writer.write_field(cell);
+    }
+
+    /// Ends the record whose cells [`CsvText::field`] wrote.
+    pub fn end_record(&mut self) {
+        let _ = self.writer.write_record(None::<&[u8]>);
+    }
+
+    /// The text.
+    pub fn finish(self) -> String {
+        let bytes = self.writer.into_inner().unwrap_or_default();
+        String::from_utf8(bytes).unwrap_or_default()
+    }
+}
+
+/// A number in the shortest form that reads back exactly (Rust's and every
+/// CSV reader's parse).
+pub fn number(v: f64) -> String {
+    ryu::Buffer::new().format(v).to_string()
+}
+
+/// A number as PyYAML, serde_yaml and every CSV reader read it back
+/// exactly: shortest round-trip digits, always with a decimal point, and a
+/// signed exponent (PyYAML, which xacro uses, reads `1e-5` as a string).
+pub fn yaml_number(v: f64) -> String {
+    let s = number(v);
+    let (mantissa, exponent) = match s.split_once('e') {
+        Some((m, e)) => (m.to_string(), Some(e.to_string())),
+        None => (s, None),
+    };
+    let mantissa = if mantissa.contains('.') {
+        mantissa
+    } else {
+        mantissa + ".0"
+    };
+    match exponent {
+        None => mantissa,
+        Some(e) if e.starts_with('-') => format!("{mantissa}e{e}"),
+        Some(e) => format!("{mantissa}e+{e}"),
+    }
+}
+
+/// A length (m) in mm with 4 decimals (also mrad of an angle in rad);
+/// −0 shows as 0.
+pub fn mm(v: f64) -> String {
+    format!("{:.4}", v * 1e3 + 0.0)
+}
+
+/// [`mm`] of a value that may be missing or not finite: "—" then.
+pub fn mm_or_dash(v: Option<f64>) -> String {
+    v.filter(|v| v.is_finite()).map_or("—".into(), mm)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_are_quoted_only_when_a_reader_needs_it() {
+        let mut t = CsvText::with_comments(&["robocal: a table", "second\nline cut"]);
+        t.record(["a", "b,c", "say \"hi\"", "x\ny", "", "c\rr"]);
+        t.field("1");
+        t.field("2");
+        t.end_record();
+        assert_eq!(
+            t.finish(),
+            "# robocal: a table\n# second\na,\"b,c\",\"say \"\"hi\"\"\",\"x\ny\",,\"c\rr\"\n1,2\n"
+        );
+    }
+
+    #[test]
+    fn numbers_read_back_exactly_and_as_pyyaml_floats() {
+        for v in [
+            0.0,
+            -0.0,
+            1.0,
+            1e-5,
+            -2.5e-12,
+            123456.789,
+            1e21,
+            std::f64::consts::PI,
+            0.1 + 0.2,
+        ] {
+            assert_eq!(number(v).parse::<f64>().unwrap().to_bits(), v.to_bits());
+            let s = yaml_number(v);
+            assert_eq!(s.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{s}");
+            // PyYAML's float: digits, a point, digits, an optional signed exponent.
+            let (m, e) = s.split_once('e').unwrap_or((&s, ""));
+            assert!(m.trim_start_matches('-').contains('.'), "{s}");
+            assert!(
+                e.is_empty() || e.starts_with('+') || e.starts_with('-'),
+                "{s}"
+            );
+        }
+        assert_eq!(mm(-0.0), "0.0000");
+        assert_eq!(mm(1.23456e-3), "1.2346");
+        assert_eq!(mm_or_dash(None), "—");
+        assert_eq!(mm_or_dash(Some(f64::NAN)), "—");
+    }
+}

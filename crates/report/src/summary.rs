@@ -1,0 +1,567 @@
+//! The human summary of a report (mm, mrad; SI in the report itself).
+//! Rendered from the [`Report`] alone, so a report read back from
+//! report.json prints the same summary.
+
+use std::fmt::Write;
+
+use robocal_common::text::mm;
+use robocal_common::{Finding, FindingKind, ValidationKind};
+use robocal_saved::records::SourceReport;
+use robocal_solver::calibrate::Candidate;
+use robocal_solver::compensate::TargetFrame;
+use robocal_solver::Unit;
+
+use crate::report::{Criterion, ParameterRow, Report, ScaleReport};
+
+/// A deviation in display units: mm or mrad.
+fn dev(unit: Unit, v: f64) -> String {
+    let u = match unit {
+        Unit::Metre => "mm",
+        Unit::Radian => "mrad",
+    };
+    format!("{:>10.4} {u:<4}", v * 1e3)
+}
+
+/// Where a finding is shown: beside the parameters, beside the
+/// validation, or with the run's description.
+#[derive(PartialEq)]
+enum Place {
+    Parameters,
+    Validation,
+    Header,
+}
+
+fn place(f: &Finding) -> Place {
+    match f.kind {
+        FindingKind::Unidentifiable { .. }
+        | FindingKind::Combined { .. }
+        | FindingKind::Weak { .. } => Place::Parameters,
+        ref k if k.is_overfitting() => Place::Validation,
+        _ => Place::Header,
+    }
+}
+
+/// Each finding of `r` shown at `at`, as `note: …` or `warning: …` by its
+/// severity (a report without findings, of an earlier release: its notes).
+fn findings_at(s: &mut String, r: &Report, at: Place) {
+    let all = if r.findings.is_empty() {
+        &r.notes
+    } else {
+        &r.findings
+    };
+    for f in all.iter().filter(|f| place(f) == at) {
+        let _ = match at {
+            Place::Validation => writeln!(s, "{}: overfitting? {}", f.severity, f.message),
+            _ => writeln!(s, "{f}"),
+        };
+    }
+}
+
+/// The whole summary.
+pub fn render(r: &Report) -> String {
+    let mut s = String::new();
+    header(&mut s, r);
+    iterations(&mut s, r);
+    parameters(&mut s, r);
+    prior(&mut s, r);
+    selection(&mut s, r);
+    errors(&mut s, r);
+    compensation(&mut s, r);
+    // Table cells pad their units; no line ends in spaces.
+    s.lines().map(|l| l.trim_end().to_string() + "\n").collect()
+}
+
+fn header(s: &mut String, r: &Report) {
+    let _ = writeln!(
+        s,
+        "robot '{}': {} → {}, {} moving joints; {} parameters to identify",
+        r.robot,
+        r.chain.base_link,
+        r.chain.tip_link,
+        r.chain.joints.len(),
+        r.parameters.len()
+    );
+    match &r.measurement.source {
+        SourceReport::Simulate {
+            seed,
+            batches,
+            poses_per_batch,
+            fit,
+            validation_poses,
+            poses_file,
+            ..
+        } => {
+            let at = poses_file
+                .as_ref()
+                .map(|f| format!(" at the configurations of {f}"))
+                .unwrap_or_default();
+            let _ = writeln!(
+                s,
+                "simulated: {batches} batch(es) of {poses_per_batch} poses{at} (seed {seed}), fit {}; {validation_poses} noise-free validation poses",
+                fit.as_str()
+            );
+        }
+        SourceReport::File {
+            path,
+            sha256,
+            rows,
+            markers,
+        } => {
+            let _ = writeln!(
+                s,
+                "measured: {rows} poses read from {path} (sha256 {}…), marker(s) {}",
+                &sha256[..sha256.len().min(12)],
+                markers
+                    .iter()
+                    .map(|m| m.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
+    let m = &r.measurement;
+    let what = match m.point_m {
+        Some(p) => format!(
+            "{} of ({}, {}, {}) mm on {}, frames known",
+            m.kind.as_str(),
+            mm(p[0]),
+            mm(p[1]),
+            mm(p[2]),
+            r.chain.tip_link
+        ),
+        None => format!(
+            "{} of the markers on {}, measurement frame and marker offsets estimated",
+            m.kind.as_str(),
+            r.chain.tip_link
+        ),
+    };
+    let orientation = m
+        .noise_orientation_rad
+        .map_or(String::new(), |o| format!(", {} mrad", mm(o)));
+    let _ = writeln!(
+        s,
+        "measured quantity: {what}; noise σ = {} mm{orientation} per axis",
+        mm(m.noise_position_m)
+    );
+    findings_at(s, r, Place::Header);
+}
+
+fn iterations(s: &mut String, r: &Report) {
+    s.push_str("\niterations\n   #  batch  poses   scaled step   rms (mm)   max (mm)\n");
+    for (k, it) in r.iterations.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{:>4}  {:>5}  {:>5}  {:>12.3e}  {:>9}  {:>9}",
+            k + 1,
+            it.batch.map_or("-".to_string(), |b| b.to_string()),
+            it.poses,
+            it.step_norm,
+            mm(it.rms_m),
+            mm(it.max_m)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "termination: {} after {} iterations; σ̂ = {} (residual RMS in units of the declared noise; {} residual degrees of freedom)",
+        r.termination.as_str(),
+        r.iterations.len(),
+        r.sigma_hat.map_or("-".to_string(), |v| format!("{v:.3}")),
+        r.residual_dof
+    );
+    if let Some(c) = &r.paper_check {
+        let _ = writeln!(
+            s,
+            "paper's rule (step of the identifiable parameters < {} mm or mrad): {}; step at the last batch {:.4} mm or mrad (the largest of either)",
+            c.tolerance_mm_mrad,
+            match c.first_iteration_below {
+                Some(k) => format!("met at iteration {k}"),
+                None => "never met".to_string(),
+            },
+            c.last_batch_step_mm_mrad
+        );
+    }
+}
+
+/// The truth column's value and error/std of one parameter.
+fn truth_cells(p: &ParameterRow) -> (String, String) {
+    let t = p
+        .truth
+        .map_or(format!("{:>15}", "-"), |t| dev(p.unit, t - p.nominal));
+    let z = match (p.std, p.truth) {
+        (Some(sd), Some(t)) => format!("{:.2}", (p.estimate - t) / sd),
+        _ => "-".to_string(),
+    };
+    (t, z)
+}
+
+fn parameters(s: &mut String, r: &Report) {
+    let id = &r.identifiability;
+    let _ = writeln!(
+        s,
+        "\nidentifiability: rank {} of {}, condition number {} (columns scaled by {} mm, {} mrad)",
+        id.rank,
+        id.n_params,
+        id.condition_number
+            .map_or("-".to_string(), |c| format!("{c:.1}")),
+        mm(id.scaling.length_m),
+        mm(id.scaling.angle_rad)
+    );
+    let width = r
+        .parameters
+        .iter()
+        .map(|p| p.id.chars().count())
+        .max()
+        .unwrap_or(10)
+        .max(10);
+    // Only simulations have a truth to compare with.
+    let simulated = r.parameters.iter().any(|p| p.truth.is_some());
+    let truth_head = if simulated {
+        format!("  {:>15}  {:>9}", "truth-nom.", "error/std")
+    } else {
+        String::new()
+    };
+    // MAP runs: the prior σ beside the posterior's.
+    let prior = r.parameters.iter().any(|p| p.prior_std.is_some());
+    let prior_head = if prior {
+        format!("  {:>15}", "prior std")
+    } else {
+        String::new()
+    };
+    let _ = writeln!(
+        s,
+        "  {:<width$}  {:<14}  {:>15}  {:>15}{prior_head}{truth_head}",
+        "parameter", "status", "estimate-nom.", "std"
+    );
+    for p in &r.parameters {
+        let truth = if simulated {
+            let (t, z) = truth_cells(p);
+            format!("  {t}  {z:>9}")
+        } else {
+            String::new()
+        };
+        let prior_cell = if prior {
+            let cell = p
+                .prior_std
+                .map_or(format!("{:>15}", "-"), |sd| dev(p.unit, sd));
+            format!("  {cell}")
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            s,
+            "  {:<width$}  {:<14}  {}  {}{prior_cell}{truth}",
+            p.id,
+            p.status.as_str(),
+            dev(p.unit, p.estimate - p.nominal),
+            p.std.map_or(format!("{:>15}", "-"), |sd| dev(p.unit, sd)),
+        );
+    }
+    if simulated {
+        s.push_str("  (truth: for estimated parameters the equivalent truth, what the same set reaches on noise-free readings of the true robot at the same poses; for the others the true value)\n");
+    }
+    findings_at(s, r, Place::Parameters);
+}
+
+fn prior(s: &mut String, r: &Report) {
+    let Some(p) = &r.prior else { return };
+    let sizes = &r.identifiability.scaling;
+    let scale = |v: Option<f64>, unit: Unit, empirical: bool| {
+        v.map_or("unpenalised".to_string(), |v| {
+            let size = match unit {
+                Unit::Metre => sizes.length_m,
+                Unit::Radian => sizes.angle_rad,
+            };
+            // The empirical scale's floor: the data show no deviation of the kind.
+            let how = match (empirical, v <= 1.000_001e-3 * size) {
+                (true, true) => "empirical, at its floor of 0.001 × the expected size: the data show no deviation of this kind",
+                (true, false) => "empirical",
+                _ => "declared",
+            };
+            format!("{} ({how})", dev(unit, v).trim())
+        })
+    };
+    let _ = writeln!(
+        s,
+        "\nprior ({}): σ of lengths {}, of angles {}; mean {}; effective number of parameters {:.1}; ln evidence {:.2}",
+        if p.empirical { "MAP, empirical Bayes" } else { "MAP, declared" },
+        scale(p.length_m, Unit::Metre, p.length_empirical),
+        scale(p.angle_rad, Unit::Radian, p.angle_empirical),
+        p.mean,
+        p.effective_parameters,
+        p.log_evidence
+    );
+    if !p.prior_dominated.is_empty() {
+        let _ = writeln!(
+            s,
+            "prior-dominated (posterior σ > 0.9 × prior σ: the data added little, the estimate is mostly the prior's): {}",
+            p.prior_dominated.join(", ")
+        );
+    }
+}
+
+fn evidence(s: &mut String, r: &Report) {
+    let m = &r.model_selection;
+    let chosen = m.evidence.iter().find(|e| e.chosen);
+    let _ = writeln!(
+        s,
+        "\nmodel selection (evidence, scores: ln evidence + ln model prior, higher is better): {} chosen, {} robot parameter(s)",
+        chosen.map_or("none", |e| e.candidate.as_str()),
+        m.chosen_parameters
+    );
+    for e in &m.evidence {
+        let what = match e.candidate {
+            Candidate::FramesOnly if r.frames.estimated => "frames only".to_string(),
+            Candidate::FramesOnly => "nominal".to_string(),
+            Candidate::Sparse => format!("sparse (BIC forward, {} parameters)", e.parameters),
+            Candidate::Prior => {
+                format!("complete under the prior ({} parameters)", e.parameters)
+            }
+        };
+        let line = match (e.log_evidence, e.score) {
+            (Some(l), Some(score)) => format!(
+                "ln evidence {l:.2}, ln model prior {:.2}, score {score:.2}, effective parameters {:.1}",
+                e.log_model_prior,
+                e.effective_parameters.unwrap_or(0.0)
+            ),
+            _ => format!("failed ({})", e.failure.as_deref().unwrap_or("no score")),
+        };
+        let mark = if e.chosen { " (chosen)" } else { "" };
+        let _ = writeln!(s, "  {what}: {line}{mark}");
+    }
+}
+
+fn selection(s: &mut String, r: &Report) {
+    let m = &r.model_selection;
+    if !m.evidence.is_empty() {
+        evidence(s, r);
+    }
+    if m.steps.is_empty() {
+        return;
+    }
+    let list: Vec<String> = m
+        .steps
+        .iter()
+        .map(|st| {
+            let what = if st.added.is_empty() && r.frames.estimated {
+                "frames only".to_string()
+            } else if st.added.is_empty() {
+                "nominal".to_string()
+            } else {
+                format!("+ {}", st.added.join(", "))
+            };
+            let failed = || format!("failed ({})", st.failure.as_deref().unwrap_or("no score"));
+            let score = st.score.map_or_else(failed, |v| match m.criterion {
+                Some(Criterion::CvRmsM) => format!("{} mm", mm(v)),
+                _ => format!("{v:.2}"),
+            });
+            let kept = if st.in_model { "" } else { " (not kept)" };
+            format!("  {what}: {score}{kept}\n")
+        })
+        .collect();
+    let criterion = match m.criterion {
+        Some(Criterion::CvRmsM) => "cross-validated RMS",
+        _ => "BIC",
+    };
+    if m.evidence.is_empty() {
+        let _ = write!(
+            s,
+            "\nmodel selection ({}, scores: {criterion}, lower is better): {} robot parameter(s) kept\n{}",
+            m.method.as_str(),
+            m.chosen_parameters,
+            list.concat()
+        );
+    } else {
+        let _ = write!(
+            s,
+            "the sparse candidate's forward path (scores: BIC, lower is better):\n{}",
+            list.concat()
+        );
+    }
+}
+
+fn errors(s: &mut String, r: &Report) {
+    let f = &r.fit;
+    let _ = writeln!(
+        s,
+        "\nfit ({} marker readings): RMS {} mm ({}) → {} mm, max {} mm → {} mm",
+        f.readings,
+        mm(f.rms_before_m),
+        f.before,
+        mm(f.rms_after_m),
+        mm(f.max_before_m),
+        mm(f.max_after_m)
+    );
+    if let (Some(b), Some(a)) = (f.orientation_rms_before_rad, f.orientation_rms_after_rad) {
+        let _ = writeln!(s, "fit orientation: RMS {} mrad → {} mrad", mm(b), mm(a));
+    }
+    if let Some(v) = &r.validation {
+        let what = match v.kind {
+            ValidationKind::Simulated => "fresh poses, true robot",
+            ValidationKind::Loo => "leave-one-out, every choice re-made per fold",
+            ValidationKind::Kfold => "k-fold cross-validation",
+            ValidationKind::Holdout => "held-out poses",
+            ValidationKind::File => "validation file",
+        };
+        let _ = writeln!(
+            s,
+            "validation ({} readings, {what}): RMS {} mm → {} mm, max {} mm → {} mm",
+            v.readings,
+            mm(v.rms_before_m),
+            mm(v.rms_after_m),
+            mm(v.max_before_m),
+            mm(v.max_after_m)
+        );
+        if !v.candidate_per_fold.is_empty() {
+            let n = v.candidate_per_fold.len();
+            let counts: Vec<String> = ["frames_only", "sparse", "prior"]
+                .iter()
+                .map(|w| {
+                    let k = v
+                        .candidate_per_fold
+                        .iter()
+                        .filter(|c| c.as_str() == *w)
+                        .count();
+                    format!("{w} in {k}")
+                })
+                .collect();
+            let _ = writeln!(s, "evidence per fold: {} of {n} folds", counts.join(", "));
+        }
+    }
+    for c in &r.uncertainty.correlations_above_0_95 {
+        let _ = writeln!(s, "correlated: {} and {}, ρ = {:.3}", c.a, c.b, c.rho);
+    }
+    if let Some(p) = r.uncertainty.predicted_validation_rms_m {
+        let declared = r
+            .uncertainty
+            .predicted_validation_rms_declared_m
+            .map(|d| format!(" ({} mm at the declared noise)", mm(d)))
+            .unwrap_or_default();
+        let _ = writeln!(
+            s,
+            "validation RMS the covariance predicts: {} mm{declared}",
+            mm(p)
+        );
+    }
+    findings_at(s, r, Place::Validation);
+    robust(s, r);
+    if let Some(p) = r.noise_estimate.position_m {
+        let _ = writeln!(
+            s,
+            "noise estimated from the residuals: {} mm per coordinate{}",
+            mm(p),
+            r.noise_estimate
+                .orientation_rad
+                .map_or(String::new(), |o| format!(", {} mrad", mm(o)))
+        );
+    }
+}
+
+fn robust(s: &mut String, r: &Report) {
+    let rb = &r.robust;
+    let Some(loss) = rb.loss else {
+        return;
+    };
+    let scale = match &rb.scale {
+        Some(ScaleReport::MedianMultiple { factor }) => {
+            format!("{factor} × the median pose's RMS residual")
+        }
+        Some(ScaleReport::Absolute { scale_m }) => format!("{} mm", mm(*scale_m)),
+        None => "-".into(),
+    };
+    let poses: Vec<String> = rb
+        .down_weighted
+        .iter()
+        .map(|d| match d.line {
+            Some(l) => format!("{} (line {l}, weight {:.2})", d.pose, d.weight),
+            None => format!("{} (weight {:.2})", d.pose, d.weight),
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "robust loss {} (scale {scale}): {} pose(s) down-weighted{}",
+        loss.as_str(),
+        poses.len(),
+        if poses.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", poses.join(", "))
+        }
+    );
+}
+
+fn compensation(s: &mut String, r: &Report) {
+    let Some(c) = &r.compensation else {
+        return;
+    };
+    let frame = match c.frame {
+        TargetFrame::Base => "targets in the base link frame",
+        TargetFrame::Measurement => {
+            "targets in the measurement frame (the base link's placement is estimated with it)"
+        }
+    };
+    let _ = writeln!(
+        s,
+        "\ncompensation of marker {} through {}; {frame}",
+        c.marker,
+        c.moved.join(", ")
+    );
+    let simulated = c.targets.iter().any(|t| t.true_error_after_m.is_some());
+    let _ = writeln!(
+        s,
+        "  figures: the error the identified model predicts at the corrected joints ± its 1σ uncertainty from the parameter covariance{}",
+        if simulated {
+            "; the true robot's error before → after (simulation)"
+        } else {
+            " (no true robot: measured data)"
+        }
+    );
+    for t in &c.targets {
+        let corr: Vec<String> = c
+            .joints
+            .iter()
+            .zip(&t.joint_correction)
+            .filter(|(j, _)| c.moved.contains(&j.name))
+            .map(|(j, v)| match j.unit {
+                Unit::Radian => format!("{:.4} mrad", v * 1e3),
+                Unit::Metre => format!("{:.4} mm", v * 1e3),
+            })
+            .collect();
+        let turn = |b: Option<f64>, a: Option<f64>| match (b, a) {
+            (Some(b), Some(a)) => format!(", {} mrad → {} mrad", mm(b), mm(a)),
+            _ => String::new(),
+        };
+        let truth = match (t.true_error_before_m, t.true_error_after_m) {
+            (Some(b), Some(a)) => format!(
+                "; true robot {} mm → {} mm{}",
+                mm(b),
+                mm(a),
+                turn(
+                    t.true_orientation_error_before_rad,
+                    t.true_orientation_error_after_rad
+                )
+            ),
+            _ => String::new(),
+        };
+        let sigma = t.uncertainty_m.map_or(
+            " (no uncertainty: the fit has no redundancy)".to_string(),
+            |u| format!(" ± {} mm", mm(u)),
+        ) + &t
+            .orientation_uncertainty_rad
+            .map_or(String::new(), |u| format!(", ± {} mrad", mm(u)));
+        let _ = writeln!(
+            s,
+            "  target ({}, {}, {}) mm{}: correction [{}]; predicted {} mm{sigma}{truth}",
+            mm(t.target_m[0]),
+            mm(t.target_m[1]),
+            mm(t.target_m[2]),
+            t.target_rpy_rad.map_or(String::new(), |r| format!(
+                ", rpy ({:.4}, {:.4}, {:.4}) deg",
+                r[0].to_degrees() + 0.0,
+                r[1].to_degrees() + 0.0,
+                r[2].to_degrees() + 0.0
+            )),
+            corr.join(", "),
+            mm(t.predicted_error_m),
+        );
+    }
+}

@@ -1,0 +1,213 @@
+//! Whether a finished calibration is good enough to use. A calibration is
+//! *poor* when any [`Problem`] holds; a command line then refuses to write
+//! its calibrated URDF unless told to accept it:
+//!
+//! - the solver's termination is not `converged`;
+//! - the fit does not reach the noise the configuration declares: the
+//!   residuals' noise estimate σ̂ (in units of the declared noise) exceeds
+//!   max(1.5, √(χ²₀.₉₉₉(ν)/ν)) with ν the residual degrees of freedom, so a
+//!   correct model with correctly declared noise is flagged by chance less
+//!   than once in a thousand runs even with few equations;
+//! - the fit has no redundancy (ν = 0), so nothing checks it;
+//! - validation says the calibration generalises badly: validation RMS
+//!   above 1.5 × the RMS its covariance predicts. A validation RMS merely
+//!   worse than before calibration is a warning only (a finding): a
+//!   robot that already matches its nominal model (a validation RMS of 0
+//!   before, in a simulation) can only gain estimation noise, within the
+//!   prediction;
+//! - a compensated target that the true robot (simulations) misses by more
+//!   after compensation than before, judged in the compensation frame: in
+//!   position, or for a pose target in the error the compensation itself
+//!   minimises, √(position² + orientation²) with metres and radians
+//!   weighed alike as the inverse kinematics weighs them (a correction
+//!   through fewer joints than the pose needs may trade one for the other). Unlike the validation
+//!   rule there is no allowance for estimation noise: the targets are the
+//!   very places the robot will be driven to, and a correction that moves it
+//!   away from one, however slightly, should not be applied there (a robot
+//!   that already matches its nominal model is such a case: its
+//!   compensation can only add the estimate's noise).
+
+use robocal_common::verdict::PREDICTION_FACTOR;
+use robocal_common::{Finding, FindingKind, Problem};
+use robocal_config::Setup;
+use robocal_solver::calibrate::rms;
+use robocal_solver::compensate::{Target, TargetFrame};
+use robocal_solver::{Status, Termination};
+
+use crate::execute::Outcome;
+
+/// Factor over the declared noise that a fit may reach before it is poor,
+/// whatever the degrees of freedom.
+pub const NOISE_FACTOR: f64 = 1.5;
+
+/// The 99.9 % quantile of χ² with `dof` degrees of freedom, by the
+/// Wilson–Hilferty approximation (within 4 % for dof ≥ 1, 0.6 % for dof ≥ 10).
+pub fn chi2_quantile_999(dof: usize) -> f64 {
+    const Z_999: f64 = 3.090_232_306_167_813;
+    let k = dof as f64;
+    let c = 2.0 / (9.0 * k);
+    k * (1.0 - c + Z_999 * c.sqrt()).powi(3)
+}
+
+/// Largest acceptable σ̂ (declared-noise units) with `dof` degrees of freedom.
+pub fn sigma_limit(dof: usize) -> f64 {
+    NOISE_FACTOR.max((chi2_quantile_999(dof) / dof as f64).sqrt())
+}
+
+/// The signs of overfitting in the validation (warnings; the one above the
+/// prediction is also a [`Problem`]).
+pub fn overfitting(outcome: &Outcome) -> Vec<FindingKind> {
+    let Some(v) = &outcome.validation else {
+        return Vec::new();
+    };
+    let (before, after) = (
+        rms(&v.held_out.before_errors()),
+        rms(&v.held_out.after_errors()),
+    );
+    let mut out = Vec::new();
+    if after > before {
+        out.push(FindingKind::WorseThanBefore {
+            before_rms_m: before,
+            after_rms_m: after,
+        });
+    }
+    if let Some(predicted) = outcome.predicted_validation_rms_m {
+        if after > PREDICTION_FACTOR * predicted {
+            out.push(FindingKind::AbovePrediction {
+                validation_rms_m: after,
+                predicted_rms_m: predicted,
+            });
+        }
+    }
+    out
+}
+
+/// What the run noticed: the set-up's findings, the parameters the data
+/// could not identify, those that stand for a group, the weak ones, and
+/// the signs of overfitting.
+pub fn findings(setup: &Setup, outcome: &Outcome) -> Vec<Finding> {
+    let cal = &outcome.fit.calibration;
+    let mut out = setup.findings.clone();
+    for p in &cal.parameters {
+        match p.status {
+            Status::Unidentifiable => out.push(
+                FindingKind::Unidentifiable {
+                    id: p.id.clone(),
+                    no_effect: p.no_effect,
+                    trades_with: p.trades_with.iter().map(|d| d.detached()).collect(),
+                }
+                .into(),
+            ),
+            Status::Combined => out.push(
+                FindingKind::Combined {
+                    id: p.id.clone(),
+                    absorbs: p.absorbs.iter().map(|d| d.detached()).collect(),
+                }
+                .into(),
+            ),
+            _ => {}
+        }
+    }
+    let weak: Vec<String> = cal
+        .ids_with(Status::Weak)
+        .into_iter()
+        .map(String::from)
+        .collect();
+    if !weak.is_empty() {
+        out.push(
+            FindingKind::Weak {
+                ids: weak,
+                weak_ratio: setup.calibrator.options.weak_ratio,
+            }
+            .into(),
+        );
+    }
+    out.extend(overfitting(outcome).into_iter().map(Finding::from));
+    out
+}
+
+/// Why the calibration is poor; empty when it is good.
+pub fn judge(setup: &Setup, outcome: &Outcome) -> Vec<Problem> {
+    let noise_position_m = setup.setup().noise.position_m;
+    let frame = setup
+        .compensation
+        .as_ref()
+        .map_or(TargetFrame::Base, |c| c.frame);
+    let cal = &outcome.fit.calibration;
+    let mut out = Vec::new();
+    if cal.termination != Termination::Converged {
+        out.push(Problem::NotConverged {
+            termination: cal.termination,
+        });
+    }
+    match cal.sigma_hat {
+        None => out.push(Problem::NoRedundancy),
+        Some(s) if s.is_finite() && s > sigma_limit(cal.residual_dof) => {
+            out.push(Problem::AboveNoise {
+                sigma_hat: s,
+                limit: sigma_limit(cal.residual_dof),
+                residual_dof: cal.residual_dof,
+                noise_position_m,
+            })
+        }
+        Some(_) => {}
+    }
+    for o in overfitting(outcome) {
+        if let FindingKind::AbovePrediction {
+            validation_rms_m,
+            predicted_rms_m,
+        } = o
+        {
+            out.push(Problem::ValidationAbovePrediction {
+                validation_rms_m,
+                predicted_rms_m,
+            });
+        }
+    }
+    for (target, c) in outcome.compensation.iter().enumerate() {
+        let (Some(before), Some(after)) = (c.true_before, c.true_after) else {
+            continue;
+        };
+        let pose = matches!(c.solved.target, Target::Pose(_));
+        let worse = if pose {
+            after.combined() > before.combined()
+        } else {
+            after.position_m > before.position_m
+        };
+        if worse {
+            out.push(Problem::CompensationWorse {
+                target,
+                target_m: c.solved.target.position().into(),
+                frame,
+                before_m: before.position_m,
+                after_m: after.position_m,
+                before_rad: pose.then_some(before.orientation_rad),
+                after_rad: pose.then_some(after.orientation_rad),
+            });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chi2_quantile_matches_tables() {
+        // χ²₀.₉₉₉ from standard tables (NIST/SEMATECH e-Handbook 1.3.6.7.4).
+        for (dof, table) in [
+            (1, 10.828),
+            (5, 20.515),
+            (10, 29.588),
+            (30, 59.703),
+            (100, 149.449),
+        ] {
+            let q = chi2_quantile_999(dof);
+            let tol = if dof >= 10 { 0.006 } else { 0.04 };
+            assert!((q / table - 1.0).abs() < tol, "dof {dof}: {q} vs {table}");
+        }
+        assert!((sigma_limit(5) - (20.515_f64 / 5.0).sqrt()).abs() < 0.05);
+        assert_eq!(sigma_limit(1000), NOISE_FACTOR);
+    }
+}

@@ -1,0 +1,554 @@
+//! A saved calibration read back, for the tools that use it later
+//! (`robocal compensate`, `robocal export`, a prior mean, Python): the
+//! nominal and identified models and frames exactly as the run had them,
+//! the covariance of the estimated unknowns (by id), and the chain's URDF
+//! joints read back through the URDF parser. No URDF or configuration file
+//! is needed: the saved file alone holds the calibration.
+//!
+//! What is read: a run's folder (its calibration.json), a calibration.json,
+//! or a report.json. A report.json of the current release holds the same
+//! calibration and is still accepted, with a note, where no calibration.json
+//! sits beside it. Where both sit in one folder, both are read: a damaged
+//! report.json, or one that disagrees with the calibration.json, is refused,
+//! naming it, since the folder then holds files of different runs.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::DMatrix;
+use robocal_common::names::{CALIBRATION_FILE, MAX_SAVED_BYTES, REPORT_FILE};
+use robocal_common::{read_text, Finding, FindingKind, Verdict};
+use robocal_model::tables::chain_urdf;
+use robocal_model::urdf::{self, RobotTree};
+use robocal_model::{KinematicModel, SerialChain};
+use robocal_solver::compensate::TargetFrame;
+use robocal_solver::{Covariance, Estimate, MeasurementKind, ParameterEstimate, Unknown};
+use serde::Deserialize;
+
+use crate::error::{Problem, SavedError};
+use crate::file::{CalibrationFile, SCHEMA_VERSION};
+use crate::records::{
+    ChainReport, CovarianceReport, Inputs, MeasurementReport, ModelsReport, Outputs,
+};
+
+/// A calibration, read back and checked.
+#[derive(Clone, Debug)]
+pub struct Saved {
+    /// The file it was read from (calibration.json, or a report.json).
+    pub path: PathBuf,
+    /// sha256 of that file's bytes.
+    pub sha256: String,
+    /// Every file read: the calibration, and the report checked beside it.
+    pub read: Vec<PathBuf>,
+    /// The saved calibration.
+    pub file: CalibrationFile,
+    /// The nominal model and the frames fitted to it.
+    pub nominal: Estimate,
+    /// The identified model and frames.
+    pub calibrated: Estimate,
+    /// Covariance of the estimated unknowns (none without redundancy).
+    pub covariance: Option<Covariance>,
+    /// The chain's URDF joints as a tree.
+    pub tree: RobotTree,
+    /// The text `tree` was parsed from.
+    pub urdf_text: String,
+    /// The chain, from `tree`.
+    pub chain: SerialChain,
+    /// What reading it noticed (a report.json read in place of a
+    /// calibration.json).
+    pub findings: Vec<Finding>,
+}
+
+/// The part of a report.json that restates its calibration (the report's
+/// other fields are the run's account, not the calibration).
+#[derive(Deserialize)]
+struct ReportView {
+    robocal_version: String,
+    inputs: Inputs,
+    robot: String,
+    chain: ChainReport,
+    measurement: MeasurementReport,
+    frames: FramesView,
+    #[serde(default)]
+    models: Option<ModelsReport>,
+    parameters: Vec<ParameterEstimate<()>>,
+    covariance: Option<CovarianceReport>,
+    sigma_hat: Option<f64>,
+    quality: Verdict,
+    outputs: Option<Outputs>,
+}
+
+#[derive(Deserialize)]
+struct FramesView {
+    estimated: bool,
+    marker_numbers: Vec<usize>,
+}
+
+/// Only the layout version, to tell a calibration.json from a report.json.
+#[derive(Deserialize)]
+struct Version {
+    #[serde(default)]
+    schema_version: Option<u32>,
+}
+
+/// A file read and parsed: a calibration, or a report's view of one.
+enum Parsed {
+    Calibration(Box<CalibrationFile>),
+    Report(Box<ReportView>),
+}
+
+fn parse(text: &str) -> Result<Parsed, serde_json::Error> {
+    let version: Version = serde_json::from_str(text)?;
+    Ok(match version.schema_version {
+        Some(_) => Parsed::Calibration(Box::new(serde_json::from_str(text)?)),
+        None => Parsed::Report(Box::new(serde_json::from_str(text)?)),
+    })
+}
+
+impl ReportView {
+    /// The calibration a report restates.
+    fn into_file(self, path: &Path) -> Result<CalibrationFile, SavedError> {
+        let models = self.models.ok_or_else(|| {
+            invalid(
+                path,
+                "models",
+                Problem::Absent {
+                    version: self.robocal_version.clone(),
+                },
+            )
+        })?;
+        Ok(CalibrationFile {
+            schema_version: SCHEMA_VERSION,
+            robocal_version: self.robocal_version,
+            inputs: self.inputs,
+            robot: self.robot,
+            chain: self.chain,
+            measurement: self.measurement,
+            frames_estimated: self.frames.estimated,
+            marker_numbers: self.frames.marker_numbers,
+            models,
+            parameters: self.parameters,
+            covariance: self.covariance,
+            sigma_hat: self.sigma_hat,
+            quality: self.quality,
+            outputs: self.outputs,
+        })
+    }
+}
+
+fn invalid(path: &Path, key: &str, problem: Problem) -> SavedError {
+    SavedError::Invalid {
+        path: path.to_path_buf(),
+        key: key.to_string(),
+        problem: Box::new(problem),
+    }
+}
+
+/// The folder of `path` (`.` for a bare file name).
+fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// The first key where a report's calibration and a calibration.json
+/// differ, if any (robocal's version, inputs and outputs aside: a report
+/// names the same files).
+fn first_difference(a: &CalibrationFile, b: &CalibrationFile) -> Option<&'static str> {
+    let estimates = |f: &CalibrationFile| -> Vec<(String, u64, Option<u64>)> {
+        f.parameters
+            .iter()
+            .map(|p| (p.id.clone(), p.estimate.to_bits(), p.std.map(f64::to_bits)))
+            .collect()
+    };
+    [
+        ("robot", a.robot == b.robot),
+        ("chain", a.chain == b.chain),
+        ("measurement", a.measurement == b.measurement),
+        ("frames.estimated", a.frames_estimated == b.frames_estimated),
+        (
+            "frames.marker_numbers",
+            a.marker_numbers == b.marker_numbers,
+        ),
+        ("models", a.models == b.models),
+        ("parameters", estimates(a) == estimates(b)),
+        ("covariance", a.covariance == b.covariance),
+        ("quality", a.quality == b.quality),
+    ]
+    .into_iter()
+    .find(|(_, same)| !same)
+    .map(|(key, _)| key)
+}
+
+/// The covariance of a saved calibration, its ids read back as unknowns of
+/// `model` with `markers` markers; an error names the key.
+fn covariance(
+    c: &CovarianceReport,
+    model: &KinematicModel,
+    markers: usize,
+) -> Result<Covariance, (&'static str, Problem)> {
+    let p = c.ids.len();
+    if c.matrix.len() != p || c.matrix.iter().any(|r| r.len() != p) {
+        return Err(("covariance.matrix", Problem::Shape { ids: p }));
+    }
+    if c.matrix.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(("covariance.matrix", Problem::NotFinite));
+    }
+    for i in 0..p {
+        if c.matrix[i][i] < 0.0 {
+            return Err((
+                "covariance.matrix",
+                Problem::NegativeVariance {
+                    id: c.ids[i].clone(),
+                },
+            ));
+        }
+        for j in 0..i {
+            let (a, b) = (c.matrix[i][j], c.matrix[j][i]);
+            let scale = (c.matrix[i][i] * c.matrix[j][j])
+                .sqrt()
+                .max(f64::MIN_POSITIVE);
+            if (a - b).abs() > 1e-9 * scale {
+                return Err((
+                    "covariance.matrix",
+                    Problem::NotSymmetric {
+                        a: c.ids[i].clone(),
+                        b: c.ids[j].clone(),
+                        ab: a,
+                        ba: b,
+                    },
+                ));
+            }
+        }
+        if c.ids[..i].contains(&c.ids[i]) {
+            return Err((
+                "covariance.ids",
+                Problem::Twice {
+                    id: c.ids[i].clone(),
+                },
+            ));
+        }
+    }
+    let unknowns = c
+        .ids
+        .iter()
+        .map(|id| Unknown::from_id(id, model))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| ("covariance.ids", Problem::UnknownId(e)))?;
+    if let Some(u) = unknowns
+        .iter()
+        .find(|u| matches!(u, Unknown::Marker(k, _) if *k >= markers))
+    {
+        return Err(("covariance.ids", Problem::NoSuchMarker { id: u.id(model) }));
+    }
+    if !c.units.is_empty() {
+        if c.units.len() != p {
+            return Err(("covariance.units", Problem::Shape { ids: p }));
+        }
+        for ((u, unit), id) in unknowns.iter().zip(&c.units).zip(&c.ids) {
+            if u.unit() != *unit {
+                return Err((
+                    "covariance.units",
+                    Problem::WrongUnit {
+                        id: id.clone(),
+                        found: unit.as_str(),
+                        expected: u.unit().as_str(),
+                    },
+                ));
+            }
+        }
+    }
+    Ok(Covariance {
+        unknowns,
+        matrix: DMatrix::from_fn(p, p, |i, j| c.matrix[i][j]),
+    })
+}
+
+impl Saved {
+    /// Reads the calibration of a run's folder, a calibration.json or a
+    /// report.json (see the module documentation).
+    pub fn read(path: &Path) -> Result<Saved, SavedError> {
+        if path.is_dir() {
+            let calibration = path.join(CALIBRATION_FILE);
+            if calibration.exists() {
+                return Saved::read_file(&calibration);
+            }
+            let report = path.join(REPORT_FILE);
+            if report.exists() {
+                return Saved::read_file(&report);
+            }
+            return Err(SavedError::Empty {
+                dir: path.to_path_buf(),
+            });
+        }
+        Saved::read_file(path)
+    }
+
+    fn read_file(path: &Path) -> Result<Saved, SavedError> {
+        let input = read_text(path, MAX_SAVED_BYTES, None)?;
+        let not_json = |cause| SavedError::NotJson {
+            path: path.to_path_buf(),
+            cause,
+        };
+        match parse(&input.text).map_err(not_json)? {
+            Parsed::Calibration(file) => {
+                let mut saved = Saved::from_file(*file, path, input.sha256)?;
+                saved.check_report_beside()?;
+                Ok(saved)
+            }
+            Parsed::Report(view) => {
+                // A calibration.json beside it is the calibration; the report
+                // must restate it.
+                let calibration = folder_of(path).join(CALIBRATION_FILE);
+                if calibration.exists() {
+                    let mut saved = Saved::read_file(&calibration)?;
+                    if !saved.read.iter().any(|p| same_file(p, path)) {
+                        saved.check_report(path, view.into_file(path)?)?;
+                    }
+                    return Ok(saved);
+                }
+                let mut saved = Saved::from_file(view.into_file(path)?, path, input.sha256)?;
+                saved.findings.push(
+                    FindingKind::ReadFromReport {
+                        report: path.display().to_string(),
+                    }
+                    .into(),
+                );
+                Ok(saved)
+            }
+        }
+    }
+
+    /// The report.json a run wrote beside this calibration, if it is there,
+    /// read and compared.
+    fn check_report_beside(&mut self) -> Result<(), SavedError> {
+        let name = self
+            .file
+            .outputs
+            .as_ref()
+            .map_or(REPORT_FILE, |o| o.report.as_str());
+        let report = folder_of(&self.path).join(name);
+        if !report.is_file() {
+            return Ok(());
+        }
+        let input = read_text(&report, MAX_SAVED_BYTES, None)?;
+        let damaged = |cause| SavedError::DamagedReport {
+            report: report.clone(),
+            calibration: self.path.clone(),
+            cause,
+        };
+        let view: ReportView = serde_json::from_str(&input.text).map_err(damaged)?;
+        let file = view.into_file(&report)?;
+        self.check_report(&report, file)
+    }
+
+    fn check_report(&mut self, report: &Path, file: CalibrationFile) -> Result<(), SavedError> {
+        if let Some(key) = first_difference(&file, &self.file) {
+            return Err(SavedError::Disagree {
+                report: report.to_path_buf(),
+                calibration: self.path.clone(),
+                key,
+            });
+        }
+        self.read.push(report.to_path_buf());
+        Ok(())
+    }
+
+    /// The calibration of `file` (read from `path`, whose bytes hash to
+    /// `sha256`), every part checked.
+    pub fn from_file(
+        file: CalibrationFile,
+        path: &Path,
+        sha256: String,
+    ) -> Result<Saved, SavedError> {
+        let bad = |key: &str, problem: Problem| invalid(path, key, problem);
+        if file.schema_version > SCHEMA_VERSION {
+            return Err(SavedError::Newer {
+                path: path.to_path_buf(),
+                version: file.schema_version,
+                supported: SCHEMA_VERSION,
+            });
+        }
+        if file.schema_version == 0 {
+            return Err(bad("schema_version", Problem::Version(0)));
+        }
+        let models = &file.models;
+        let nominal = models
+            .nominal
+            .to_model()
+            .map_err(|e| bad("models.nominal", e.into()))?;
+        let calibrated = models
+            .calibrated
+            .to_model()
+            .map_err(|e| bad("models.calibrated", e.into()))?;
+        let names = |m: &KinematicModel| -> Vec<String> {
+            m.joint_names().iter().map(|n| n.to_string()).collect()
+        };
+        if names(&nominal) != names(&calibrated) || names(&nominal) != file.chain.joints {
+            return Err(bad(
+                "models",
+                Problem::ModelJoints {
+                    nominal: names(&nominal),
+                    calibrated: names(&calibrated),
+                    chain: file.chain.joints.clone(),
+                },
+            ));
+        }
+        let nominal_frames = models
+            .nominal_frames
+            .to_frames()
+            .map_err(|e| bad("models.nominal_frames", e.into()))?;
+        let calibrated_frames = models
+            .calibrated_frames
+            .to_frames()
+            .map_err(|e| bad("models.calibrated_frames", e.into()))?;
+        if calibrated_frames.markers.is_empty()
+            || calibrated_frames.markers.len() != nominal_frames.markers.len()
+        {
+            return Err(bad("models.calibrated_frames.markers", Problem::Markers));
+        }
+        let covariance = file
+            .covariance
+            .as_ref()
+            .map(|c| covariance(c, &calibrated, calibrated_frames.markers.len()))
+            .transpose()
+            .map_err(|(key, problem)| bad(key, problem))?;
+        if file.chain.urdf_joints.is_empty() {
+            return Err(bad(
+                "chain.urdf_joints",
+                Problem::Absent {
+                    version: file.robocal_version.clone(),
+                },
+            ));
+        }
+        let urdf_text = chain_urdf(&file.robot, &file.chain.urdf_joints);
+        let chain_error = |e: robocal_model::ModelError| bad("chain.urdf_joints", e.into());
+        let tree = urdf::parse_str(&urdf_text).map_err(chain_error)?;
+        let chain = SerialChain::from_tree(
+            &tree,
+            Some(&file.chain.base_link),
+            Some(&file.chain.tip_link),
+        )
+        .map_err(chain_error)?;
+        let moved: Vec<String> = chain.joint_names().iter().map(|n| n.to_string()).collect();
+        if moved != file.chain.joints {
+            return Err(bad(
+                "chain.urdf_joints",
+                Problem::ChainMoves {
+                    found: moved,
+                    expected: file.chain.joints.clone(),
+                },
+            ));
+        }
+        Ok(Saved {
+            path: path.to_path_buf(),
+            sha256,
+            read: vec![path.to_path_buf()],
+            nominal: Estimate {
+                model: nominal,
+                frames: nominal_frames,
+            },
+            calibrated: Estimate {
+                model: calibrated,
+                frames: calibrated_frames,
+            },
+            covariance,
+            tree,
+            urdf_text,
+            chain,
+            file,
+            findings: Vec::new(),
+        })
+    }
+
+    /// What the calibration measured.
+    pub fn kind(&self) -> MeasurementKind {
+        self.file.measurement.kind
+    }
+
+    /// Why the run judged this calibration poor (its problems, joined), if
+    /// it did.
+    pub fn poor(&self) -> Option<String> {
+        self.file.quality.why_poor()
+    }
+
+    /// The frame targets are given in by default: the measurement frame
+    /// when the calibration estimated it, the base link frame otherwise.
+    pub fn default_frame(&self) -> TargetFrame {
+        if self.file.frames_estimated {
+            TargetFrame::Measurement
+        } else {
+            TargetFrame::Base
+        }
+    }
+
+    /// The files the run wrote beside it, by name, if it says.
+    pub fn outputs(&self) -> Option<&Outputs> {
+        self.file.outputs.as_ref()
+    }
+}
+
+/// Whether `a` and `b` name the same existing file.
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robocal_solver::Unit;
+
+    fn report(ids: &[&str], matrix: Vec<Vec<f64>>) -> CovarianceReport {
+        CovarianceReport {
+            ids: ids.iter().map(|s| s.to_string()).collect(),
+            units: vec![Unit::Metre; ids.len()],
+            matrix,
+        }
+    }
+
+    #[test]
+    fn a_covariance_is_refused_unless_it_is_one() {
+        let model = robocal_model::reference::puma560();
+        let ok = report(
+            &["joint_1.a", "marker1.x"],
+            vec![vec![2.0, 0.5], vec![0.5, 1.0]],
+        );
+        let c = covariance(&ok, &model, 1).unwrap();
+        assert_eq!(
+            c.unknowns[1],
+            Unknown::Marker(0, robocal_model::FrameCoord::X)
+        );
+        let mut angle = report(&["joint_1.theta"], vec![vec![1.0]]);
+        let cases = [
+            (report(&["joint_1.a"], vec![vec![1.0, 0.0]]), "not 1 × 1"),
+            (report(&["joint_1.a"], vec![vec![-1.0]]), "negative"),
+            (
+                report(
+                    &["joint_1.a", "joint_1.d"],
+                    vec![vec![1.0, 0.2], vec![0.3, 1.0]],
+                ),
+                "symmetric",
+            ),
+            (
+                report(
+                    &["joint_1.a", "joint_1.a"],
+                    vec![vec![1.0, 0.0], vec![0.0, 1.0]],
+                ),
+                "twice",
+            ),
+            (report(&["joint_1.q"], vec![vec![1.0]]), "joint_1"),
+            (report(&["marker2.x"], vec![vec![1.0]]), "marker"),
+            (report(&["joint_1.a"], vec![vec![f64::NAN]]), "finite"),
+            (angle.clone(), "unit of joint_1.theta is m"),
+        ];
+        for (bad, word) in cases {
+            let (_, problem) = covariance(&bad, &model, 1).unwrap_err();
+            assert!(problem.to_string().contains(word), "{word}: {problem}");
+        }
+        angle.units = vec![Unit::Radian];
+        assert!(covariance(&angle, &model, 1).is_ok());
+    }
+}
