@@ -69,6 +69,15 @@ impl CalibrationFile {
         text
     }
 
+    /// The JSON Schema of calibration.json, generated from this type (the text of
+    /// `schemas/calibration.schema.json`).
+    pub fn json_schema() -> String {
+        let schema = schemars::schema_for!(CalibrationFile);
+        let mut text = serde_json::to_string_pretty(&schema).unwrap_or_default();
+        text.push('\n');
+        text
+    }
+
     /// The parameter with id `id`.
     pub fn parameter(&self, id: &str) -> Option<&ParameterEstimate<()>> {
         self.parameters.iter().find(|p| p.id == id)

@@ -460,4 +460,13 @@ impl Report {
         text.push('\n');
         text
     }
+
+    /// The JSON Schema of report.json, generated from this type (the text of
+    /// `schemas/report.schema.json`).
+    pub fn json_schema() -> String {
+        let schema = schemars::schema_for!(Report);
+        let mut text = serde_json::to_string_pretty(&schema).unwrap_or_default();
+        text.push('\n');
+        text
+    }
 }
