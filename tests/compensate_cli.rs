@@ -221,6 +221,86 @@ fn bad_calibrations_and_outputs_are_refused() {
     assert_eq!(read(&good), "x,y,z\n0.5,0.1,0.2\n");
 }
 
+/// `robocal run configs/puma.yaml` saves calibration.json (layout version
+/// 1); `compensate --calibration DIR` and `export DIR` work from it with
+/// report.json deleted and write the same bytes as with both files; a
+/// folder holding only a report.json, as earlier releases wrote, still
+/// works, with a note on stderr; a report.json that disagrees with the
+/// calibration.json beside it is refused, naming it.
+#[test]
+fn compensate_and_export_work_from_calibration_json_alone() {
+    let (dir, cal) = calibrated("configs/puma.yaml");
+    let saved: serde_json::Value =
+        serde_json::from_str(&read(&cal.join("calibration.json"))).unwrap();
+    assert_eq!(saved["schema_version"], 1);
+    assert_eq!(saved["robocal_version"], env!("CARGO_PKG_VERSION"));
+    let targets = dir.path().join("t.csv");
+    std::fs::write(&targets, "x,y,z\n0.5,0.1,0.2\n0.4,-0.2,0.3\n").unwrap();
+    let report = read(&cal.join("report.json"));
+    let calibration = read(&cal.join("calibration.json"));
+    // Compensated rows and a DH export, from the folder as it is.
+    let outputs = |tag: &str| -> (String, String) {
+        let out = dir.path().join(format!("{tag}.csv"));
+        let o = compensate(
+            cal.to_str().unwrap(),
+            "--targets",
+            targets.to_str().unwrap(),
+            out.to_str().unwrap(),
+        );
+        assert!(o.status.success(), "{tag}: {}", stderr(&o));
+        let exported = dir.path().join(tag);
+        let e = robocal(&[
+            "export",
+            cal.to_str().unwrap(),
+            "--format",
+            "dh",
+            "--out",
+            exported.to_str().unwrap(),
+        ]);
+        assert!(e.status.success(), "{tag}: {}", stderr(&e));
+        let notes = format!("{}{}", stderr(&o), stderr(&e));
+        (
+            o,
+            read(&out),
+            read(&exported.join("calibrated_dh.yaml")) + &notes,
+        )
+    };
+    let (rows_both, dh_both) = outputs("both");
+    std::fs::remove_file(cal.join("report.json")).unwrap();
+    let (rows_alone, dh_alone) = outputs("alone");
+    assert_eq!(rows_alone, rows_both);
+    assert_eq!(dh_alone, dh_both);
+    assert!(!dh_alone.contains("report.json"), "{dh_alone}");
+
+    std::fs::write(cal.join("report.json"), &report).unwrap();
+    std::fs::remove_file(cal.join("calibration.json")).unwrap();
+    let (rows_report, dh_report) = outputs("report");
+    assert_eq!(rows_report, rows_both);
+    assert!(dh_report.starts_with(&dh_both), "{dh_report}");
+    assert!(dh_report.contains("read from a report.json"), "{dh_report}");
+
+    // Both again, the report's first estimate moved by 1 µm: refused.
+    std::fs::write(&cal.join("calibration.json"), &calibration).unwrap();
+    let mut moved: serde_json::Value = serde_json::from_str(&report).unwrap();
+    let e = moved["parameters"][0]["estimate"].as_f64().unwrap();
+    moved["parameters"][0]["estimate"] = (e + 1e-6).into();
+    std::fs::write(cal.join("report.json"), moved.to_string()).unwrap();
+    let out = dir.path().join("refused.csv");
+    let o = compensate(
+        cal.to_str().unwrap(),
+        "--targets",
+        targets.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("report.json disagrees with"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+}
+
 /// `<origin xyz=".." rpy=".."/>` of each joint in `origins` put into
 /// `urdf`'s text in place of the joint's own (by byte span, back to front).
 fn substitute(urdf: &str, origins: &BTreeMap<String, [f64; 6]>) -> String {

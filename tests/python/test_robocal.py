@@ -215,9 +215,11 @@ def test_simulate_plan_and_compensate(tmp_path):
     assert abs(truth["parameters"]["joint_2.a"] - a2 - 2.5186e-3) < 1e-12
     plan, q = robocal.plan(config, poses=15)
     assert q.shape == (15, 6) and plan["poses"] == 15
-    report, urdf = robocal.run(config)
-    with open(tmp_path / "report.json", "w") as f:
-        json.dump(report, f)
+    report, urdf, saved = robocal.run(config, with_calibration=True)
+    assert saved["schema_version"] == 1
+    assert saved["models"] == report["models"] and saved["chain"] == report["chain"]
+    with open(tmp_path / "calibration.json", "w") as f:
+        json.dump(saved, f)
     (tmp_path / "calibrated.urdf").write_text(urdf)
     nominal = robocal.Robot.from_urdf(os.path.join(REPO, "robots/puma560.urdf"))
     calibrated = robocal.Robot.from_urdf(tmp_path / "calibrated.urdf")
@@ -225,7 +227,7 @@ def test_simulate_plan_and_compensate(tmp_path):
     q = random_q(nominal, 30, 5) * 0.5
     p, r = nominal.fk(q)
     targets = p + np.einsum("nij,j->ni", rotation(r), marker)
-    result = robocal.compensate(tmp_path / "report.json", targets=targets, joints_in=q)
+    result = robocal.compensate(tmp_path / "calibration.json", targets=targets, joints_in=q)
     assert result["joints"].shape == (30, 6)
     ok = np.array([f == "" for f in result["flag"]])
     assert ok.sum() >= 28, result["message"]
@@ -235,7 +237,15 @@ def test_simulate_plan_and_compensate(tmp_path):
     assert np.abs(reached - targets[ok]).max() < 1e-8
     assert np.all(result["uncertainty_m"][ok] > 0)
     with pytest.raises(ValueError, match="joints_in has 29 rows"):
-        robocal.compensate(tmp_path / "report.json", targets=targets, joints_in=q[1:])
+        robocal.compensate(tmp_path / "calibration.json", targets=targets, joints_in=q[1:])
+    # A report.json alone, as earlier releases saved the calibration, gives
+    # the same rows, with a note.
+    os.mkdir(tmp_path / "old")
+    with open(tmp_path / "old" / "report.json", "w") as f:
+        json.dump(report, f)
+    from_report = robocal.compensate(tmp_path / "old", targets=targets, joints_in=q)
+    assert from_report["csv"] == result["csv"]
+    assert any("read from a report.json" in n for n in from_report["notes"]), from_report["notes"]
     # A calibration its run judged poor is refused unless allowed.
     report["quality"]["poor"] = True
     report["quality"]["problems"] = [{"kind": "no_redundancy", "message": "nothing checks the fit"}]

@@ -298,7 +298,7 @@ fn plan(
 }
 
 /// Compensates a program with the calibration saved at `calibration` (a
-/// run's folder or its report.json): the CSV file at `path`, or `text`
+/// run's folder, its calibration.json or its report.json): the CSV file at `path`, or `text`
 /// (named `name` in messages). Returns the output CSV, the notes and the
 /// chain's joint names. A calibration its run judged poor is refused unless
 /// `allow_poor`.

@@ -99,14 +99,19 @@ def _config(config, base_dir):
     return os.fspath(config), None, None
 
 
-def run(config, base_dir=None):
+def run(config, base_dir=None, with_calibration=False):
     """The whole calibration of a configuration: a path to a YAML file, or a
     dict with the same schema (configs/README.md). Returns ``(report,
     calibrated_urdf)``: report.json as a dict (what ``robocal run`` writes,
-    without its ``outputs``) and the calibrated URDF's text. A poor
-    calibration is returned like any other: ``report["quality"]`` says so."""
+    without its ``outputs``) and the calibrated URDF's text; with
+    ``with_calibration=True``, ``(report, calibrated_urdf, calibration)``,
+    the third calibration.json as a dict (schemas/calibration.schema.json),
+    which ``compensate`` reads once written to a file. A poor calibration is
+    returned like any other: ``report["quality"]`` says so."""
     path, text, d = _config(config, base_dir)
-    report, urdf, _calibration = _robocal.run(path, text, d)
+    report, urdf, calibration = _robocal.run(path, text, d)
+    if with_calibration:
+        return json.loads(report), urdf, json.loads(calibration)
     return json.loads(report), urdf
 
 
@@ -142,8 +147,8 @@ def _table_text(header, columns):
 def compensate(calibration, targets=None, trajectory=None, joints_in=None, frame=None,
                tool=None, joints=None, seed_joints=None, allow_poor=False):
     """Corrected joint commands for a program (``robocal compensate``), with
-    the calibration saved at ``calibration`` (a run's folder or its
-    report.json).
+    the calibration saved at ``calibration``: a run's folder, its
+    calibration.json, or (as earlier releases saved it) its report.json.
 
     Give ``targets``: a CSV path, or an array (N, 3) of positions or (N, 7)
     of positions and quaternions (w, x, y, z), with optional ``joints_in``
