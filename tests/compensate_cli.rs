@@ -260,7 +260,6 @@ fn compensate_and_export_work_from_calibration_json_alone() {
         assert!(e.status.success(), "{tag}: {}", stderr(&e));
         let notes = format!("{}{}", stderr(&o), stderr(&e));
         (
-            o,
             read(&out),
             read(&exported.join("calibrated_dh.yaml")) + &notes,
         )
@@ -280,7 +279,7 @@ fn compensate_and_export_work_from_calibration_json_alone() {
     assert!(dh_report.contains("read from a report.json"), "{dh_report}");
 
     // Both again, the report's first estimate moved by 1 µm: refused.
-    std::fs::write(&cal.join("calibration.json"), &calibration).unwrap();
+    std::fs::write(cal.join("calibration.json"), &calibration).unwrap();
     let mut moved: serde_json::Value = serde_json::from_str(&report).unwrap();
     let e = moved["parameters"][0]["estimate"].as_f64().unwrap();
     moved["parameters"][0]["estimate"] = (e + 1e-6).into();

@@ -184,6 +184,9 @@ fn a_report_json_that_is_damaged_or_disagrees_is_refused() {
     assert!(Saved::read(dir.path()).is_ok());
 }
 
+/// A damaged calibration: the key blamed, the damage, words of the message.
+type Case = (&'static str, fn(&mut Value), &'static str);
+
 /// `calibration.json` of `dir` with `edit` applied, read back.
 fn read_edited(dir: &Path, edit: impl FnOnce(&mut Value)) -> Result<Saved, SavedError> {
     let path: PathBuf = dir.join("calibration.json");
@@ -219,7 +222,7 @@ fn a_later_layout_or_a_bad_value_is_refused_naming_the_key() {
         SavedError::Invalid { key, problem, .. } => (key, problem.to_string()),
         other => panic!("not Invalid: {other}"),
     };
-    let cases: [(&str, fn(&mut Value), &str); 4] = [
+    let cases: [Case; 4] = [
         (
             "schema_version",
             |v| v["schema_version"] = Value::from(0),

@@ -565,3 +565,308 @@ fn check_joint_limits(
     });
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use robocal_model::{tip_pose, Workspace};
+
+    fn puma() -> SerialChain {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/puma560.urdf");
+        let tree = robocal_model::urdf::parse_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        SerialChain::from_tree(&tree, None, None).unwrap()
+    }
+
+    /// A measurement file of 30 nominal PUMA poses (tip 0.1 m along the
+    /// flange's z), joints scaled by `angle` and positions by `length`
+    /// as written; returns the text and the true (SI) tip points.
+    fn campaign(chain: &SerialChain, angle: f64, length: f64) -> (String, Vec<[f64; 3]>) {
+        let model = KinematicModel::from_chain(chain);
+        let mut ws = Workspace::new(&model);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let mut text = String::from("joint_1,joint_2,joint_3,joint_4,joint_5,joint_6,x,y,z\n");
+        let mut points = Vec::new();
+        for _ in 0..30 {
+            let q: Vec<f64> = chain
+                .joints
+                .iter()
+                .map(|j| rng.random_range(j.lower.unwrap() * 0.9..j.upper.unwrap() * 0.9))
+                .collect();
+            let p = tip_pose(&model, &q, &mut ws) * nalgebra::Point3::new(0.0, 0.0, 0.1);
+            let cells: Vec<String> = q
+                .iter()
+                .map(|v| v * angle)
+                .chain(p.coords.iter().map(|v| v * length))
+                .map(|v| format!("{v:?}"))
+                .collect();
+            text += &(cells.join(",") + "\n");
+            points.push([p.x, p.y, p.z]);
+        }
+        (text, points)
+    }
+
+    /// `text` read as measurements.source.file with options `yaml`.
+    fn read(
+        chain: &SerialChain,
+        text: &str,
+        yaml: &str,
+    ) -> (Result<MeasuredFile, ConfigError>, Vec<FindingKind>) {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("m.csv"), text).unwrap();
+        let config: FileConfig = serde_yaml::from_str(&format!("{{path: m.csv, {yaml}}}")).unwrap();
+        let mut r = Resolver::new(&dir.path().join("c.yaml"));
+        let req = FileRequest {
+            dir: dir.path(),
+            named: &config.path,
+            config: &config,
+            chain,
+            kind: MeasurementKind::Position,
+            key: "measurements.source.file.path",
+            robot_unknowns: 24,
+            estimate_frames: true,
+        };
+        let out = read_measurement_file(&mut r, &req);
+        (out, r.findings.into_iter().map(|f| f.kind).collect())
+    }
+
+    #[test]
+    fn a_file_in_millimetres_or_degrees_reads_as_si() {
+        let chain = puma();
+        let (si, points) = campaign(&chain, 1.0, 1.0);
+        let (mm_deg, _) = campaign(&chain, 180.0 / std::f64::consts::PI, 1e3);
+        let (a, _) = read(&chain, &si, "");
+        let (b, findings) = read(&chain, &mm_deg, "units: {length: mm, angle: deg}");
+        let (a, b) = (a.unwrap(), b.unwrap());
+        assert!(findings.is_empty(), "{findings:?}");
+        assert_eq!(a.data.observations.len(), 30);
+        for ((oa, ob), p) in a
+            .data
+            .observations
+            .iter()
+            .zip(&b.data.observations)
+            .zip(&points)
+        {
+            for (qa, qb) in oa.q.iter().zip(&ob.q) {
+                assert!((qa - qb).abs() < 1e-14, "{qa} {qb}");
+            }
+            let (ra, rb) = (oa.readings[0].position, ob.readings[0].position);
+            assert!((ra - rb).norm() < 1e-15 && (ra - nalgebra::Vector3::from(*p)).norm() < 1e-15);
+        }
+        assert_eq!(a.named, "m.csv");
+        assert_eq!(a.sha256, robocal_common::sha256_hex(si.as_bytes()));
+    }
+
+    #[test]
+    fn a_unit_mix_up_is_named_before_any_fit() {
+        let chain = puma();
+        let hint = |text: &str, yaml: &str| match read(&chain, text, yaml).0.unwrap_err() {
+            ConfigError::Data { problem, .. } => match *problem {
+                DataProblem::Spread { ratio, hint } => (ratio, hint),
+                other => panic!("{other}"),
+            },
+            other => panic!("{other}"),
+        };
+        let (mm, _) = campaign(&chain, 1.0, 1e3);
+        let (ratio, h) = hint(&mm, "");
+        assert!((500.0..2000.0).contains(&ratio), "{ratio}");
+        assert!(
+            matches!(
+                h,
+                SpreadHint::Length {
+                    now: "m",
+                    alt: "mm"
+                }
+            ),
+            "{h:?}"
+        );
+        let (si, _) = campaign(&chain, 1.0, 1.0);
+        let (ratio, h) = hint(&si, "units: {length: mm}");
+        assert!((5e-4..2e-3).contains(&ratio), "{ratio}");
+        assert!(
+            matches!(
+                h,
+                SpreadHint::Length {
+                    now: "mm",
+                    alt: "m"
+                }
+            ),
+            "{h:?}"
+        );
+        // Radians read as degrees freeze the nominal tip (degrees read as
+        // radians only wrap the angles, which no spread can tell).
+        let (_, h) = hint(&si, "units: {angle: deg}");
+        assert!(
+            matches!(
+                h,
+                SpreadHint::Angle {
+                    now: "deg",
+                    alt: "rad"
+                }
+            ),
+            "{h:?}"
+        );
+    }
+
+    #[test]
+    fn joint_values_outside_the_limits_follow_the_policy() {
+        let chain = puma();
+        let (si, _) = campaign(&chain, 1.0, 1.0);
+        // Rows 3 and 5 (lines 4 and 6) put joint_2 at 4 rad, above its 3.93.
+        let text: String = si
+            .lines()
+            .enumerate()
+            .map(|(i, l)| {
+                let mut cells: Vec<&str> = l.split(',').collect();
+                if i == 3 || i == 5 {
+                    cells[1] = "4.0";
+                }
+                cells.join(",") + "\n"
+            })
+            .collect();
+        let (ok, findings) = read(&chain, &text, "");
+        assert!(ok.is_ok());
+        match findings.as_slice() {
+            [FindingKind::OutsideLimits {
+                line: 4,
+                joint,
+                value,
+                more: 1,
+                upper,
+                ..
+            }] => {
+                assert_eq!(joint, "joint_2");
+                assert_eq!(*value, 4.0);
+                assert_eq!(*upper, chain.joints[1].upper);
+            }
+            other => panic!("{other:?}"),
+        }
+        let (quiet, findings) = read(&chain, &text, "joint_limits: ignore");
+        assert!(quiet.is_ok() && findings.is_empty(), "{findings:?}");
+        match read(&chain, &text, "joint_limits: error").0.unwrap_err() {
+            ConfigError::Data {
+                line: Some(4),
+                problem,
+                ..
+            } => {
+                assert!(matches!(
+                    *problem,
+                    DataProblem::OutsideLimits {
+                        value: 4.0,
+                        unit: "rad",
+                        ..
+                    }
+                ));
+            }
+            other => panic!("{other}"),
+        }
+    }
+
+    #[test]
+    fn markers_must_be_distinct_and_units_known() {
+        let chain = puma();
+        let (si, _) = campaign(&chain, 1.0, 1.0);
+        for (yaml, key) in [
+            ("markers: [1, 1]", "measurements.source.file.markers"),
+            ("markers: []", "measurements.source.file.markers"),
+            (
+                "units: {length: inch}",
+                "measurements.source.file.units.length",
+            ),
+            (
+                "units: {angle: grad}",
+                "measurements.source.file.units.angle",
+            ),
+        ] {
+            match read(&chain, &si, yaml).0.unwrap_err() {
+                ConfigError::Setting { key: k, .. } => assert_eq!(k, key, "{yaml}"),
+                other => panic!("{yaml}: {other}"),
+            }
+        }
+    }
+
+    /// `sim` (YAML of measurements.source.simulate) resolved for the PUMA,
+    /// identifying every theta.
+    fn spec(sim: &str) -> Result<SimulationSpec, ConfigError> {
+        let chain = puma();
+        let nominal = KinematicModel::from_chain(&chain);
+        let identified: Vec<Param> = (0..6)
+            .map(|i| Param::Row(i, robocal_model::RowParam::Theta))
+            .collect();
+        let sim: SimulateConfig = serde_yaml::from_str(sim).unwrap();
+        let mut r = Resolver::new(Path::new("c.yaml"));
+        simulation_spec(&mut r, &sim, Path::new("."), &chain, &nominal, &identified).map(|(s, _)| s)
+    }
+
+    #[test]
+    fn a_simulation_resolves_to_si_deviations() {
+        let s = spec("{seed: 3, poses: 12, batches: 2, deviations: {joint_2.a: 2 mm, joint_3.theta: -3 mrad}, random: {length: 0.1 mm, angle: 0.2 mrad}}").unwrap();
+        let chain = puma();
+        let nominal = KinematicModel::from_chain(&chain);
+        let by_id = |id: &str| nominal.param_by_id(id).unwrap();
+        assert_eq!(
+            s.deviations,
+            vec![(by_id("joint_2.a"), 2e-3), (by_id("joint_3.theta"), -3e-3)]
+        );
+        let random = s.random.unwrap();
+        assert_eq!(
+            random.params.len(),
+            6,
+            "the identified parameters by default"
+        );
+        assert!((random.length_m - 1e-4).abs() < 1e-18 && (random.angle_rad - 2e-4).abs() < 1e-18);
+        assert_eq!(
+            (s.seed, s.poses_per_batch, s.batches, s.validation_poses),
+            (3, 12, 2, 100)
+        );
+        let only = spec("{seed: 3, poses: 5, random: {length: 1 mm, angle: 1 mrad, parameters: [joint_2.a, joints.d]}}").unwrap();
+        let ids: Vec<String> = only
+            .random
+            .unwrap()
+            .params
+            .iter()
+            .map(|&p| nominal.param_id(p))
+            .collect();
+        assert!(ids.contains(&"joint_2.a".to_string()), "{ids:?}");
+        assert!(
+            ids.len() >= 6 && ids.iter().all(|id| id == "joint_2.a" || id.ends_with(".d")),
+            "{ids:?}"
+        );
+    }
+
+    #[test]
+    fn a_simulation_that_cannot_run_names_its_key() {
+        for (sim, key) in [
+            (
+                "{seed: 1, poses: 5, poses_file: p.csv}",
+                "measurements.source.simulate",
+            ),
+            ("{seed: 1}", "measurements.source.simulate"),
+            ("{seed: 1, poses: 0}", "measurements.source.simulate"),
+            ("{seed: 1, poses: 2000000}", "measurements.source.simulate"),
+            (
+                "{seed: 1, poses: 5, deviations: {joint_9.a: 1 mm}}",
+                "measurements.source.simulate.deviations",
+            ),
+            (
+                "{seed: 1, poses: 5, deviations: {joint_2.a: 1 mrad}}",
+                "measurements.source.simulate.deviations.joint_2.a",
+            ),
+            (
+                "{seed: 1, poses: 5, outliers: {fraction: 1.5, size: 1 mm}}",
+                "measurements.source.simulate.outliers.fraction",
+            ),
+            (
+                "{seed: 1, poses_file: p.csv, batches: 2}",
+                "measurements.source.simulate.batches",
+            ),
+        ] {
+            match spec(sim).unwrap_err() {
+                ConfigError::Setting { key: k, .. } => assert_eq!(k, key, "{sim}"),
+                other => panic!("{sim}: {other}"),
+            }
+        }
+    }
+}

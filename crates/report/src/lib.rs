@@ -23,3 +23,6 @@ mod svg;
 
 pub use calibration::calibration_file;
 pub use report::Report;
+
+#[cfg(test)]
+mod fixture;

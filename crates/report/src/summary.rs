@@ -565,3 +565,106 @@ fn compensation(s: &mut String, r: &Report) {
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::*;
+    use crate::fixture::{puma_tool, ur10};
+
+    fn report() -> Report {
+        let (setup, judged) = puma_tool();
+        Report::new(setup, judged)
+    }
+
+    /// The line of `text` holding `needle`, by number.
+    fn line_of(text: &str, needle: &str) -> usize {
+        text.lines()
+            .position(|l| l.contains(needle))
+            .unwrap_or_else(|| panic!("no {needle:?} in\n{text}"))
+    }
+
+    #[test]
+    fn parameter_rows_are_in_mm_and_mrad() {
+        let r = report();
+        let text = render(&r);
+        for p in &r.parameters {
+            let line = text
+                .lines()
+                .find(|l| l.split_whitespace().next() == Some(p.id.as_str()))
+                .unwrap_or_else(|| panic!("no row of {}", p.id));
+            let cells: Vec<&str> = line.split_whitespace().collect();
+            assert_eq!(cells[1], p.status.as_str(), "{line}");
+            let shown: f64 = cells[2].parse().unwrap();
+            assert!(
+                (shown - (p.estimate - p.nominal) * 1e3).abs() <= 5e-5,
+                "{line}"
+            );
+            let unit = if p.unit == Unit::Metre { "mm" } else { "mrad" };
+            assert_eq!(cells[3], unit, "{line}");
+            let sd: f64 = cells[4].parse().unwrap();
+            assert!((sd - p.std.unwrap() * 1e3).abs() <= 5e-5, "{line}");
+        }
+    }
+
+    #[test]
+    fn findings_are_shown_where_their_kind_belongs() {
+        let mut r = report();
+        let header = Finding::from(FindingKind::PointUnused);
+        let weak = Finding::from(FindingKind::Weak {
+            ids: vec!["joint_3.theta".into()],
+            weak_ratio: 0.1,
+        });
+        let above = Finding::from(FindingKind::AbovePrediction {
+            validation_rms_m: 2e-5,
+            predicted_rms_m: 1e-5,
+        });
+        r.findings = vec![above.clone(), weak.clone(), header.clone()];
+        let text = render(&r);
+        let (iterations, identifiability, fit) = (
+            line_of(&text, "iterations"),
+            line_of(&text, "identifiability: rank"),
+            line_of(&text, "fit ("),
+        );
+        let at = line_of(&text, &header.to_string());
+        assert!(at < iterations, "{text}");
+        let at = line_of(&text, &weak.to_string());
+        assert!(identifiability < at && at < fit, "{text}");
+        let overfitting = format!("{}: overfitting? {}", above.severity, above.message);
+        assert!(line_of(&text, &overfitting) > fit, "{text}");
+        // Each once.
+        for f in [&header, &weak] {
+            assert_eq!(text.matches(&f.to_string()).count(), 1, "{text}");
+        }
+    }
+
+    #[test]
+    fn an_earlier_reports_notes_stand_in_for_its_findings() {
+        let mut r = report();
+        let note = Finding::from(FindingKind::PointUnused);
+        r.findings.clear();
+        r.notes = vec![note.clone()];
+        assert_eq!(render(&r).matches(&note.to_string()).count(), 1);
+    }
+
+    #[test]
+    fn a_report_read_back_renders_the_same_and_no_line_ends_in_spaces() {
+        for (setup, judged) in [puma_tool(), ur10()] {
+            let r = Report::new(setup, judged);
+            let text = render(&r);
+            let back: Report = serde_json::from_str(&r.to_json()).unwrap();
+            assert_eq!(render(&back), text);
+            assert!(text.lines().all(|l| l == l.trim_end()), "{text}");
+            assert!(text.ends_with('\n'));
+        }
+        // Measured data say where they come from, with the file's hash.
+        let (setup, judged) = ur10();
+        let text = render(&Report::new(setup, judged));
+        assert!(text.contains("measured: 23 poses read from"), "{text}");
+        assert!(
+            text.contains("measurement frame and marker offsets estimated"),
+            "{text}"
+        );
+    }
+}

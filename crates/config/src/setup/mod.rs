@@ -388,3 +388,6 @@ pub struct PriorMean {
     /// inputs of the run, never written over.
     pub read: Vec<PathBuf>,
 }
+
+#[cfg(test)]
+mod tests;

@@ -470,3 +470,6 @@ impl Report {
         text
     }
 }
+
+#[cfg(test)]
+mod tests;

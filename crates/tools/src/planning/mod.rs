@@ -412,3 +412,6 @@ pub fn plan(setup: &Setup, request: &PlanRequest) -> Result<PosePlan, PlanError>
         report,
     })
 }
+
+#[cfg(test)]
+mod tests;
