@@ -231,3 +231,215 @@ fn resolve(
     }
     Ok(s)
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    use super::*;
+    use crate::ConfigError;
+
+    fn robots() -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots")
+    }
+
+    /// The PUMA with `plan: plan`, as a file in `dir` (the URDF named by
+    /// its absolute path).
+    fn setup_in(dir: &Path, plan: &str) -> Setup {
+        let text = format!("{}plan: {plan}\n", crate::fixtures::puma_sim());
+        crate::fixtures::setup_in(dir, &text).unwrap()
+    }
+
+    fn resolved(plan: &str) -> Result<PlanSettings, ConfigError> {
+        settings(&setup_in(&robots(), plan))
+    }
+
+    fn refused(plan: &str) -> (String, Setting) {
+        match resolved(plan) {
+            Err(ConfigError::Setting { key, problem, .. }) => (key, *problem),
+            Err(other) => panic!("{other}"),
+            Ok(_) => panic!("accepted: {plan}"),
+        }
+    }
+
+    #[test]
+    fn a_box_contains_its_faces_and_what_its_margin_adds() {
+        let b = Cuboid {
+            min: Vector3::new(-1.0, 0.0, 2.0),
+            max: Vector3::new(1.0, 0.5, 3.0),
+        };
+        assert!(b.contains(&Vector3::new(0.0, 0.25, 2.5), 0.0));
+        assert!(
+            b.contains(&Vector3::new(1.0, 0.5, 3.0), 0.0),
+            "corners are inside"
+        );
+        let out = Vector3::new(1.1, 0.25, 2.5);
+        assert!(!b.contains(&out, 0.0));
+        assert!(b.contains(&out, 0.1 + 1e-12));
+        assert!(!b.contains(&out, 0.09));
+        // Every axis counts: y below, z above.
+        assert!(!b.contains(&Vector3::new(0.0, -0.01, 2.5), 0.0));
+        assert!(!b.contains(&Vector3::new(0.0, 0.25, 3.01), 0.0));
+        assert!(Volume::Box(b).contains(&Vector3::new(-1.0, 0.0, 2.0)));
+        let s = Volume::Sphere {
+            center: Vector3::new(1.0, 2.0, 3.0),
+            radius: 0.5,
+        };
+        // 0.3² + 0.4² = 0.5²: on the sphere; a step further is out.
+        assert!(s.contains(&Vector3::new(1.3, 2.4, 3.0)));
+        assert!(!s.contains(&Vector3::new(1.31, 2.4, 3.0)));
+    }
+
+    #[test]
+    fn without_a_plan_section_the_defaults_hold() {
+        let s = setup_in(&robots(), "null");
+        assert!(s.planning.is_none());
+        let p = settings(&s).unwrap();
+        assert_eq!(
+            (p.joint_margin_rad, p.prismatic_margin_m, p.clearance_m),
+            (0.0, 0.0, 0.0)
+        );
+        assert!(p.volume.is_none() && p.frame.is_none() && p.floor_m.is_none());
+        assert!(p.keep_out.is_empty() && p.candidates.is_none() && p.findings.is_empty());
+    }
+
+    #[test]
+    fn every_setting_resolves_to_si() {
+        let p = resolved(
+            "{joint_margin: 5 deg, clearance: 20 mm, floor: -100 mm, min_singular_value: 0.05,
+              frame: {xyz: 1000 0 500 mm, rpy: 0 0 90 deg},
+              volume: {sphere: {center: 1 0 0.5, radius: 2500 mm}},
+              keep_out: [{min: 0.2 -0.1 -1, max: 0.4 0.1 0}]}",
+        )
+        .unwrap();
+        assert!((p.joint_margin_rad - 5f64.to_radians()).abs() < 1e-15);
+        assert!((p.clearance_m - 0.02).abs() < 1e-15);
+        assert!((p.floor_m.unwrap() + 0.1).abs() < 1e-15);
+        assert_eq!(p.min_singular_value, Some(0.05));
+        let expected = Isometry3::from_parts(
+            Translation3::new(1.0, 0.0, 0.5),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_2),
+        );
+        let f = p.frame.unwrap();
+        assert!((f.translation.vector - expected.translation.vector).norm() < 1e-12);
+        assert!(f.rotation.angle_to(&expected.rotation) < 1e-12);
+        match p.volume.unwrap() {
+            Volume::Sphere { center, radius } => {
+                assert_eq!(center, Vector3::new(1.0, 0.0, 0.5));
+                assert!((radius - 2.5).abs() < 1e-15);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(
+            p.keep_out,
+            [Cuboid {
+                min: Vector3::new(0.2, -0.1, -1.0),
+                max: Vector3::new(0.4, 0.1, 0.0),
+            }]
+        );
+        // The floor gives the clearance its use; the PUMA has no prismatic joint.
+        assert!(p.findings.is_empty(), "{:?}", p.findings);
+    }
+
+    #[test]
+    fn settings_without_effect_are_said() {
+        let p = resolved("{clearance: 10 mm, prismatic_margin: 1 mm}").unwrap();
+        let keys: Vec<&str> = p
+            .findings
+            .iter()
+            .filter_map(|f| match &f.kind {
+                FindingKind::NoEffect { key, .. } => Some(key.as_str()),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(keys, ["plan.clearance", "plan.prismatic_margin"]);
+        let with_box =
+            resolved("{clearance: 10 mm, keep_out: [{min: 0 0 0, max: 1 1 1}]}").unwrap();
+        assert!(with_box.findings.is_empty(), "{:?}", with_box.findings);
+    }
+
+    #[test]
+    fn impossible_settings_are_refused_by_key() {
+        assert!(
+            matches!(refused("{joint_margin: -1 deg}"), (k, Setting::Negative) if k == "plan.joint_margin")
+        );
+        assert!(
+            matches!(refused("{clearance: -1 mm}"), (k, Setting::Negative) if k == "plan.clearance")
+        );
+        for v in ["0", "-0.1", ".nan"] {
+            assert!(
+                matches!(refused(&format!("{{min_singular_value: {v}}}")), (k, Setting::SingularValue { .. }) if k == "plan.min_singular_value"),
+                "{v}"
+            );
+        }
+        match refused("{keep_out: [{min: 0 0 0, max: 1 1 1}, {min: 0 2 0, max: 1 1 1}]}") {
+            (k, Setting::Corners { min, max }) => {
+                assert_eq!(k, "plan.keep_out[1]");
+                assert_eq!((min, max), ([0.0, 2.0, 0.0], [1.0, 1.0, 1.0]));
+            }
+            (k, p) => panic!("{k}: {p}"),
+        }
+        let both = "{volume: {box: {min: 0 0 0, max: 1 1 1}, sphere: {center: 0 0 0, radius: 1}}}";
+        assert!(matches!(refused(both), (k, Setting::ExactlyOne { .. }) if k == "plan.volume"));
+        assert!(
+            matches!(refused("{volume: {}}"), (k, Setting::ExactlyOne { .. }) if k == "plan.volume")
+        );
+        assert!(matches!(
+            refused("{volume: {box: {min: 0 0 0, max: 1 0 1}}}"),
+            (k, Setting::Corners { .. }) if k == "plan.volume.box"
+        ));
+    }
+
+    #[test]
+    fn a_margin_that_leaves_a_joint_no_range_names_it() {
+        // The PUMA's narrowest joint is joint_5, ±100° (3.49 rad): a margin
+        // of 1.8 rad a side leaves it nothing, 1.7 rad leaves it 0.09 rad.
+        match refused("{joint_margin: 1.8}") {
+            (
+                k,
+                Setting::NoRange {
+                    joint,
+                    lower,
+                    upper,
+                    unit,
+                },
+            ) => {
+                assert_eq!(
+                    (k.as_str(), joint.as_str(), unit),
+                    ("plan.joint_margin", "joint_5", "rad")
+                );
+                let limit = 100f64.to_radians();
+                assert!((lower + limit).abs() < 1e-12 && (upper - limit).abs() < 1e-12);
+            }
+            (k, p) => panic!("{k}: {p}"),
+        }
+        assert!(resolved("{joint_margin: 1.7}").is_ok());
+    }
+
+    #[test]
+    fn candidates_are_read_from_the_configurations_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let qs = [
+            [0.1, 0.2, -0.3, 0.4, 0.5, -0.6],
+            [0.0, 1.0, -1.0, 0.25, -0.5, 2.0],
+        ];
+        let mut text = String::from("joint_1,joint_2,joint_3,joint_4,joint_5,joint_6\n");
+        for q in &qs {
+            let cells: Vec<String> = q.iter().map(|v| v.to_string()).collect();
+            text += &(cells.join(",") + "\n");
+        }
+        std::fs::create_dir(dir.path().join("poses")).unwrap();
+        std::fs::write(dir.path().join("poses/c.csv"), text).unwrap();
+        let s = setup_in(dir.path(), "{candidates: ./poses/c.csv}");
+        let p = settings(&s).unwrap();
+        let c = p.candidates.unwrap();
+        assert_eq!(c.configurations, qs.map(|q| q.to_vec()));
+        assert_eq!(c.lines, [2, 3]);
+        assert_eq!(p.candidates_named.as_deref(), Some("poses/c.csv"));
+        // A file that is not there is refused when poses are planned, not before.
+        let missing = setup_in(dir.path(), "{candidates: nope.csv}");
+        assert!(settings(&missing).is_err());
+    }
+}

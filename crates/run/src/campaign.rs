@@ -111,3 +111,138 @@ pub fn campaign(setup: &Setup, sim: &Simulated) -> Campaign {
         truth,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use robocal_config::{ConfigFile, Setup};
+    use robocal_solver::csv::Table;
+
+    use super::*;
+    use crate::fixture::repo;
+
+    /// The PUMA measured by `kind` (`position` or `pose`) at the tool
+    /// point, two batches of six poses, two deviations; `source` replaces
+    /// the simulation (a measurement file) when given. Paths are absolute,
+    /// so the set-up may sit in any folder `dir`.
+    fn setup(dir: &std::path::Path, kind: &str, source: Option<&str>) -> Setup {
+        let orientation = if kind == "pose" {
+            ", orientation: 0.1 mrad"
+        } else {
+            ""
+        };
+        let simulate = "{simulate: {seed: 4, poses: 6, batches: 2, validation_poses: 0,
+              deviations: {joint_1.theta: 3.148 mrad, joint_2.a: 2.5 mm}}}";
+        let text = format!(
+            "robot: {{urdf: {}}}
+parameters: {{identify: [joints.theta, joints.a]}}
+measurements:
+  type: {kind}
+  point: 50 0 100 mm
+  frames: known
+  noise: {{position: 0.01 mm{orientation}}}
+  source: {}
+",
+            repo("robots/puma560.urdf").display(),
+            source.unwrap_or(simulate)
+        );
+        Setup::new(ConfigFile::parse(&text, &dir.join("t.yaml"), dir).unwrap()).unwrap()
+    }
+
+    fn campaign_of(s: &Setup) -> Campaign {
+        campaign(s, s.simulation().unwrap())
+    }
+
+    #[test]
+    fn the_file_has_the_documented_columns_and_every_simulated_pose() {
+        let s = setup(&repo("configs"), "position", None);
+        let c = campaign_of(&s);
+        assert_eq!((c.poses, c.markers), (12, 1));
+        let mut table = Table::new(&c.csv).unwrap();
+        let header: Vec<&str> = table.header().iter().map(String::as_str).collect();
+        assert_eq!(
+            header,
+            ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6", "x1", "y1", "z1"]
+        );
+        // Round trip: the rows are the simulation's observations, batch
+        // after batch, every number as it was.
+        let sim = s.simulation().unwrap();
+        let run = simulate(s.nominal(), &sim.frames, s.setup(), &sim.spec);
+        let observations: Vec<_> = run.batches.iter().flatten().collect();
+        let rows: Vec<_> = table.rows().map(Result::unwrap).collect();
+        assert_eq!(rows.len(), observations.len());
+        for (row, o) in rows.iter().zip(observations) {
+            let cells: Vec<f64> = (0..9).map(|c| row.text(c).parse().unwrap()).collect();
+            assert_eq!(cells[..6], o.q[..]);
+            assert_eq!(cells[6..], o.readings[0].position.as_slice()[..]);
+        }
+    }
+
+    #[test]
+    fn the_truth_is_the_configured_robot_noise_and_seed() {
+        let s = setup(&repo("configs"), "position", None);
+        let t = campaign_of(&s).truth;
+        let nominal = |id: &str| s.nominal().get(s.nominal().param_by_id(id).unwrap());
+        assert_eq!(t.units, "m, rad");
+        assert!(
+            (t.parameters["joint_1.theta"] - nominal("joint_1.theta") - 3.148e-3).abs() < 1e-15
+        );
+        assert!((t.parameters["joint_2.a"] - nominal("joint_2.a") - 2.5e-3).abs() < 1e-15);
+        assert_eq!(t.parameters["joint_3.a"], nominal("joint_3.a"));
+        assert_eq!(t.parameters.len(), s.nominal().parameters().len());
+        assert_eq!(t.markers_in_tip_m.len(), 1);
+        let m = t.markers_in_tip_m[0];
+        assert!((m[0] - 0.05).abs() < 1e-15 && m[1] == 0.0 && (m[2] - 0.1).abs() < 1e-15);
+        assert_eq!(t.base_in_measurement_frame.xyz_m, [0.0; 3]);
+        assert_eq!(t.base_in_measurement_frame.rpy_rad, [0.0; 3]);
+        assert!((t.noise.position_m - 1e-5).abs() < 1e-20);
+        assert_eq!(t.noise.orientation_rad, None);
+        assert_eq!(t.seed, 4);
+        let json = serde_json::to_value(&t).unwrap();
+        assert_eq!(json["seed"], 4);
+    }
+
+    #[test]
+    fn pose_data_write_each_orientation_as_urdf_angles() {
+        let s = setup(&repo("configs"), "pose", None);
+        let c = campaign_of(&s);
+        assert!((c.truth.noise.orientation_rad.unwrap() - 1e-4).abs() < 1e-18);
+        let mut table = Table::new(&c.csv).unwrap();
+        assert_eq!(
+            table.header()[6..],
+            ["x1", "y1", "z1", "phix1", "phiy1", "phiz1"]
+        );
+        let sim = s.simulation().unwrap();
+        let run = simulate(s.nominal(), &sim.frames, s.setup(), &sim.spec);
+        let rows: Vec<_> = table.rows().map(Result::unwrap).collect();
+        for (row, o) in rows.iter().zip(run.batches.iter().flatten()) {
+            let a: Vec<f64> = (9..12).map(|c| row.text(c).parse().unwrap()).collect();
+            let r = nalgebra::UnitQuaternion::from_euler_angles(a[0], a[1], a[2]);
+            let measured = o.readings[0].orientation.unwrap();
+            assert!(r.angle_to(&measured) < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_campaign_replayed_as_a_file_is_the_same_measurements() {
+        let dir = tempfile::tempdir().unwrap();
+        let simulated = setup(dir.path(), "position", None);
+        let c = campaign_of(&simulated);
+        std::fs::write(dir.path().join("m.csv"), &c.csv).unwrap();
+        let file = setup(
+            dir.path(),
+            "position",
+            Some("{file: {path: m.csv, units: {length: m, angle: rad}}}"),
+        );
+        let read = crate::measure::measure(&file);
+        let sim = crate::measure::measure(&simulated);
+        assert!(read.truth.is_none());
+        let (a, b) = (read.all(), sim.all());
+        assert_eq!(a.len(), b.len());
+        for (r, s) in a.iter().zip(&b) {
+            assert_eq!(r.q, s.q);
+            assert_eq!(r.readings, s.readings);
+        }
+    }
+}

@@ -157,3 +157,82 @@ pub fn execute(setup: &Setup, progress: &dyn Progress) -> Result<Outcome, RunErr
         timing,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use robocal_solver::progress::Silent;
+
+    use super::*;
+    use crate::fixture::puma_tool;
+    use robocal_config::fixtures::{puma, setup};
+
+    #[test]
+    fn a_cumulative_campaign_fits_and_describes_all_its_poses() {
+        let (setup, outcome) = puma_tool();
+        // configs/puma-tool.yaml: 4 batches of 10 poses, fit cumulative.
+        assert_eq!(outcome.measured.batches.len(), 4);
+        assert!(outcome.measured.batches.iter().all(|b| b.len() == 10));
+        assert_eq!(outcome.fit.calibration.fitted, 0..4);
+        assert_eq!(outcome.fitted().into_owned(), outcome.measured.all());
+        // The baseline: nominal geometry, the known frames.
+        assert_eq!(outcome.baseline.model, *setup.nominal());
+        assert_eq!(outcome.baseline.frames, setup.simulation().unwrap().frames);
+        assert!(outcome.equivalent_truth.is_some());
+        assert!(outcome.predicted_validation_rms_m.unwrap() > 0.0);
+        assert!(outcome.predicted_validation_rms_declared_m.unwrap() > 0.0);
+        assert_eq!(outcome.compensation.len(), 1);
+        let t = outcome.timing;
+        for s in [
+            t.measure_s,
+            t.identify_s,
+            t.baseline_s,
+            t.validate_s,
+            t.truth_s,
+            t.compensate_s,
+        ] {
+            assert!(s.is_finite() && s >= 0.0, "{t:?}");
+        }
+    }
+
+    #[test]
+    fn a_newest_batch_campaign_describes_the_batch_it_fitted_last() {
+        let s = setup(&puma(
+            "{simulate: {seed: 2, poses: 10, batches: 3, fit: newest, validation_poses: 0}}",
+        ))
+        .unwrap();
+        let outcome = execute(&s, &Silent).unwrap();
+        let range = outcome.fit.calibration.fitted.clone();
+        // One batch at a time: the final fit's poses are one batch of 10.
+        assert_eq!(range, 2..3);
+        let fitted = outcome.fitted();
+        assert_eq!(fitted.len(), 10);
+        assert_eq!(fitted[..], outcome.measured.batches[range.start][..]);
+        // No validation poses: nothing validated, nothing predicted.
+        assert!(outcome.validation.is_none());
+        assert_eq!(outcome.predicted_validation_rms_m, None);
+        assert_eq!(outcome.predicted_validation_rms_declared_m, None);
+        assert!(outcome.compensation.is_empty());
+    }
+
+    #[test]
+    fn a_fit_the_data_cannot_support_is_an_identification_error_of_the_config() {
+        // Three poses: 9 equations for 12 parameters.
+        let s = setup(&puma(
+            "{simulate: {seed: 2, poses: 3, validation_poses: 0}}",
+        ))
+        .unwrap();
+        match execute(&s, &Silent) {
+            Err(e @ RunError::Identify { .. }) => {
+                assert!(e.is_bad_input());
+                let RunError::Identify { path, cause } = e else {
+                    unreachable!()
+                };
+                assert_eq!(path, s.config_path);
+                assert!(cause.is_bad_request(), "{cause}");
+            }
+            other => panic!("{:?}", other.map(|o| o.fit.calibration.residual_dof)),
+        }
+    }
+}

@@ -60,3 +60,6 @@ pub fn run(setup: &Setup, progress: &dyn Progress) -> Result<Judged, RunError> {
         findings,
     })
 }
+
+#[cfg(test)]
+mod fixture;

@@ -121,3 +121,109 @@ pub fn validate(
         }
     })
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use nalgebra::{Point3, Vector3};
+    use robocal_model::{tip_pose, Workspace};
+    use robocal_solver::progress::Silent;
+
+    use super::*;
+    use crate::fixture::puma_tool;
+    use robocal_config::fixtures::{puma, setup};
+
+    /// Marker 0's position at `q` multiplied out by hand: measurement
+    /// frame · tip pose · marker.
+    fn by_hand(e: &Estimate, q: &[f64]) -> Vector3<f64> {
+        let mut ws = Workspace::new(&e.model);
+        let tip = tip_pose(&e.model, q, &mut ws);
+        (e.frames.measurement_from_base * tip * e.frames.markers[0] * Point3::origin()).coords
+    }
+
+    #[test]
+    fn a_simulation_is_judged_at_its_fresh_poses_before_and_after() {
+        let (_, outcome) = puma_tool();
+        let v = outcome.validation.as_ref().unwrap();
+        assert_eq!(v.kind, ValidationKind::Simulated);
+        let fresh = &outcome.measured.truth.as_ref().unwrap().validation;
+        // configs/puma-tool.yaml: 100 validation poses of one marker.
+        assert_eq!(fresh.len(), 100);
+        let readings = &v.held_out.readings;
+        assert_eq!(readings.len(), 100);
+        for (k, r) in readings.iter().enumerate() {
+            assert_eq!((r.pose, r.marker, r.fold), (k, 0, 0));
+            let o = &fresh[k];
+            assert_eq!(r.measured, o.readings[0].position);
+            let before = by_hand(&outcome.baseline, &o.q);
+            let after = by_hand(&outcome.fit.calibration.estimate, &o.q);
+            assert!((r.before - before).norm() < 1e-12);
+            assert!((r.after - after).norm() < 1e-12);
+        }
+        assert!(v.held_out.model_sizes.is_empty() && v.held_out.candidates.is_empty());
+    }
+
+    #[test]
+    fn no_validation_asked_for_gives_none_rather_than_a_perfect_score() {
+        let (setup, outcome) = puma_tool();
+        let mut measured = outcome.measured.clone();
+        measured.truth.as_mut().unwrap().validation.clear();
+        let v = validate(setup, &measured, &outcome.fit, &outcome.baseline, &Silent).unwrap();
+        assert!(v.is_none());
+        measured.truth = None;
+        let v = validate(setup, &measured, &outcome.fit, &outcome.baseline, &Silent).unwrap();
+        assert!(v.is_none());
+    }
+
+    #[test]
+    fn kfold_holds_every_pose_out_once_in_the_fold_the_seed_draws() {
+        let s = setup(
+            &(puma("{simulate: {seed: 3, poses: 12, validation_poses: 0}}")
+                + "validation: {kfold: 3, seed: 5}\n"),
+        )
+        .unwrap();
+        let outcome = crate::execute(&s, &Silent).unwrap();
+        let v = outcome.validation.unwrap();
+        assert_eq!(v.kind, ValidationKind::Kfold);
+        let folds = robocal_solver::calibrate::kfold(12, 3, 5);
+        let mut seen: Vec<usize> = v.held_out.readings.iter().map(|r| r.pose).collect();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..12).collect::<Vec<_>>());
+        for r in &v.held_out.readings {
+            assert!(
+                folds[r.fold].contains(&r.pose),
+                "{} in fold {}",
+                r.pose,
+                r.fold
+            );
+            let all = outcome.measured.all();
+            assert_eq!(r.measured, all[r.pose].readings[0].position);
+        }
+        assert_eq!(v.held_out.model_sizes.len(), 3);
+    }
+
+    #[test]
+    fn folds_too_small_to_fit_name_the_validation_key() {
+        // 5 poses: 15 equations for 12 parameters, but a fold of 2 leaves
+        // its fit 2 or 3 poses (6 or 9 equations).
+        let s = setup(
+            &(puma("{simulate: {seed: 3, poses: 5, validation_poses: 0}}")
+                + "validation: {kfold: 2}\n"),
+        )
+        .unwrap();
+        match crate::execute(&s, &Silent) {
+            Err(e @ RunError::Folds { .. }) => {
+                assert!(e.is_bad_input());
+                let RunError::Folds {
+                    key, folds, poses, ..
+                } = e
+                else {
+                    unreachable!()
+                };
+                assert_eq!((key, folds, poses), ("validation.kfold", 2, 5));
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

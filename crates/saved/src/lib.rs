@@ -15,6 +15,9 @@
 
 pub mod error;
 pub mod file;
+#[cfg(any(test, feature = "fixtures"))]
+#[doc(hidden)]
+pub mod fixtures;
 pub mod read;
 pub mod records;
 

@@ -260,3 +260,173 @@ impl Outputs {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+
+    use super::*;
+
+    /// A pose with all three angles non-zero, built from its parts.
+    fn pose() -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(0.25, -1.5, 3.0e-4),
+            UnitQuaternion::from_euler_angles(0.3, -0.7, 2.1),
+        )
+    }
+
+    #[test]
+    fn a_pose_report_holds_the_translation_and_the_urdf_angles() {
+        let r = PoseReport::of(&pose());
+        assert_eq!(r.xyz_m, [0.25, -1.5, 3.0e-4]);
+        // R = Rz(yaw)·Ry(pitch)·Rx(roll), multiplied by hand.
+        let [roll, pitch, yaw] = r.rpy_rad;
+        let by_hand = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), pitch)
+            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), roll);
+        assert!(by_hand.angle_to(&pose().rotation) < 1e-14);
+        for (got, built) in r.rpy_rad.iter().zip([0.3, -0.7, 2.1]) {
+            assert!((got - built).abs() < 1e-14, "{got} vs {built}");
+        }
+    }
+
+    #[test]
+    fn a_rigid_report_reads_back_bit_for_bit_through_json() {
+        let t = pose();
+        let r = RigidReport::of(&t);
+        let q = t.rotation.quaternion();
+        assert_eq!(r.quaternion_wxyz, [q.w, q.i, q.j, q.k]);
+        let json = serde_json::to_string(&r).unwrap();
+        let back: RigidReport = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, r);
+        assert_eq!(back.to_isometry().unwrap(), t);
+        let frames = Frames {
+            measurement_from_base: t,
+            markers: vec![Isometry3::translation(0.05, 0.0, 0.1), t.inverse()],
+        };
+        let exact: ExactFrames =
+            serde_json::from_str(&serde_json::to_string(&ExactFrames::of(&frames)).unwrap())
+                .unwrap();
+        assert_eq!(exact.to_frames().unwrap(), frames);
+    }
+
+    #[test]
+    fn only_a_unit_quaternion_and_finite_numbers_are_a_rigid_transform() {
+        let at = |q: [f64; 4], t: [f64; 3]| RigidReport {
+            translation_m: t,
+            quaternion_wxyz: q,
+        };
+        // Norm 1 + 5e-10: within 1e-9, kept as written (not renormalised).
+        let s = (1.0 + 5e-10) / 2f64.sqrt();
+        let near = at([s, s, 0.0, 0.0], [1.0, 2.0, 3.0]).to_isometry().unwrap();
+        assert_eq!(near.rotation.quaternion(), &Quaternion::new(s, s, 0.0, 0.0));
+        assert_eq!(near.translation.vector, Vector3::new(1.0, 2.0, 3.0));
+        for bad in [
+            at([1.0 + 2e-9, 0.0, 0.0, 0.0], [0.0; 3]),
+            at([0.5, 0.5, 0.0, 0.0], [0.0; 3]),
+            at([f64::NAN, 0.0, 0.0, 0.0], [0.0; 3]),
+            at([1.0, 0.0, 0.0, 0.0], [0.0, f64::INFINITY, 0.0]),
+        ] {
+            // The error carries the transform as written (NaN compared by bits).
+            let NotRigid(back) = bad.to_isometry().unwrap_err();
+            let bits = |r: &RigidReport| {
+                r.translation_m
+                    .iter()
+                    .chain(&r.quaternion_wxyz)
+                    .map(|v| v.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&back), bits(&bad));
+        }
+        let frames = ExactFrames {
+            measurement_from_base: at([1.0, 0.0, 0.0, 0.0], [0.0; 3]),
+            markers: vec![at([2.0, 0.0, 0.0, 0.0], [0.0; 3])],
+        };
+        assert!(
+            frames.to_frames().is_err(),
+            "a bad marker spoils the frames"
+        );
+    }
+
+    #[test]
+    fn outputs_name_every_file_written_once() {
+        let mut o = Outputs {
+            report: "report.json".into(),
+            calibrated_urdf: None,
+            residuals: "residuals.csv".into(),
+            timing: "timing.json".into(),
+            html: None,
+            exports: Vec::new(),
+            calibration: None,
+        };
+        assert_eq!(o.names(), ["report.json", "residuals.csv", "timing.json"]);
+        o.calibrated_urdf = Some("arm.urdf".into());
+        o.html = Some("report.html".into());
+        o.calibration = Some("calibration.json".into());
+        o.exports = vec!["calibrated_dh.yaml".into(), "joint_origins.yaml".into()];
+        let names = o.names();
+        assert_eq!(names.len(), 8);
+        for n in [
+            "report.json",
+            "residuals.csv",
+            "timing.json",
+            "arm.urdf",
+            "report.html",
+            "calibration.json",
+            "calibrated_dh.yaml",
+            "joint_origins.yaml",
+        ] {
+            assert_eq!(names.iter().filter(|m| **m == n).count(), 1, "{n}");
+        }
+    }
+
+    #[test]
+    fn records_serialise_under_their_documented_names() {
+        let file = SourceReport::File {
+            path: "m.csv".into(),
+            sha256: "ab".into(),
+            rows: 23,
+            markers: vec![1, 3],
+        };
+        let m = MeasurementReport {
+            kind: MeasurementKind::Pose,
+            point_m: None,
+            noise_position_m: 2e-3,
+            noise_orientation_rad: Some(1e-2),
+            source: file,
+        };
+        let v = serde_json::to_value(&m).unwrap();
+        assert_eq!(v["type"], "pose");
+        assert_eq!(v["source"]["kind"], "file");
+        assert_eq!(v["source"]["markers"], serde_json::json!([1, 3]));
+        assert_eq!(serde_json::from_value::<MeasurementReport>(v).unwrap(), m);
+        let sim = SourceReport::Simulate {
+            seed: 7,
+            batches: 4,
+            poses_per_batch: 10,
+            fit: Scheme::Newest,
+            validation_poses: 100,
+            poses_file: None,
+            poses_file_sha256: None,
+        };
+        let v = serde_json::to_value(&sim).unwrap();
+        assert_eq!(v["kind"], "simulate");
+        assert!(v.get("poses_file").is_none(), "absent, not null");
+        assert_eq!(serde_json::from_value::<SourceReport>(v).unwrap(), sim);
+        // An input list without data files leaves the key out, and reads back.
+        let file = |p: &str| InputFile {
+            path: p.into(),
+            sha256: String::new(),
+        };
+        let inputs = Inputs {
+            config: file("c.yaml"),
+            urdf: file("r.urdf"),
+            data: Vec::new(),
+        };
+        let v = serde_json::to_value(&inputs).unwrap();
+        assert!(v.get("data").is_none());
+        assert_eq!(serde_json::from_value::<Inputs>(v).unwrap(), inputs);
+    }
+}

@@ -358,3 +358,318 @@ pub(super) fn resources(
         _ => Ok(()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::*;
+    use crate::fixtures::{self, setup};
+    use crate::setup::Setup;
+
+    /// The key and problem `text` is refused with.
+    fn refused(text: &str) -> (String, Setting) {
+        match setup(text) {
+            Err(ConfigError::Setting { key, problem, .. }) => (key, *problem),
+            Err(other) => panic!("{other}"),
+            Ok(_) => panic!("accepted:\n{text}"),
+        }
+    }
+
+    fn resource(text: &str) -> Resource {
+        match setup(text) {
+            Err(ConfigError::Resources { resource, .. }) => resource,
+            Err(other) => panic!("{other}"),
+            Ok(_) => panic!("accepted:\n{text}"),
+        }
+    }
+
+    /// The PUMA simulated with `poses` poses, then `more`.
+    fn puma(poses: usize, more: &str) -> String {
+        format!(
+            "{}{more}",
+            fixtures::puma(&format!("{{simulate: {{seed: 1, poses: {poses}}}}}"))
+        )
+    }
+
+    #[test]
+    fn output_names_may_not_take_a_name_robocal_writes() {
+        for (output, key, taken, other) in [
+            (
+                "report: calibration.json",
+                "output.report",
+                "calibration.json",
+                "saved calibration",
+            ),
+            (
+                "urdf: calibrated_dh.csv",
+                "output.urdf",
+                "calibrated_dh.csv",
+                "dh",
+            ),
+            (
+                "urdf: ur_kinematics.yaml",
+                "output.urdf",
+                "ur_kinematics.yaml",
+                "ur-kinematics",
+            ),
+            (
+                "{report: a.json, urdf: a.json}",
+                "output.urdf",
+                "a.json",
+                "output.report",
+            ),
+        ] {
+            let output = if output.starts_with('{') {
+                format!("output: {output}\n")
+            } else {
+                format!("output: {{{output}}}\n")
+            };
+            match refused(&puma(10, &output)) {
+                (k, Setting::OutputTaken { name, other: o }) => {
+                    assert_eq!((k.as_str(), name.as_str(), o.as_str()), (key, taken, other));
+                }
+                (k, p) => panic!("{k}: {p}"),
+            }
+        }
+        // A path is no file name in the output folder.
+        let (key, problem) = refused(&puma(10, "output: {report: ../r.json}\n"));
+        assert_eq!(key, "output.report");
+        assert!(matches!(problem, Setting::OutputName(_)), "{problem}");
+        assert!(setup(&puma(10, "output: {report: r.json, urdf: arm.urdf}\n")).is_ok());
+    }
+
+    #[test]
+    fn formats_are_known_applicable_and_kept_once_in_order() {
+        let s = setup(&puma(
+            10,
+            "output: {formats: [joint-origins, dh, joint-origins]}\n",
+        ))
+        .unwrap();
+        assert_eq!(s.formats, [Format::JointOrigins, Format::Dh]);
+        match refused(&puma(10, "output: {formats: [stl]}\n")) {
+            (key, Setting::UnknownFormat { name, known }) => {
+                assert_eq!(key, "output.formats");
+                assert_eq!(name, "stl");
+                assert_eq!(known, "dh, joint-origins, ur-kinematics");
+            }
+            (k, p) => panic!("{k}: {p}"),
+        }
+        // The PUMA's joints are not ur_description's.
+        match refused(&puma(10, "output: {formats: [ur-kinematics]}\n")) {
+            (key, Setting::Format { name, cause }) => {
+                assert_eq!(
+                    (key.as_str(), name.as_str()),
+                    ("output.formats", "ur-kinematics")
+                );
+                assert_eq!(cause.joints.len(), 6);
+            }
+            (k, p) => panic!("{k}: {p}"),
+        }
+    }
+
+    #[test]
+    fn the_paper_tolerance_defaults_to_a_hundredth_and_must_be_positive() {
+        assert_eq!(setup(&puma(10, "")).unwrap().paper_tolerance, 0.01);
+        let s = setup(&puma(10, "solver: {paper_tolerance: 0.5}\n")).unwrap();
+        assert_eq!(s.paper_tolerance, 0.5);
+        for bad in ["0", "-1", ".nan", ".inf"] {
+            match refused(&puma(10, &format!("solver: {{paper_tolerance: {bad}}}\n"))) {
+                (key, Setting::PaperTolerance { value }) => {
+                    assert_eq!(key, "solver.paper_tolerance");
+                    assert!(!(value.is_finite() && value > 0.0), "{bad}: {value}");
+                }
+                (k, p) => panic!("{bad}: {k}: {p}"),
+            }
+        }
+    }
+
+    fn unused(s: &Setup) -> Vec<&str> {
+        s.findings
+            .iter()
+            .filter_map(|f| match &f.kind {
+                FindingKind::Unused { key, .. } => Some(key.as_str()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn settings_the_run_will_not_use_are_noted_by_key() {
+        let markers =
+            fixtures::puma("{simulate: {seed: 1, poses: 10, markers: [0 0 0.1, 0 0.1 0]}}");
+        assert_eq!(unused(&setup(&markers).unwrap()), ["measurements.point"]);
+        let loo = setup(&puma(10, "validation: {loo: true, seed: 3}\n")).unwrap();
+        assert_eq!(unused(&loo), ["validation.seed"]);
+        // k-fold and hold-out draw their folds with the seed.
+        let kfold = setup(&puma(10, "validation: {kfold: 2, seed: 3}\n")).unwrap();
+        assert!(unused(&kfold).is_empty());
+        assert!(unused(&setup(&puma(10, "")).unwrap()).is_empty());
+    }
+
+    #[test]
+    fn a_validation_scheme_is_exactly_one_with_settings_that_fit_the_poses() {
+        let v = |more: &str| refused(&puma(10, &format!("validation: {more}\n")));
+        assert!(matches!(
+            v("{loo: true, kfold: 3}"),
+            (k, Setting::ExactlyOne { .. }) if k == "validation"
+        ));
+        assert!(matches!(v("{seed: 1}"), (k, Setting::ExactlyOne { .. }) if k == "validation"));
+        assert!(matches!(v("{loo: false}"), (k, Setting::LooFalse) if k == "validation.loo"));
+        assert!(matches!(
+            v("{kfold: 1}"),
+            (k, Setting::AtLeast { value: 1, min: 2 }) if k == "validation.kfold"
+        ));
+        assert!(matches!(
+            v("{kfold: 11}"),
+            (k, Setting::FoldsOverPoses { folds: 11, poses: 10 }) if k == "validation.kfold"
+        ));
+        for f in ["0", "1", "1.5", "-0.2"] {
+            match v(&format!("{{holdout: {f}}}")) {
+                (k, Setting::Fraction { value, open: true }) => {
+                    assert_eq!(k, "validation.holdout");
+                    assert_eq!(value, f.parse::<f64>().unwrap());
+                }
+                (k, p) => panic!("{f}: {k}: {p}"),
+            }
+        }
+        assert!(matches!(
+            v("{file: m.csv}"),
+            (k, Setting::ValidationNeedsFile) if k == "validation.file"
+        ));
+        // Poses are counted over the batches: 2 × 5 take 10 folds.
+        let batches = fixtures::puma("{simulate: {seed: 1, poses: 5, batches: 2}}")
+            + "validation: {kfold: 10}\n";
+        assert!(matches!(
+            setup(&batches).unwrap().validation,
+            Some(Validation::Kfold { k: 10, seed: 0 })
+        ));
+        let holdout = setup(&puma(10, "validation: {holdout: 0.25, seed: 4}\n")).unwrap();
+        assert!(matches!(
+            holdout.validation,
+            Some(Validation::Holdout { fraction, seed: 4 }) if fraction == 0.25
+        ));
+    }
+
+    #[test]
+    fn a_validation_file_is_read_like_the_measurements() {
+        let text =
+            std::fs::read_to_string(fixtures::repo("configs").join("ur10-mocap.yaml")).unwrap();
+        let text = text.replace(
+            "  loo: true",
+            "  file: ../tests/data/mocap/ur10_measurements.csv",
+        );
+        let s = setup(&text).unwrap();
+        match (&s.validation, &s.source) {
+            (Some(Validation::File(v)), Source::File(m)) => {
+                // The same file: the same 23 rows and markers.
+                assert_eq!(v.data.observations.len(), 23);
+                assert_eq!(v.data.observations, m.data.observations);
+                assert_eq!(v.data.markers, m.data.markers);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn compensation_joints_and_targets_resolve_against_the_chain() {
+        let c = |more: &str| puma(10, &format!("compensation: {more}\n"));
+        let s = setup(&c(
+            "{joints: [joint_3, joint_1], targets: [{position: 800 300 -300 mm}, {position: 0.5 0 0, rpy: 90 0 0 deg}]}",
+        ))
+        .unwrap();
+        let comp = s.compensation.as_ref().unwrap();
+        assert_eq!(comp.joints, [2, 0]);
+        assert_eq!(comp.frame, TargetFrame::Base);
+        assert_eq!(
+            comp.targets[0],
+            Target::Position(Vector3::new(0.8, 0.3, -0.3))
+        );
+        match comp.targets[1] {
+            Target::Pose(t) => {
+                assert!((t.translation.vector - Vector3::new(0.5, 0.0, 0.0)).norm() < 1e-15);
+                // Roll 90°: y turns to z.
+                let y = t.rotation * Vector3::y();
+                assert!((y - Vector3::z()).norm() < 1e-12, "{y}");
+            }
+            other => panic!("{other:?}"),
+        }
+        // A pose target with position data: noted, by its index.
+        assert!(s
+            .findings
+            .iter()
+            .any(|f| f.kind == FindingKind::PoseTargetPositionData { target: 1 }));
+        // Every joint by default; estimated frames put targets in the measurement frame.
+        let all = setup(&c("{targets: [{position: 0.5 0 0}]}")).unwrap();
+        assert_eq!(all.compensation.unwrap().joints, [0, 1, 2, 3, 4, 5]);
+        let estimated = setup(&c("{targets: [{position: 0.5 0 0}]}").replace(
+            "  type: position\n",
+            "  type: position\n  frames: estimate\n",
+        ))
+        .unwrap();
+        assert_eq!(
+            estimated.compensation.unwrap().frame,
+            TargetFrame::Measurement
+        );
+        let key = "compensation.joints";
+        match refused(&c("{joints: [joint_1, elbow], targets: []}")) {
+            (k, Setting::NotAJoint { joint, chain }) if k == key => {
+                assert_eq!(joint, "elbow");
+                assert_eq!(chain.len(), 6);
+            }
+            (k, p) => panic!("{k}: {p}"),
+        }
+        assert!(
+            matches!(refused(&c("{joints: [], targets: []}")), (k, Setting::NoJoints) if k == key)
+        );
+        match refused(&c("{joints: [joint_2, joint_1, joint_2], targets: []}")) {
+            (k, Setting::JointTwice { joint }) if k == key => assert_eq!(joint, "joint_2"),
+            (k, p) => panic!("{k}: {p}"),
+        }
+    }
+
+    #[test]
+    fn work_beyond_the_limits_is_refused_before_it_starts() {
+        let batches = fixtures::puma(&format!(
+            "{{simulate: {{seed: 1, poses: 1, batches: {}}}}}",
+            limits::MAX_BATCHES + 1
+        ));
+        assert!(matches!(
+            resource(&batches),
+            Resource::Batches { batches: b, limit: limits::MAX_BATCHES } if b == limits::MAX_BATCHES + 1
+        ));
+        let loo = puma(limits::MAX_LOO_POSES + 1, "validation: {loo: true}\n");
+        assert!(matches!(
+            resource(&loo),
+            Resource::LeaveOneOut { poses, limit: limits::MAX_LOO_POSES } if poses == limits::MAX_LOO_POSES + 1
+        ));
+        assert!(setup(&puma(limits::MAX_LOO_POSES, "validation: {loo: true}\n")).is_ok());
+        let folds = limits::MAX_FOLDS + 1;
+        let kfold = puma(2 * folds, &format!("validation: {{kfold: {folds}}}\n"));
+        assert!(matches!(
+            resource(&kfold),
+            Resource::Folds { folds: f, limit: limits::MAX_FOLDS } if f == folds
+        ));
+        // A million poses of 20 markers: 6·10⁷ residual rows of 64 bytes
+        // alone are 3.84 GB, with 2 kB a pose 5.9 GB, over 4 GiB.
+        let markers: Vec<String> = (0..20).map(|k| format!("0 0 0.{k:02}")).collect();
+        let memory = fixtures::puma(&format!(
+            "{{simulate: {{seed: 1, poses: 1000000, validation_poses: 0, markers: [{}]}}}}",
+            markers.join(", ")
+        ))
+        .replace("  point: 50 0 100 mm\n", "");
+        match resource(&memory) {
+            Resource::Memory {
+                poses,
+                markers,
+                bytes,
+                limit,
+                ..
+            } => {
+                assert_eq!((poses, markers), (1_000_000, 20));
+                assert!(bytes > 5_880_000_000 && limit == 4 << 30, "{bytes}");
+            }
+            other => panic!("{other}"),
+        }
+    }
+}

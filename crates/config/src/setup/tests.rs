@@ -5,25 +5,11 @@
 
 use super::*;
 use crate::error::Setting;
+use crate::fixtures::{puma_sim, repo, setup};
 
 fn configs() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
+    repo("configs")
 }
-
-/// The set-up of `text`, as if it were a file in configs/.
-fn setup(text: &str) -> Result<Setup, ConfigError> {
-    let dir = configs();
-    Setup::new(ConfigFile::parse(text, &dir.join("t.yaml"), &dir)?)
-}
-
-const PUMA: &str = "robot: {urdf: ../robots/puma560.urdf}
-parameters: {identify: [joints.theta, joints.a]}
-measurements:
-  type: position
-  point: 50 0 100 mm
-  noise: {position: 0.01 mm}
-  source: {simulate: {seed: 1, poses: 10}}
-";
 
 fn same_file(a: &Path, b: &Path) -> bool {
     std::fs::canonicalize(a).unwrap() == std::fs::canonicalize(b).unwrap()
@@ -31,7 +17,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 #[test]
 fn a_simulated_campaign_resolves_to_si_values_and_names() {
-    let s = setup(PUMA).unwrap();
+    let s = setup(&puma_sim()).unwrap();
     let ids: Vec<String> = s.parameters().iter().map(|u| u.id(s.nominal())).collect();
     let thetas = ids.iter().filter(|id| id.ends_with(".theta")).count();
     assert_eq!(thetas, 6, "{ids:?}");
@@ -63,14 +49,15 @@ fn a_simulated_campaign_resolves_to_si_values_and_names() {
 #[test]
 fn output_names_follow_the_configuration_and_never_name_a_path() {
     let named = setup(&format!(
-        "{PUMA}output: {{urdf: arm.urdf, report: r.json}}\n"
+        "{}output: {{urdf: arm.urdf, report: r.json}}\n",
+        puma_sim()
     ))
     .unwrap();
     assert_eq!(
         (named.urdf_name(), named.report_name()),
         ("arm.urdf".into(), "r.json".into())
     );
-    let mut s = setup(PUMA).unwrap();
+    let mut s = setup(&puma_sim()).unwrap();
     for (robot, file) in [
         ("../evil arm", "_evil_arm_calibrated.urdf"),
         ("...", "robot_calibrated.urdf"),
@@ -105,13 +92,13 @@ fn frames_are_estimated_for_a_measurement_file_unless_known() {
         s.findings
     );
     // A simulation told to estimate them does.
-    let estimated = PUMA.replace(
+    let estimated = puma_sim().replace(
         "  type: position\n",
         "  type: position\n  frames: estimate\n",
     );
     assert!(setup(&estimated).unwrap().frames_estimated());
     // A guess of frames that are known is refused, naming the key.
-    let guess = PUMA.replace(
+    let guess = puma_sim().replace(
         "  type: position\n",
         "  type: position\n  frame_guess: {xyz: 0 0 0, rpy: 0 0 0}\n",
     );
@@ -153,7 +140,11 @@ fn validation_folds_partition_the_poses() {
     assert_eq!(holdout.len(), 1);
     assert_eq!(holdout[0].len(), 3);
     // And the configuration's word for each.
-    let kf = setup(&format!("{PUMA}validation: {{kfold: 5, seed: 9}}\n")).unwrap();
+    let kf = setup(&format!(
+        "{}validation: {{kfold: 5, seed: 9}}\n",
+        puma_sim()
+    ))
+    .unwrap();
     assert!(matches!(
         kf.validation,
         Some(Validation::Kfold { k: 5, seed: 9 })

@@ -188,3 +188,124 @@ pub(super) fn dh(x: &Exportable<'_>) -> Result<Vec<(String, String)>, ExportErro
         (names[2].into(), csv),
     ])
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::*;
+    use crate::exports::tests::{configurations, distance, Arm};
+
+    /// The table of the PUMA with deviations of many digits, one row's
+    /// limits removed, a tiny and a huge number.
+    fn table() -> (Arm, robocal_model::KinematicModel, DhTable) {
+        let arm = Arm::robot("puma560.urdf");
+        let calibrated = arm.calibrated(&[
+            ("joint_1.theta", 3.148_012_345_678_9e-3),
+            ("joint_2.a", -1.234_567_890_123_4e-5),
+            ("joint_3.theta", -3.109e-3),
+            ("tool.z", 0.1),
+        ]);
+        let mut t = DhTable::of(&calibrated);
+        t.rows[0].lower = None;
+        t.rows[0].upper = None;
+        t.rows[5].theta = 1.5e-12;
+        t.base.xyz[0] = 2e21;
+        (arm, calibrated, t)
+    }
+
+    #[test]
+    fn the_table_has_both_conventions_to_write() {
+        let (_, _, t) = table();
+        // The PUMA's parallel joint 2 and 3 axes make a hayati row: both
+        // optional columns are exercised below.
+        assert!(t.rows.iter().any(|r| r.beta.is_some() && r.d.is_none()));
+        assert!(t.rows.iter().any(|r| r.d.is_some() && r.beta.is_none()));
+    }
+
+    #[test]
+    fn csv_yaml_and_json_read_back_bit_for_bit() {
+        let (_, _, t) = table();
+        assert_eq!(dh_from_csv(&dh_csv(&t), &t).unwrap(), t);
+        let yaml: DhTable = serde_yaml::from_str(&dh_yaml(&t)).unwrap();
+        assert_eq!(yaml, t);
+        let json: DhTable = serde_json::from_str(&serde_json::to_string(&t).unwrap()).unwrap();
+        assert_eq!(json, t);
+    }
+
+    #[test]
+    fn every_yaml_number_has_a_decimal_point_and_a_signed_exponent() {
+        // PyYAML (YAML 1.1) reads `1e-5` or `0` as no float.
+        let (_, _, t) = table();
+        let yaml = dh_yaml(&t);
+        let mut numbers = 0;
+        for line in yaml.lines().filter(|l| !l.trim_start().starts_with('#')) {
+            let value = line.split_once(": ").map_or("", |(_, v)| v);
+            for token in value.split(['[', ']', ',', ' ']).filter(|s| !s.is_empty()) {
+                if token.parse::<f64>().is_err() {
+                    continue;
+                }
+                numbers += 1;
+                assert!(token.contains('.'), "{token} in {line}");
+                if let Some((_, e)) = token.split_once('e') {
+                    assert!(e.starts_with('+') || e.starts_with('-'), "{token}");
+                }
+            }
+        }
+        // Six rows of eight numeric fields at most, base and tool six each:
+        // at least the always-present theta, a, alpha and the frames.
+        assert!(numbers >= 6 * 3 + 12, "{numbers}");
+        assert!(yaml.contains("theta: 1.5e-12\n"), "{yaml}");
+        assert!(yaml.contains("xyz: [2.0e+21, 0.0, 0.0]"), "{yaml}");
+    }
+
+    #[test]
+    fn the_files_carry_the_deviations_and_reproduce_the_model() {
+        let (arm, calibrated, _) = table();
+        let files = dh(&arm.exportable(&calibrated)).unwrap();
+        let json: DhTable = serde_json::from_str(&files[1].1).unwrap();
+        let yaml: DhTable = serde_yaml::from_str(&files[0].1).unwrap();
+        let csv = dh_from_csv(&files[2].1, &json).unwrap();
+        let nominal = DhTable::of(&arm.nominal);
+        for t in [&json, &yaml, &csv] {
+            assert_eq!(
+                t.rows[0].theta,
+                nominal.rows[0].theta + 3.148_012_345_678_9e-3
+            );
+            assert_eq!(t.rows[1].a, nominal.rows[1].a - 1.234_567_890_123_4e-5);
+            assert_eq!(t.tool.xyz[2], nominal.tool.xyz[2] + 0.1);
+            let model = t.to_model().unwrap();
+            let mut ws = Workspace::new(&model);
+            let mut ws_cal = Workspace::new(&calibrated);
+            for q in configurations(6) {
+                let (dp, dr) = distance(
+                    &tip_pose(&model, &q, &mut ws),
+                    &tip_pose(&calibrated, &q, &mut ws_cal),
+                );
+                assert!(dp < 1e-12 && dr < 1e-12, "{dp} m, {dr} rad");
+            }
+        }
+    }
+    #[test]
+    fn a_csv_without_a_column_or_with_a_bad_cell_is_refused() {
+        let (_, _, t) = table();
+        let csv = dh_csv(&t);
+        let no_beta = csv.replace("beta_rad", "bet");
+        assert!(dh_from_csv(&no_beta, &t).unwrap_err().contains("beta_rad"));
+        // The first data row (after the comment and the header) gets a bad theta.
+        let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+        let row = lines
+            .iter()
+            .position(|l| l.starts_with("joint_1,"))
+            .unwrap();
+        let mut cells: Vec<String> = lines[row].split(',').map(String::from).collect();
+        cells[3] = "abc".into();
+        lines[row] = cells.join(",");
+        let err = dh_from_csv(&lines.join("\n"), &t).unwrap_err();
+        assert!(err.contains("abc"), "{err}");
+        cells[3] = String::new();
+        lines[row] = cells.join(",");
+        let err = dh_from_csv(&lines.join("\n"), &t).unwrap_err();
+        assert!(err.contains("column 4 empty"), "{err}");
+    }
+}

@@ -22,9 +22,10 @@
 //! kinematics compared with the identified model's at 16 configurations:
 //! more than 1e-9 m or 1e-9 rad apart, and nothing is written.
 //!
-//! Numbers are written in shortest round-trip form, always with a decimal
-//! point and a signed exponent (`1.5e-05`), so that PyYAML (which xacro
-//! uses, and which reads `1e-5` as a string) reads them as floats.
+//! Numbers are written in shortest round-trip form (ryu's: `0.000015`,
+//! `1.5e-12`), always with a decimal point and, where there is an
+//! exponent, a signed one (`2.0e+21`), so that PyYAML (which xacro uses,
+//! and which reads `1e-5` as a string) reads them as floats.
 
 use robocal_common::{Finding, FindingKind, Format};
 use robocal_config::Setup;
@@ -136,3 +137,6 @@ pub fn of_run(setup: &Setup, calibrated: &KinematicModel) -> Result<RunExports, 
         export: all,
     })
 }
+
+#[cfg(test)]
+mod tests;

@@ -4,24 +4,12 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::Path;
-
-use robocal_config::ConfigFile;
+use robocal_config::fixtures::puma_sim;
 
 use super::*;
 
-const PUMA: &str = "robot: {urdf: ../robots/puma560.urdf}
-parameters: {identify: [joints.theta, joints.a]}
-measurements:
-  type: position
-  point: 50 0 100 mm
-  noise: {position: 0.01 mm}
-  source: {simulate: {seed: 1, poses: 10}}
-";
-
 fn setup(text: &str) -> Setup {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
-    Setup::new(ConfigFile::parse(text, &dir.join("t.yaml"), &dir).unwrap()).unwrap()
+    robocal_config::fixtures::setup(text).unwrap()
 }
 
 fn request(size: PlanSize, candidates: usize, seed: u64) -> PlanRequest {
@@ -41,7 +29,7 @@ fn problem(e: PlanError) -> PlanProblem {
 
 #[test]
 fn requests_that_cannot_be_planned_are_refused_with_their_numbers() {
-    let s = setup(PUMA);
+    let s = setup(&puma_sim());
     // Frames known: the unknowns are the robot's, 3 equations a pose.
     let n = s.parameters().len();
     let least = n.div_ceil(3);
@@ -80,13 +68,14 @@ fn requests_that_cannot_be_planned_are_refused_with_their_numbers() {
 
 #[test]
 fn the_plan_linearises_at_the_simulations_frames_or_plan_frame() {
-    let s = setup(PUMA);
+    let s = setup(&puma_sim());
     let frames = plan_frames(&s, &pose_planning::settings(&s).unwrap());
     let sim = &s.simulation().unwrap().frames;
     assert_eq!(frames.measurement_from_base, sim.measurement_from_base);
     assert_eq!(frames.markers, sim.markers);
     let moved = setup(&format!(
-        "{PUMA}plan: {{frame: {{xyz: 1 2 3, rpy: 0 0 90 deg}}}}\n"
+        "{}plan: {{frame: {{xyz: 1 2 3, rpy: 0 0 90 deg}}}}\n",
+        puma_sim()
     ));
     let frames = plan_frames(&moved, &pose_planning::settings(&moved).unwrap());
     let t = frames.measurement_from_base.translation.vector;
@@ -101,7 +90,7 @@ fn the_plan_linearises_at_the_simulations_frames_or_plan_frame() {
 
 #[test]
 fn a_plan_has_the_size_asked_from_its_candidates_by_its_seed() {
-    let s = setup(PUMA);
+    let s = setup(&puma_sim());
     let ask = request(PlanSize::Poses(8), 200, 3);
     let prepared = prepare(&s, &ask).unwrap();
     assert_eq!(
@@ -151,7 +140,7 @@ fn a_plan_has_the_size_asked_from_its_candidates_by_its_seed() {
 
 #[test]
 fn a_prior_is_said_to_have_no_effect_on_the_plan() {
-    let s = setup(&PUMA.replace(
+    let s = setup(&puma_sim().replace(
         "identify: [joints.theta, joints.a]}",
         "identify: [joints.theta, joints.a], prior: {length: 1 mm, angle: 1 mrad}}",
     ));

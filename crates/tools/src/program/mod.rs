@@ -405,3 +405,6 @@ fn solve(
     row.solution = Some(solution);
     row
 }
+
+#[cfg(test)]
+mod tests;
