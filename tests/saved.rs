@@ -182,6 +182,16 @@ fn a_report_json_that_is_damaged_or_disagrees_is_refused() {
     // Restored, all is well again.
     write(&report, &good);
     assert!(Saved::read(dir.path()).is_ok());
+    // Another report, not this run's, named directly: read on its own.
+    let other = dir.path().join("other.json");
+    write_json(&other, &moved);
+    let saved = Saved::read(&other).unwrap();
+    assert_eq!(saved.path, other);
+    assert_eq!(saved.file.parameters[index].estimate, estimate + 1e-6);
+    assert!(saved
+        .findings
+        .iter()
+        .any(|f| matches!(f.kind, FindingKind::ReadFromReport { .. })));
 }
 
 /// A damaged calibration: the key blamed, the damage, words of the message.

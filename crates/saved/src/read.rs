@@ -10,7 +10,9 @@
 //! calibration and is still accepted, with a note, where no calibration.json
 //! sits beside it. Where both sit in one folder, both are read: a damaged
 //! report.json, or one that disagrees with the calibration.json, is refused,
-//! naming it, since the folder then holds files of different runs.
+//! naming it, since the folder then holds files of different runs. (The
+//! report is the one calibration.json's `outputs.report` names, report.json
+//! by default; another report file named directly is read on its own.)
 
 use std::path::{Path, PathBuf};
 
@@ -297,10 +299,10 @@ impl Saved {
                 Ok(saved)
             }
             Parsed::Report(view) => {
-                // A calibration.json beside it is the calibration; the report
-                // must restate it.
+                // The report of the calibration.json beside it: that is the
+                // calibration, which the report must restate.
                 let calibration = folder_of(path).join(CALIBRATION_FILE);
-                if calibration.exists() {
+                if calibration.exists() && is_its_report(&calibration, path) {
                     let mut saved = Saved::read_file(&calibration)?;
                     if !saved.read.iter().any(|p| same_file(p, path)) {
                         saved.check_report(path, view.into_file(path)?)?;
@@ -489,6 +491,24 @@ impl Saved {
 }
 
 /// Whether `a` and `b` name the same existing file.
+/// Whether `report` is the report of the run that wrote `calibration`
+/// (beside it): the one its `outputs.report` names, else report.json. A
+/// calibration.json that cannot be read names report.json, so that
+/// reading that report refuses the damaged calibration beside it.
+fn is_its_report(calibration: &Path, report: &Path) -> bool {
+    #[derive(Deserialize)]
+    struct Named {
+        #[serde(default)]
+        outputs: Option<Outputs>,
+    }
+    let own = read_text(calibration, MAX_SAVED_BYTES, None)
+        .ok()
+        .and_then(|input| serde_json::from_str::<Named>(&input.text).ok())
+        .and_then(|named| named.outputs)
+        .map_or_else(|| REPORT_FILE.to_string(), |o| o.report);
+    report.file_name() == Some(std::ffi::OsStr::new(&own))
+}
+
 fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
         (Ok(a), Ok(b)) => a == b,
