@@ -12,7 +12,7 @@
 //! - [`input`]: input files read with a size limit, UTF-8 checked, with the
 //!   sha256 of their bytes;
 //! - [`names`]: the files robocal writes, and the limits of what it reads back;
-//! - [`format`]: the export formats;
+//! - [`mod@format`]: the export formats;
 //! - [`validation`]: the kinds of validation;
 //! - [`text`]: CSV and numbers as robocal writes them (shortest round-trip
 //!   digits, quoting by the csv crate), and display in mm.

@@ -9,7 +9,7 @@
 //! ```
 //!
 //! [`measure`] simulates a campaign or takes a file's rows (the true robot
-//! kept beside the data, never inside it); [`execute`] runs identification
+//! kept beside the data, never inside it); [`execute()`] runs identification
 //! (robocal-solver's calibrator), validation ([`validation`]), the
 //! equivalent truth of simulations ([`truth`]), the prediction of the
 //! validation error ([`stats`]) and the compensation of the configured

@@ -8,7 +8,7 @@
 //!                                                                                 └──▶ Python
 //! ```
 //!
-//! [`file`] defines the layout ([`CalibrationFile`], versioned by
+//! [`mod@file`] defines the layout ([`CalibrationFile`], versioned by
 //! [`SCHEMA_VERSION`]); [`records`] the parts report.json shares with it
 //! under the same names; [`read`] reads it back with every check a
 //! calibration's own inputs got ([`Saved`]).

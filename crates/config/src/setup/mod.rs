@@ -7,11 +7,11 @@
 //! settings against each other. Every problem found is a [`ConfigError`]
 //! naming the file and key; legal but suspicious settings become findings.
 //!
-//! The parts: [`robot`] (the URDF, the chain, the parameters), [`measurement`]
-//! (what is measured, the simulation or the file, known frames),
-//! [`solver`] (the solver's options, model selection), [`prior`] (priors and
-//! their means from an earlier calibration), [`checks`] (outputs,
-//! validation, compensation targets, unused settings).
+//! The parts (private modules): `robot` (the URDF, the chain, the
+//! parameters), `measurement` (what is measured, the simulation or the
+//! file, known frames), `solver` (the solver's options, model selection),
+//! `prior` (priors and their means from an earlier calibration), `checks`
+//! (outputs, validation, compensation targets, unused settings).
 
 use std::path::{Path, PathBuf};
 

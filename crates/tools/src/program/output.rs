@@ -99,7 +99,7 @@ impl Program {
 
     /// A few lines for the terminal: rows, flags (with the first lines of
     /// each), the predicted error and uncertainty, the largest correction
-    /// ([`Program::notes`] are not among them).
+    /// ([`Program::findings`] are not among them).
     pub fn summary(&self) -> String {
         let solved: Vec<&Row> = self.rows.iter().filter(|r| r.solution.is_some()).collect();
         let frame = match self.frame {
