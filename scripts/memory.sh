@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Peak memory of `robocal run` against the estimate its resource check makes
-# (crates/pipeline/src/limits.rs), and the time and memory of refusing a
+# (crates/config/src/limits.rs), and the time and memory of refusing a
 # 2 000 000-row file. The README's "Resource limits" figures come from here.
 #
 #   scripts/memory.sh                # 25 000, 100 000 and 400 000 poses
@@ -65,14 +65,14 @@ timed_run() {
 
 # The constants of limits.rs, read from the source so they cannot drift.
 constant() {
-    sed -nE "s/^pub const $1: u64 = ([0-9]+);/\1/p" crates/pipeline/src/limits.rs
+    sed -nE "s/^pub const $1: u64 = ([0-9]+);/\1/p" crates/config/src/limits.rs
 }
 per_pose=$(constant BYTES_PER_POSE)
 per_row=$(constant BYTES_PER_ROW)
 blocks=$(constant STREAMED_BLOCKS)
 block_rows=$(sed -nE 's/^pub const BLOCK_ROWS: usize = ([0-9]+);/\1/p' crates/solver/src/problem.rs)
 threads=$(constant ESTIMATE_THREADS)
-base=$(($(sed -nE 's/^pub const BASE_BYTES: u64 = ([0-9]+) << 20;/\1/p' crates/pipeline/src/limits.rs) << 20))
+base=$(($(sed -nE 's/^pub const BASE_BYTES: u64 = ([0-9]+) << 20;/\1/p' crates/config/src/limits.rs) << 20))
 
 echo "estimate = poses x $per_pose B + rows x $per_row B + $blocks x $threads threads (a fixed allowance) x ($block_rows + unknowns) x (unknowns + 1) x 8 B + $((base >> 20)) MiB"
 printf '%-8s %-13s %-9s %-8s %-13s %-12s %s\n' \

@@ -1,4 +1,4 @@
-//! Configuration parsing and checking (`RunPlan::new`: YAML, units,
+//! Configuration parsing and checking (`Setup::new`: YAML, units,
 //! parameter ids, options, and the files the configuration names) on
 //! arbitrary text.
 //! Oracle: no panic; every failure is an error value.
@@ -13,8 +13,8 @@ fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    let _ = robocal_pipeline::config::parse(text);
+    let _ = robocal_pipeline::config::schema::parse(text);
     let (config, csv) = common::split(text);
     let (_dir, path) = common::scratch(config, csv);
-    let _ = robocal_pipeline::ConfigFile::read(&path).and_then(robocal_pipeline::RunPlan::new);
+    let _ = robocal_pipeline::ConfigFile::read(&path).and_then(robocal_pipeline::Setup::new);
 });

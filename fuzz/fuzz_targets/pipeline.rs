@@ -1,4 +1,4 @@
-//! The whole `robocal run` computation (plan, identify, validate,
+//! The whole `robocal run` computation (set-up, identify, validate,
 //! compensate, export, judge, report) on small fuzzed configurations and measurement files
 //! for the PUMA 560. Inputs asking for much work (many poses, iterations or
 //! folds) are skipped so each run stays short. Oracle: no panic, a
@@ -6,7 +6,8 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use robocal_pipeline::{config, ConfigFile, RunPlan, Silent};
+use robocal_pipeline::config::schema;
+use robocal_pipeline::{ConfigFile, Setup, Silent};
 
 #[path = "common.rs"]
 mod common;
@@ -16,18 +17,18 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     let (config_text, csv) = common::split(text);
-    let Ok(cfg) = config::parse(config_text) else {
+    let Ok(cfg) = schema::parse(config_text) else {
         return;
     };
     if !small(&cfg, csv) {
         return;
     }
     let (_dir, path) = common::scratch(config_text, csv);
-    let Ok(plan) = ConfigFile::read(&path).and_then(RunPlan::new) else {
+    let Ok(setup) = ConfigFile::read(&path).and_then(Setup::new) else {
         return;
     };
-    if let Ok(run) = robocal_pipeline::run_plan(plan, &Silent) {
-        robocal_model::urdf::parse_str(&run.outcome.calibrated_urdf)
+    if let Ok(run) = robocal_pipeline::run_setup(setup, &Silent) {
+        robocal_model::urdf::parse_str(&run.calibrated_urdf)
             .expect("calibrated URDF loads");
         // The report reads back as it was written.
         let text = run.report.to_json();
@@ -37,9 +38,9 @@ fuzz_target!(|data: &[u8]| {
 });
 
 /// Whether the run is small enough to fuzz quickly.
-fn small(cfg: &config::Config, csv: &str) -> bool {
+fn small(cfg: &schema::Config, csv: &str) -> bool {
     let sim_ok = cfg.measurements.source.simulate.as_ref().is_none_or(|s| {
-        s.poses.saturating_mul(s.batches.max(1)) <= 60 && s.batches <= 4 && s.validation_poses <= 60
+        s.poses.unwrap_or(0).saturating_mul(s.batches.max(1)) <= 60 && s.batches <= 4 && s.validation_poses <= 60
     });
     let rows = csv.lines().count();
     let iterations_ok = cfg.solver.max_iterations.is_none_or(|n| n <= 30);
