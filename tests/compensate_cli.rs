@@ -118,6 +118,129 @@ fn bad_targets_are_flagged_row_by_row() {
     );
 }
 
+/// A program written in mm or degrees: its rows stay flagged (exit 3), none
+/// carries joint values, the summary counts no usable row and a warning
+/// names the option; with that option the same file compensates cleanly,
+/// to the joints of the program written in SI.
+#[test]
+fn programs_in_the_wrong_unit_are_flagged_with_the_option_that_reads_them() {
+    let (dir, cal) = calibrated("configs/puma-tool.yaml");
+    let cal = cal.to_str().unwrap();
+    let write = |name: &str, text: String| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let targets_m = [[0.5, 0.1, 0.2], [0.55, -0.1, 0.1], [0.45, 0.2, 0.3]];
+    let table = |scale: f64, rows: &[[f64; 3]], header: &str| {
+        let mut t = format!("{header}\n");
+        for r in rows {
+            let cells: Vec<String> = r.iter().map(|v| format!("{:?}", v * scale)).collect();
+            t += &(cells.join(",") + "\n");
+        }
+        t
+    };
+    let in_mm = write("mm.csv", table(1e3, &targets_m, "x,y,z"));
+    let in_m = write("m.csv", table(1.0, &targets_m, "x,y,z"));
+    let run = |args: &[&str]| {
+        let mut all = vec!["compensate", "--calibration", cal];
+        all.extend_from_slice(args);
+        robocal(&all)
+    };
+    let out = dir.path().join("out.csv").display().to_string();
+    let o = run(&["--targets", &in_mm, "-o", &out]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("warning: the target positions look like mm, not m")
+            && err.contains("give --length-unit mm"),
+        "{err}"
+    );
+    assert!(
+        stdout(&o).contains("0 of 3 rows compensated"),
+        "{}",
+        stdout(&o)
+    );
+    let rows = csv_rows(&read(Path::new(&out)));
+    assert!(rows.iter().all(|r| r["flag"] == "unreached"), "{rows:?}");
+    for r in &rows {
+        assert!(
+            (1..=6).all(|k| r[&format!("joint_{k}")].is_empty()),
+            "{r:?}"
+        );
+    }
+    // Read in mm, the same targets are the SI program's, joint for joint.
+    let (mm_out, m_out) = (
+        dir.path().join("mm_out.csv").display().to_string(),
+        dir.path().join("m_out.csv").display().to_string(),
+    );
+    let o = run(&["--targets", &in_mm, "--length-unit", "mm", "-o", &mm_out]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("look like"), "{}", stderr(&o));
+    assert_eq!(
+        run(&["--targets", &in_m, "-o", &m_out]).status.code(),
+        Some(0)
+    );
+    let (a, b) = (
+        csv_rows(&read(Path::new(&mm_out))),
+        csv_rows(&read(Path::new(&m_out))),
+    );
+    for (ra, rb) in a.iter().zip(&b) {
+        for k in 1..=6 {
+            let j = format!("joint_{k}");
+            let (qa, qb): (f64, f64) = (ra[&j].parse().unwrap(), rb[&j].parse().unwrap());
+            assert!((qa - qb).abs() < 1e-9, "{j}: {qa} {qb}");
+        }
+    }
+    // A trajectory in degrees: rows outside the limits, the angle option named.
+    let q_rad = [
+        [0.3, -0.5, 0.4, 0.2, 0.6, -0.3],
+        [-0.4, -0.7, 0.5, -0.6, 0.3, 0.5],
+        [1.0, -0.2, 0.1, 0.7, -0.5, 1.2],
+    ];
+    let header = "joint_1,joint_2,joint_3,joint_4,joint_5,joint_6";
+    let deg_table = |scale: f64| {
+        let mut t = format!("{header}\n");
+        for r in &q_rad {
+            let cells: Vec<String> = r.iter().map(|v| format!("{:?}", v * scale)).collect();
+            t += &(cells.join(",") + "\n");
+        }
+        t
+    };
+    let deg = write("deg.csv", deg_table(180.0 / std::f64::consts::PI));
+    let deg_out = dir.path().join("deg_out.csv").display().to_string();
+    let o = run(&["--trajectory", &deg, "-o", &deg_out]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("the joint values look like deg, not rad")
+            && stderr(&o).contains("give --angle-unit deg"),
+        "{}",
+        stderr(&o)
+    );
+    let rows = csv_rows(&read(Path::new(&deg_out)));
+    assert!(
+        rows.iter()
+            .all(|r| r["flag"] == "limits" && r["joint_1"].is_empty()),
+        "{rows:?}"
+    );
+    let o = run(&[
+        "--trajectory",
+        &deg,
+        "--angle-unit",
+        "deg",
+        "-o",
+        &deg_out,
+        "--force",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let rows = csv_rows(&read(Path::new(&deg_out)));
+    for (r, q) in rows.iter().zip(&q_rad) {
+        // The corrected joints sit within a few mrad of the nominal ones.
+        let q1: f64 = r["joint_1"].parse().unwrap();
+        assert!((q1 - q[0]).abs() < 0.05, "{q1} {}", q[0]);
+    }
+}
+
 /// Bad whole files and settings are refused with a message naming the
 /// file, column or setting, exit code 2, and no output.
 #[test]

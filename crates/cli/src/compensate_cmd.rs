@@ -5,9 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 use robocal_pipeline::common::input::{read_text, MAX_MEASUREMENT_BYTES};
-use robocal_pipeline::tools::program::{self, Input, Settings};
+use robocal_pipeline::tools::program::{self, Input, InputUnits, Settings};
 use robocal_pipeline::Saved;
-use robocal_solver::compensate::{Controlled, Flag, TargetFrame};
+use robocal_solver::compensate::{Controlled, TargetFrame};
 
 use crate::failure::{FailExt, Failure, POOR};
 use crate::files;
@@ -19,6 +19,26 @@ enum FrameArg {
     Base,
     /// The instrument's frame (the default when the calibration estimated it).
     Measurement,
+}
+
+/// The length unit of the input's positions and prismatic joints.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default)]
+enum LengthUnit {
+    /// Metres.
+    #[default]
+    M,
+    /// Millimetres.
+    Mm,
+}
+
+/// The angle unit of the input's revolute joints.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default)]
+enum AngleUnit {
+    /// Radians.
+    #[default]
+    Rad,
+    /// Degrees.
+    Deg,
 }
 
 /// Arguments of `robocal compensate`.
@@ -58,6 +78,12 @@ pub struct CompensateArgs {
         allow_hyphen_values = true
     )]
     seed_joints: Option<Vec<f64>>,
+    /// The unit of the input's x, y, z and prismatic joints (the output is in m).
+    #[arg(long, value_enum, default_value = "m")]
+    length_unit: LengthUnit,
+    /// The unit of the input's revolute joints (the output is in rad).
+    #[arg(long, value_enum, default_value = "rad")]
+    angle_unit: AngleUnit,
     /// Use a calibration its run judged poor.
     #[arg(long)]
     allow_poor: bool,
@@ -100,6 +126,16 @@ pub fn run(args: &CompensateArgs) -> Result<(), Failure> {
     };
     let settings = Settings {
         input,
+        units: InputUnits {
+            length_m: match args.length_unit {
+                LengthUnit::M => 1.0,
+                LengthUnit::Mm => 1e-3,
+            },
+            angle_rad: match args.angle_unit {
+                AngleUnit::Rad => 1.0,
+                AngleUnit::Deg => std::f64::consts::PI / 180.0,
+            },
+        },
         frame: args.frame.map(|f| match f {
             FrameArg::Base => TargetFrame::Base,
             FrameArg::Measurement => TargetFrame::Measurement,
@@ -126,7 +162,7 @@ pub fn run(args: &CompensateArgs) -> Result<(), Failure> {
     let unusable: usize = program
         .flag_counts()
         .iter()
-        .filter(|(f, _)| *f != Flag::Singular)
+        .filter(|(f, _)| !f.usable())
         .map(|(_, n)| n)
         .sum();
     if unusable > 0 {

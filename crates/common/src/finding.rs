@@ -178,6 +178,23 @@ pub enum FindingKind {
         /// The joint.
         joint: String,
     },
+    /// Program values that look written in another unit than they are read in.
+    ProgramUnit {
+        /// What: `joint values` or `target positions`.
+        values: String,
+        /// The unit they were read in (`rad`, `m`).
+        read_as: String,
+        /// The unit they look like (`deg`, `mm`).
+        looks_like: String,
+        /// The option that reads them so (`--angle-unit deg`).
+        option: String,
+        /// Rows that are off as read.
+        rows_outside: usize,
+        /// Rows judged.
+        rows: usize,
+        /// The evidence, in words.
+        detail: String,
+    },
     /// Targets in the base link frame of a calibration that estimated the
     /// measurement frame.
     BaseFrameEstimated,
@@ -217,7 +234,8 @@ impl FindingKind {
             | K::Weak { .. }
             | K::WorseThanBefore { .. }
             | K::AbovePrediction { .. }
-            | K::CandidatesMiss { .. } => Severity::Warning,
+            | K::CandidatesMiss { .. }
+            | K::ProgramUnit { .. } => Severity::Warning,
             _ => Severity::Note,
         }
     }
@@ -244,6 +262,7 @@ impl fmt::Display for FindingKind {
             | K::CandidatesMiss { .. }
             | K::OrientationColumn { .. }
             | K::NearJointName { .. }
+            | K::ProgramUnit { .. }
             | K::BaseFrameEstimated
             | K::ReadFromReport { .. }
             | K::UrHash
@@ -375,6 +394,18 @@ impl FindingKind {
             K::NearJointName { column, joint } => write!(
                 f,
                 "column '{column}' is carried unchanged, not read as joint '{joint}': a joint column's name is the joint's, exactly, and every joint needs one"
+            ),
+            K::ProgramUnit {
+                values,
+                read_as,
+                looks_like,
+                option,
+                rows_outside,
+                rows,
+                detail,
+            } => write!(
+                f,
+                "the {values} look like {looks_like}, not {read_as}: {rows_outside} of {rows} rows are {detail}; give {option} to read them so (the output is in m and rad either way)"
             ),
             K::BaseFrameEstimated => write!(
                 f,

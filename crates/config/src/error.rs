@@ -619,6 +619,26 @@ pub enum DataProblem {
     /// A configurations file with a header and no rows.
     #[error("no configurations (a header but no rows)")]
     NoConfigurations,
+    /// Joint values that look like degrees (or millimetres) read as SI.
+    #[error(
+        "the joint values look like {looks_like}, not {read_as}: {rows_outside} of {rows} rows leave the URDF limits, up to {joint} = {value} {read_as}, and in {looks_like} every value is within them; set measurements.source.file.units.{key}: {looks_like} (or joint_limits: ignore if they really are {read_as})"
+    )]
+    JointUnit {
+        /// The joint with the largest value.
+        joint: String,
+        /// That value as read.
+        value: f64,
+        /// `rad` or `m`.
+        read_as: &'static str,
+        /// `deg` or `mm`.
+        looks_like: &'static str,
+        /// The key under `measurements.source.file.units`: `angle` or `length`.
+        key: &'static str,
+        /// Rows with a value outside the limits as read.
+        rows_outside: usize,
+        /// Rows in the file.
+        rows: usize,
+    },
     /// Measured points that spread otherwise than the robot's tip moves.
     #[error("the measured points spread {ratio:.3e} times as far as the robot's tip moves{hint}")]
     Spread {

@@ -8,6 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
+use robocal_model::units::{unit_slips, JointRange};
 use robocal_model::{JointKind, KinematicModel, Param, SerialChain, XyzRpy};
 use robocal_solver::measurement_file::{self, FileLayout, MeasurementFile};
 use robocal_solver::simulate::{RandomDeviations, SimulationSpec};
@@ -417,6 +418,9 @@ pub(crate) fn read_measurement_file(
             problem: Box::new(DataProblem::NoMeasurements),
         });
     }
+    if f.joint_limits != JointLimitsConfig::Ignore {
+        check_joint_units(path, &data, chain, &layout)?;
+    }
     check_joint_limits(r, path, &named, &data, chain, f.joint_limits)?;
     check_units(path, &data, chain, &layout)?;
     Ok(MeasuredFile {
@@ -505,6 +509,55 @@ fn check_units(
         problem: Box::new(DataProblem::Spread {
             ratio: read_as,
             hint,
+        }),
+    })
+}
+
+/// Joint columns read in the file's units (rad, m unless `units` says
+/// otherwise) that look like degrees or millimetres
+/// ([`robocal_model::units`]) are refused, naming the unit and the key that
+/// sets it. `joint_limits: ignore` skips the check.
+fn check_joint_units(
+    path: &Path,
+    data: &MeasurementFile,
+    chain: &SerialChain,
+    layout: &FileLayout,
+) -> Result<(), ConfigError> {
+    let ranges: Vec<JointRange> = chain
+        .joints
+        .iter()
+        .map(|j| JointRange {
+            kind: j.kind,
+            lower: j.lower,
+            upper: j.upper,
+        })
+        .collect();
+    let rows = data.observations.iter().map(|o| o.q.as_slice());
+    let slip = unit_slips(&ranges, rows)
+        .into_iter()
+        .find(|s| match s.kind {
+            // Values read in the configured unit: only SI ones are judged.
+            JointKind::Revolute => layout.angle_unit_rad == 1.0,
+            JointKind::Prismatic => layout.length_unit_m == 1.0,
+        });
+    let Some(slip) = slip else {
+        return Ok(());
+    };
+    let (joint, value) = slip.largest;
+    Err(ConfigError::Data {
+        path: path.to_path_buf(),
+        line: None,
+        problem: Box::new(DataProblem::JointUnit {
+            joint: chain.joints[joint].name.clone(),
+            value,
+            read_as: slip.read_as(),
+            looks_like: slip.looks_like(),
+            key: match slip.kind {
+                JointKind::Revolute => "angle",
+                JointKind::Prismatic => "length",
+            },
+            rows_outside: slip.rows_outside,
+            rows: slip.rows,
         }),
     })
 }
@@ -708,6 +761,49 @@ mod tests {
             ),
             "{h:?}"
         );
+    }
+
+    #[test]
+    fn joint_angles_logged_in_degrees_are_refused_naming_the_unit_key() {
+        let chain = puma();
+        let (deg, _) = campaign(&chain, 180.0 / std::f64::consts::PI, 1.0);
+        let err = read(&chain, &deg, "").0.unwrap_err();
+        let ConfigError::Data { problem, line, .. } = &err else {
+            panic!("{err}")
+        };
+        let DataProblem::JointUnit {
+            looks_like,
+            read_as,
+            key,
+            rows,
+            rows_outside,
+            value,
+            ..
+        } = problem.as_ref()
+        else {
+            panic!("{err}")
+        };
+        assert_eq!(
+            (*looks_like, *read_as, *key, *rows),
+            ("deg", "rad", "angle", 30)
+        );
+        assert_eq!(*line, None);
+        // 90 % of the PUMA's limits in degrees leave them in (nearly) every row.
+        assert!(*rows_outside >= 25, "{rows_outside}");
+        assert!(value.abs() > 100.0, "{value}");
+        let text = err.to_string();
+        assert!(
+            text.contains("set measurements.source.file.units.angle: deg"),
+            "{text}"
+        );
+        assert!(text.contains("m.csv"), "{text}");
+        // Declared, the same file reads; so does it with joint_limits: ignore
+        // (the angles then wrap, which nothing else can tell).
+        assert!(read(&chain, &deg, "units: {angle: deg}").0.is_ok());
+        assert!(read(&chain, &deg, "joint_limits: ignore").0.is_ok());
+        // Radians are left alone.
+        let (si, _) = campaign(&chain, 1.0, 1.0);
+        assert!(read(&chain, &si, "").0.is_ok());
     }
 
     #[test]

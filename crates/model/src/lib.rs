@@ -31,6 +31,7 @@ pub mod reference;
 pub mod tables;
 pub mod tree;
 mod trig;
+pub mod units;
 pub mod urdf;
 
 pub use chain::{chain_fk, ChainJoint, JointKind, SerialChain};

@@ -26,7 +26,7 @@ use robocal_model::tables::DhTable;
 use robocal_model::{joint_jacobian, tip_pose, KinematicModel, Workspace};
 use robocal_pipeline::common::input::{read_text, MAX_MEASUREMENT_BYTES};
 use robocal_pipeline::tools::planning::{self, PlanRequest, PlanSize};
-use robocal_pipeline::tools::program::{self, Input, Settings};
+use robocal_pipeline::tools::program::{self, Input, InputUnits, Settings};
 use robocal_pipeline::{ConfigFile, Error, Saved, Setup, Silent};
 use robocal_solver::compensate::{Controlled, TargetFrame};
 
@@ -329,6 +329,7 @@ fn compensate(
         }
     };
     let settings = Settings {
+        units: InputUnits::SI,
         input: if trajectory {
             Input::Trajectory
         } else {

@@ -123,6 +123,12 @@ impl Flag {
             Flag::Singular => "singular",
         }
     }
+
+    /// Whether a row so flagged still has a command to send: only
+    /// `singular` (reached, with a sensitive correction) does.
+    pub fn usable(self) -> bool {
+        self == Flag::Singular
+    }
 }
 
 /// The frame on the tip link that targets are of.

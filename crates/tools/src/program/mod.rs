@@ -50,6 +50,7 @@ use robocal_solver::MeasurementKind;
 
 use crate::error::{ProgramError, SettingProblem};
 
+mod hints;
 mod output;
 mod read;
 
@@ -70,11 +71,31 @@ pub enum Input {
     Trajectory,
 }
 
+/// The units a program's numbers are written in: each value times its
+/// factor is SI (the output is SI whatever the input).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputUnits {
+    /// Metres per length unit (1 for m, 1e-3 for mm).
+    pub length_m: f64,
+    /// Radians per angle unit (1 for rad, π/180 for deg).
+    pub angle_rad: f64,
+}
+
+impl InputUnits {
+    /// Metres and radians.
+    pub const SI: InputUnits = InputUnits {
+        length_m: 1.0,
+        angle_rad: 1.0,
+    };
+}
+
 /// How to compensate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
     /// Targets or a trajectory.
     pub input: Input,
+    /// The units of the input's positions and joints (default SI).
+    pub units: InputUnits,
     /// The frame targets are in (default: the calibration's, see
     /// [`Saved::default_frame`]).
     pub frame: Option<TargetFrame>,
@@ -92,6 +113,7 @@ impl Settings {
     pub fn new(input: Input) -> Settings {
         Settings {
             input,
+            units: InputUnits::SI,
             frame: None,
             controlled: Controlled::Marker(0),
             joints: None,
@@ -117,6 +139,14 @@ pub struct Row {
     pub flag: Option<Flag>,
     /// Why it is flagged, in words.
     pub message: String,
+}
+
+impl Row {
+    /// Whether the row has a command to send: read, solved, and unflagged
+    /// or only `singular`.
+    pub fn usable(&self) -> bool {
+        self.solution.is_some() && self.flag.is_none_or(Flag::usable)
+    }
 }
 
 /// A compensated program.
@@ -288,7 +318,8 @@ pub fn compensate(
         rows,
         orientations,
         mut findings,
-    } = read_rows(text, saved, settings.input, path)?;
+    } = read_rows(text, saved, settings.input, path, settings.units)?;
+    findings.extend(hints::unit_hints(saved, &rows, settings.units, frame));
     if frame == TargetFrame::Base && saved.file.frames_estimated {
         findings.push(FindingKind::BaseFrameEstimated.into());
     }

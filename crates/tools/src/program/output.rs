@@ -61,7 +61,13 @@ impl Program {
             let mut cells: Vec<String> = row.carried.clone();
             match &row.solution {
                 Some(s) => {
-                    cells.extend(s.q_corrected.iter().map(|&v| number(v)));
+                    // A row with no usable command carries no joint values:
+                    // a script that ignores `flag` sends nothing.
+                    if row.usable() {
+                        cells.extend(s.q_corrected.iter().map(|&v| number(v)));
+                    } else {
+                        cells.extend(std::iter::repeat_n(String::new(), self.joints.len()));
+                    }
                     cells.push(number(s.predicted.position_m));
                     cells.push(opt(row.uncertainty_m));
                     if self.pose {
@@ -88,6 +94,11 @@ impl Program {
         out.finish()
     }
 
+    /// How many rows have a command to send (unflagged or `singular`).
+    pub fn usable(&self) -> usize {
+        self.rows.iter().filter(|r| r.usable()).count()
+    }
+
     /// How many rows carry each flag.
     pub fn flag_counts(&self) -> Vec<(Flag, usize)> {
         [Flag::Invalid, Flag::Limits, Flag::Unreached, Flag::Singular]
@@ -107,7 +118,8 @@ impl Program {
             TargetFrame::Measurement => "the measurement frame",
         };
         let mut s = format!(
-            "{} compensated in {frame}, moving {}\n",
+            "{} of {} compensated in {frame}, moving {}\n",
+            self.usable(),
             count(self.rows.len()),
             self.moved.join(", ")
         );
@@ -293,6 +305,10 @@ mod tests {
         assert_eq!(rows[1].text(message), "column 'x': \"nan\", not a number");
         assert_eq!(rows[2].text(flag), "unreached");
         assert_eq!(num(&rows[2], rad), 0.0);
+        // An unreached row has no command: its joint cells are empty, its
+        // predicted error (why it is flagged) is written.
+        assert!((2..5).all(|c| rows[2].text(c).is_empty()));
+        assert_eq!(num(&rows[2], err), 1.25e-7);
     }
 
     #[test]
@@ -310,7 +326,7 @@ mod tests {
         assert_eq!(p.flag_counts(), [(Flag::Invalid, 1), (Flag::Unreached, 1)]);
         let s = p.summary();
         assert!(
-            s.contains("3 rows compensated in the base link frame, moving j1, j3"),
+            s.contains("1 of 3 rows compensated in the base link frame, moving j1, j3"),
             "{s}"
         );
         // One unflagged row: 1.25e-7 m is 1.25e-4 mm, σ 0.03 mm, Δq 5 mrad.

@@ -6,13 +6,13 @@ use std::path::Path;
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 use robocal_common::{Finding, FindingKind};
-use robocal_model::KinematicModel;
+use robocal_model::{JointKind, KinematicModel};
 use robocal_saved::Saved;
 use robocal_solver::compensate::Target;
 use robocal_solver::csv::{Row, Table};
 use robocal_solver::{MeasurementKind, TableError};
 
-use super::{Input, MAX_ROWS, QUATERNION_NORM_TOLERANCE};
+use super::{Input, InputUnits, MAX_ROWS, QUATERNION_NORM_TOLERANCE};
 use crate::error::{ColumnProblem, ProgramError};
 
 /// A row's target and joints, or why the row cannot be used.
@@ -204,6 +204,7 @@ pub(super) fn read_rows(
     saved: &Saved,
     input: Input,
     path: &Path,
+    units: InputUnits,
 ) -> Result<ReadRows, ProgramError> {
     let table_error = |cause: TableError| ProgramError::Table {
         path: path.to_path_buf(),
@@ -247,7 +248,7 @@ pub(super) fn read_rows(
             .iter()
             .map(|&c| row.text(c).to_string())
             .collect();
-        let content = row_content(&row, &cols, model);
+        let content = row_content(&row, &cols, model, units);
         rows.push(Read {
             line: row.line(),
             carried,
@@ -263,13 +264,24 @@ pub(super) fn read_rows(
 }
 
 /// The target and joints of a row, or why it cannot be used.
-fn row_content(row: &Row<'_>, cols: &Columns, model: &KinematicModel) -> RowContent {
+fn row_content(
+    row: &Row<'_>,
+    cols: &Columns,
+    model: &KinematicModel,
+    units: InputUnits,
+) -> RowContent {
     let number = |c: usize, n: &str| row.number(c, n).map_err(|e| e.to_string());
     let joints = match &cols.joints {
         Some(js) => Some(
             js.iter()
                 .zip(&model.rows)
-                .map(|(&c, r)| number(c, &r.joint))
+                .map(|(&c, r)| {
+                    let unit = match r.kind {
+                        JointKind::Revolute => units.angle_rad,
+                        JointKind::Prismatic => units.length_m,
+                    };
+                    number(c, &r.joint).map(|v| v * unit)
+                })
                 .collect::<Result<Vec<f64>, String>>()?,
         ),
         None => None,
@@ -277,7 +289,8 @@ fn row_content(row: &Row<'_>, cols: &Columns, model: &KinematicModel) -> RowCont
     let Some(p) = cols.position else {
         return Ok((None, joints));
     };
-    let xyz = Vector3::new(number(p[0], "x")?, number(p[1], "y")?, number(p[2], "z")?);
+    let xyz =
+        Vector3::new(number(p[0], "x")?, number(p[1], "y")?, number(p[2], "z")?) * units.length_m;
     let target = match cols.quaternion {
         None => Target::Position(xyz),
         Some(q) => {
