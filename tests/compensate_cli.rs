@@ -152,7 +152,7 @@ fn programs_in_the_wrong_unit_are_flagged_with_the_option_that_reads_them() {
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let err = stderr(&o);
     assert!(
-        err.contains("warning: the target positions look like mm, not m")
+        err.contains("the target positions look like mm, not m")
             && err.contains("give --length-unit mm"),
         "{err}"
     );

@@ -277,7 +277,7 @@ fn prior_cases() -> Vec<Case> {
     let g = GOOD_URDF;
     vec![
         case("diverging solve: data of another robot", g, config("robot.urdf", FILE, ""), Some(&random_csv()), 3, &["c.yaml", "poor calibration", "does not reach the declared noise", "--allow-poor"]),
-        case("not converged within the iteration cap", g, config("robot.urdf", &SIM.replace("seed: 1,", "seed: 1, deviations: {j1.theta: 20 mrad, j2.theta: -30 mrad},"), "solver: {max_iterations: 1}\n"), None, 3, &["poor calibration", "`max_iterations`, not `converged`"]),
+        case("not converged within the iteration cap", g, config("robot.urdf", &SIM.replace("seed: 1,", "seed: 1, deviations: {j1.theta: 20 mrad, j2.theta: -30 mrad},"), "solver: {max_iterations: 1}\n"), None, 3, &["poor calibration", "did not converge within solver.max_iterations (1)"]),
         case("unmodelled error above the noise", g, config("robot.urdf", &SIM.replace("seed: 1,", "seed: 1, deviations: {j2.a: 2 mm},"), ""), None, 3, &["poor calibration", "does not reach the declared noise", "measurements.noise"]),
         case("model selection keeps nothing", g, config("robot.urdf", &SIM.replace("type: position", "type: position\n  frames: known").replace("poses: 10", "poses: 200"), "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], select_model: bic-forward}"), None, 1, &["c.yaml", "calibration failed", "kept none of the parameters"]),
         case("prior with bic-forward", g, config("robot.urdf", SIM, "").replace("{identify: [joints.theta]}", "{identify: [joints.theta], select_model: bic-forward, prior: empirical}"), None, 2, &["c.yaml", "parameters.prior", "select_model: bic-forward"]),

@@ -266,15 +266,25 @@ fn poor_calibrations_need_allow_poor() {
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(
-        e.contains("poor calibration")
-            && e.contains("`max_iterations`, not `converged`")
-            && e.contains("--allow-poor"),
+        e.contains("poor calibration") && e.contains("--allow-poor"),
+        "{e}"
+    );
+    // The remedy names what stopped it, the batches, not the iteration cap
+    // (50, never reached by its 8 batches).
+    assert!(
+        e.contains("simulate.batches")
+            && e.contains("simulate.fit: cumulative")
+            && !e.contains("solver.max_iterations"),
         "{e}"
     );
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["quality"]["poor"], true);
     assert_eq!(report["termination"], "max_iterations");
+    let problem = &report["quality"]["problems"][0];
+    assert_eq!(problem["kind"], "not_converged", "{problem}");
+    assert_eq!(problem["cap"]["setting"], "newest_batches", "{problem}");
+    assert_eq!(problem["cap"]["batches"], 8, "{problem}");
     assert!(report["calibrated_urdf"].is_null());
     assert!(!out.join("puma560_calibrated.urdf").exists());
 
@@ -408,4 +418,98 @@ fn ctrl_c_after_the_lock_of_a_first_run_leaves_no_folder() {
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     assert!(!dir.path().join("new").exists(), "{:?} left", names(&out));
+}
+
+/// A shipped real-data configuration, copied into `dir` with its data paths
+/// made absolute and `edit` applied to its text.
+fn real_config(dir: &Path, name: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(repo().join("configs").join(name)).unwrap();
+    let data = repo().join("tests/data/mocap");
+    let text = edit(text.replace("../tests/data/mocap", data.to_str().unwrap()));
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_noise_written_without_its_unit_is_poor_naming_the_key() {
+    // `position: 0.02`, meant as mm, is read as 20 mm: the TIAGo's residuals
+    // (σ̂ 0.88 of 2 mm with the unit written) are then far below it.
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = real_config(dir.path(), "tiago-mocap.yaml", |t| {
+        t.replace("position: 2 mm ", "position: 0.02 ")
+    });
+    let out = dir.path().join("o");
+    let o = run_into(cfg.to_str().unwrap(), &out, &[], &[]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{e}");
+    assert!(
+        e.contains("far below the declared noise")
+            && e.contains("measurements.noise.position is written without a unit (0.02)")
+            && e.contains("`0.02 mm`"),
+        "{e}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let problem = &report["quality"]["problems"][0];
+    assert_eq!(problem["kind"], "below_noise", "{problem}");
+    assert_eq!(problem["position_unitless"], true, "{problem}");
+    let sigma_hat = problem["sigma_hat"].as_f64().unwrap();
+    // σ̂ in units of the declared 20 mm: the estimated noise is a few mm.
+    assert!(sigma_hat < 0.3 && sigma_hat * 20.0 > 0.5, "{sigma_hat}");
+
+    // With its unit the same data are good (the shipped configuration).
+    let good = dir.path().join("g");
+    let o = run_into(
+        repo().join("configs/tiago-mocap.yaml").to_str().unwrap(),
+        &good,
+        &[],
+        &[],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn joint_angles_logged_in_degrees_are_refused_naming_the_unit_key() {
+    // The UR10 campaign with its joint columns written in degrees, the file
+    // still declared in rad: refused before any computation (exit 2), naming
+    // the key that reads it, not a poor fit with advice about iterations.
+    let dir = tempfile::tempdir().unwrap();
+    let src =
+        std::fs::read_to_string(repo().join("tests/data/mocap/ur10_measurements.csv")).unwrap();
+    let mut lines = src.lines();
+    let header = lines.next().unwrap();
+    let mut csv = format!("{header}\n");
+    for line in lines {
+        let cells: Vec<String> = line
+            .split(',')
+            .enumerate()
+            .map(|(i, c)| {
+                let v: f64 = c.parse().unwrap();
+                if i >= 6 {
+                    format!("{}", v.to_degrees())
+                } else {
+                    c.to_string()
+                }
+            })
+            .collect();
+        csv += &(cells.join(",") + "\n");
+    }
+    let data = dir.path().join("ur10_degrees.csv");
+    std::fs::write(&data, csv).unwrap();
+    let cfg = real_config(dir.path(), "ur10-mocap.yaml", |t| {
+        let shipped = repo().join("tests/data/mocap/ur10_measurements.csv");
+        t.replace(shipped.to_str().unwrap(), data.to_str().unwrap())
+    });
+    let out = dir.path().join("o");
+    let o = run_into(cfg.to_str().unwrap(), &out, &[], &[]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("ur10_degrees.csv")
+            && e.contains("measurements.source.file.units.angle: deg")
+            && !e.contains("max_iterations"),
+        "{e}"
+    );
+    assert!(!out.exists());
 }

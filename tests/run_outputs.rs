@@ -253,3 +253,93 @@ fn simulate_writes_a_measurement_file_and_its_truth() {
     assert_eq!(truth["seed"], 7);
     assert!(truth["parameters"]["joint_2.a"].is_number());
 }
+
+/// Pose data are validated in orientation too: report.json, the summary,
+/// the page and residuals.csv (whose orientation columns reproduce the
+/// report's RMS, the fit's from a second formula).
+#[test]
+fn pose_data_are_validated_in_orientation_everywhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ur10");
+    let o = run_into("configs/ur10-mocap.yaml", &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = json(&out.join("report.json"));
+    let v = &report["validation"];
+    let f = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k}: {v}"));
+    let (before, after) = (
+        f("orientation_rms_before_rad"),
+        f("orientation_rms_after_rad"),
+    );
+    // A few mrad (the capture's orientation noise), max above RMS.
+    assert!(before > 1e-3 && before < 0.05 && after > 1e-3 && after < 0.05);
+    assert!(f("orientation_max_before_rad") >= before && f("orientation_max_after_rad") >= after);
+    let predicted = report["uncertainty"]["predicted_validation_orientation_rms_rad"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        predicted > 0.5 * after && predicted < 3.0 * after,
+        "{predicted} vs {after}"
+    );
+
+    let text = std::fs::read_to_string(out.join("residuals.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (set, ob, oa) = (
+        col("set"),
+        col("orientation_error_before_rad"),
+        col("orientation_error_after_rad"),
+    );
+    let rms_of = |which: &str, c: usize| {
+        let v: Vec<f64> = text
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .filter(|r| r[set] == which)
+            .map(|r| r[c].parse::<f64>().unwrap())
+            .collect();
+        assert!(!v.is_empty());
+        (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    assert!(lines.count() > 0);
+    assert!((rms_of("validation", ob) / before - 1.0).abs() < 1e-12);
+    assert!((rms_of("validation", oa) / after - 1.0).abs() < 1e-12);
+    let fit = &report["fit"];
+    let fit_after = fit["orientation_rms_after_rad"].as_f64().unwrap();
+    assert!((rms_of("fit", oa) / fit_after - 1.0).abs() < 1e-9);
+    // Held out, the orientation is predicted worse than fitted.
+    assert!(after > fit_after, "{after} vs {fit_after}");
+
+    let summary = stdout(&o);
+    let line = format!(
+        "validation orientation: RMS {:.4} mrad → {:.4} mrad",
+        before * 1e3,
+        after * 1e3
+    );
+    assert!(summary.contains(&line), "{summary}");
+    assert!(
+        summary.contains(&format!(
+            "validation orientation RMS the covariance predicts: {:.4} mrad",
+            predicted * 1e3
+        )),
+        "{summary}"
+    );
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        page.contains(&format!(
+            "RMS {:.4} → {:.4} mrad (predicted {:.4} mrad)",
+            before * 1e3,
+            after * 1e3,
+            predicted * 1e3
+        )),
+        "page lacks the validation orientation"
+    );
+
+    // Position data have empty orientation cells and no orientation validation.
+    let out = dir.path().join("puma");
+    let o = run_into("configs/puma.yaml", &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(json(&out.join("report.json"))["validation"]["orientation_rms_after_rad"].is_null());
+    let text = std::fs::read_to_string(out.join("residuals.csv")).unwrap();
+    assert!(text.lines().nth(1).unwrap().ends_with(",,"));
+}

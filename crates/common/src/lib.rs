@@ -29,4 +29,4 @@ pub use finding::{Finding, FindingKind, Severity};
 pub use format::{Format, FORMATS};
 pub use input::{read_text, sha256_hex, tidy, InputError, InputText};
 pub use validation::ValidationKind;
-pub use verdict::{Problem, Said, Verdict};
+pub use verdict::{IterationCap, Problem, Said, Verdict};

@@ -72,6 +72,10 @@ pub enum Problem {
     NotConverged {
         /// Why it stopped.
         termination: Termination,
+        /// The setting that capped the iterations, when they ran out
+        /// (`termination` is `max_iterations`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        cap: Option<IterationCap>,
     },
     /// As many equations as estimated parameters: nothing checks the fit.
     NoRedundancy,
@@ -85,6 +89,27 @@ pub enum Problem {
         residual_dof: usize,
         /// The declared noise per coordinate, m.
         noise_position_m: f64,
+    },
+    /// The residuals far below the declared noise: the noise is declared
+    /// too high (often a unit slip), so the rank analysis drops parameters
+    /// the data do determine and every σ is too wide.
+    BelowNoise {
+        /// σ̂, in units of the declared noise.
+        sigma_hat: f64,
+        /// The smallest σ̂ a correctly declared noise reaches by chance here.
+        limit: f64,
+        /// The residual's degrees of freedom.
+        residual_dof: usize,
+        /// The declared noise per coordinate, m.
+        noise_position_m: f64,
+        /// Whether that noise was written without a unit (read as m).
+        position_unitless: bool,
+        /// The declared orientation noise per axis, rad (pose data).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        noise_orientation_rad: Option<f64>,
+        /// Whether that noise was written without a unit (read as rad).
+        #[serde(default)]
+        orientation_unitless: bool,
     },
     /// Held-out errors well above what the covariance predicts.
     ValidationAbovePrediction {
@@ -112,15 +137,27 @@ pub enum Problem {
     },
 }
 
+/// The setting that ended a run of iterations before they converged.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "setting", rename_all = "snake_case")]
+pub enum IterationCap {
+    /// `solver.max_iterations`.
+    MaxIterations {
+        /// Its value.
+        value: usize,
+    },
+    /// `simulate.batches` under `simulate.fit: newest`: each iteration fits
+    /// the next batch alone, so the batches end the iterations.
+    NewestBatches {
+        /// The batches.
+        batches: usize,
+    },
+}
+
 impl fmt::Display for Problem {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Problem::NotConverged { termination } => write!(
-                f,
-                "the solver stopped by `{}`, not `converged` (solver.max_iterations, \
-                 solver.tolerance, or a model that does not fit the data)",
-                termination.as_str()
-            ),
+            Problem::NotConverged { termination, cap } => not_converged(f, *termination, *cap),
             Problem::NoRedundancy => write!(
                 f,
                 "the fit has no redundancy (as many equations as identified parameters), \
@@ -141,6 +178,51 @@ impl fmt::Display for Problem {
                 noise_position_m * 1e3,
                 sigma_hat * noise_position_m * 1e3
             ),
+            Problem::BelowNoise {
+                sigma_hat,
+                limit,
+                residual_dof,
+                noise_position_m,
+                position_unitless,
+                noise_orientation_rad,
+                orientation_unitless,
+            } => {
+                write!(
+                    f,
+                    "the fit is far below the declared noise: the residuals are \
+                     {sigma_hat:.3} × measurements.noise ({} mm per coordinate{}), below the \
+                     {limit:.2} × a correctly declared noise reaches with {residual_dof} degrees \
+                     of freedom (noise {:.4} mm per coordinate estimated); a noise declared \
+                     {:.0}× too high drops parameters the data determine and widens every σ: ",
+                    noise_position_m * 1e3,
+                    noise_orientation_rad
+                        .map(|r| format!(", {} mrad per axis", r * 1e3))
+                        .unwrap_or_default(),
+                    sigma_hat * noise_position_m * 1e3,
+                    1.0 / sigma_hat.max(f64::MIN_POSITIVE)
+                )?;
+                let mut slips = Vec::new();
+                if *position_unitless {
+                    slips.push(format!(
+                        "measurements.noise.position is written without a unit ({noise_position_m}) \
+                         and read as m: write its unit (e.g. `{noise_position_m} mm`)"
+                    ));
+                }
+                if let (true, Some(r)) = (orientation_unitless, noise_orientation_rad) {
+                    slips.push(format!(
+                        "measurements.noise.orientation is written without a unit ({r}) and \
+                         read as rad: write its unit (e.g. `{r} mrad` or `{r} deg`)"
+                    ));
+                }
+                if slips.is_empty() {
+                    write!(
+                        f,
+                        "check measurements.noise (its unit: mm or µm, mrad or deg; its value)"
+                    )
+                } else {
+                    write!(f, "{}", slips.join("; "))
+                }
+            }
             Problem::ValidationAbovePrediction {
                 validation_rms_m,
                 predicted_rms_m,
@@ -171,6 +253,46 @@ impl fmt::Display for Problem {
                 }
             ),
         }
+    }
+}
+
+/// Why the solver stopped, naming the setting to change.
+fn not_converged(
+    f: &mut fmt::Formatter<'_>,
+    termination: Termination,
+    cap: Option<IterationCap>,
+) -> fmt::Result {
+    match (termination, cap) {
+        (_, Some(IterationCap::NewestBatches { batches })) => write!(
+            f,
+            "the solver did not converge: fit: newest fits one batch per iteration and the \
+             {batches} batches (simulate.batches) ran out before its steps fell below \
+             solver.tolerance; measure more batches (simulate.batches), or fit all the data \
+             so far (simulate.fit: cumulative)"
+        ),
+        (_, Some(IterationCap::MaxIterations { value })) => write!(
+            f,
+            "the solver did not converge within solver.max_iterations ({value}): raise \
+             solver.max_iterations, loosen solver.tolerance, or check that the model fits \
+             the data"
+        ),
+        (Termination::Stalled, None) => write!(
+            f,
+            "the solver stalled (no damped step lowered the cost): a local minimum or a \
+             model that does not fit the data; check the data, the parameters identified \
+             and their start values"
+        ),
+        (Termination::Diverged, None) => write!(
+            f,
+            "the solver diverged (the cost became non-finite): check the data for \
+             non-finite or wildly wrong values and the parameters identified"
+        ),
+        (t, None) => write!(
+            f,
+            "the solver stopped by `{}`, not `converged` (solver.max_iterations, \
+             solver.tolerance, or a model that does not fit the data)",
+            t.as_str()
+        ),
     }
 }
 

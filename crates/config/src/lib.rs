@@ -35,4 +35,4 @@ pub mod sources;
 pub mod units;
 
 pub use error::ConfigError;
-pub use setup::{ConfigFile, Setup};
+pub use setup::{ConfigFile, Setup, UnitlessNoise};

@@ -6,6 +6,11 @@
 //! prediction (before: the frames-only fit of the other poses; after: their
 //! calibration). For a simulation's fresh poses "measured" is the true
 //! robot's noise-free position. Positions are in the measurement frame, m.
+//! Readings with an orientation (pose data) also have their orientation
+//! errors before and after, rad (the angle of the rotation between the
+//! measured and the predicted frame); the cells are empty for position
+//! readings, and the two columns may be missing in a residuals.csv written
+//! before they existed.
 
 use rayon::prelude::*;
 use robocal_common::text::CsvText;
@@ -14,11 +19,11 @@ use robocal_config::setup::Validation;
 use robocal_config::sources::Source;
 use robocal_config::Setup;
 use robocal_run::execute::Outcome;
-use robocal_solver::calibrate::predicted_positions;
+use robocal_solver::calibrate::{predicted_positions, reading_orientation_errors};
 use robocal_solver::Observation;
 
 /// The residuals.csv header.
-pub const HEADER: &str = "set,pose,line,marker,measured_x_m,measured_y_m,measured_z_m,before_x_m,before_y_m,before_z_m,after_x_m,after_y_m,after_z_m,error_before_m,error_after_m,weight";
+pub const HEADER: &str = "set,pose,line,marker,measured_x_m,measured_y_m,measured_z_m,before_x_m,before_y_m,before_z_m,after_x_m,after_y_m,after_z_m,error_before_m,error_after_m,weight,orientation_error_before_rad,orientation_error_after_rad";
 
 /// The set a reading belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -60,6 +65,10 @@ pub struct Residual {
     pub after: [f64; 3],
     /// Robust weight of the pose in the fit (fit rows only).
     pub weight: Option<f64>,
+    /// Orientation error before calibration, rad (readings with an orientation).
+    pub orientation_before_rad: Option<f64>,
+    /// Orientation error after calibration, rad.
+    pub orientation_after_rad: Option<f64>,
 }
 
 impl Residual {
@@ -92,14 +101,20 @@ pub fn rows(setup: &Setup, outcome: &Outcome) -> Vec<Residual> {
     let fitted = outcome.fitted();
     let before = predicted_positions(&outcome.baseline, &fitted);
     let after = predicted_positions(&outcome.fit.calibration.estimate, &fitted);
+    let orientation_before = reading_orientation_errors(&outcome.baseline, &fitted);
+    let orientation_after = reading_orientation_errors(&outcome.fit.calibration.estimate, &fitted);
     let weights = &outcome.fit.calibration.weights;
     let mut out = Vec::new();
     let readings = fitted
         .iter()
         .enumerate()
         .flat_map(|(i, o)| o.readings.iter().map(move |r| (i, o, r)));
-    for ((i, o, r), (b, a)) in readings.zip(before.iter().zip(&after)) {
+    let orientations = orientation_before.into_iter().zip(orientation_after);
+    for (((i, o, r), (b, a)), (ob, oa)) in readings.zip(before.iter().zip(&after)).zip(orientations)
+    {
         out.push(Residual {
+            orientation_before_rad: ob,
+            orientation_after_rad: oa,
             set: Set::Fit,
             pose: i + 1,
             line: o.line,
@@ -126,6 +141,8 @@ pub fn rows(setup: &Setup, outcome: &Outcome) -> Vec<Residual> {
                 before: h.before.into(),
                 after: h.after.into(),
                 weight: None,
+                orientation_before_rad: h.orientation.map(|o| o.before_rad),
+                orientation_after_rad: h.orientation.map(|o| o.after_rad),
             });
         }
     }
@@ -170,6 +187,9 @@ fn csv_row(text: &mut CsvText, digits: &mut ryu::Buffer, r: &Residual) {
         text.field(digits.format(v));
     }
     text.field(r.weight.map_or("", |w| digits.format(w)));
+    for v in [r.orientation_before_rad, r.orientation_after_rad] {
+        text.field(v.map_or("", |v| digits.format(v)));
+    }
     text.end_record();
 }
 
@@ -186,7 +206,15 @@ pub fn parse(text: &str) -> Result<Vec<Residual>, robocal_solver::TableError> {
         })
     };
     let names: Vec<&str> = HEADER.split(',').collect();
-    let cols: Vec<usize> = names.iter().map(|n| col(n)).collect::<Result<_, _>>()?;
+    // The orientation columns (the last two) are optional: a file written
+    // before they existed has none.
+    let required = names.len() - 2;
+    let cols: Vec<usize> = names[..required]
+        .iter()
+        .map(|n| col(n))
+        .collect::<Result<_, _>>()?;
+    let orientation_cols: Vec<Option<usize>> =
+        names[required..].iter().map(|n| table.column(n)).collect();
     let mut out = Vec::new();
     for row in table.rows() {
         let row = row?;
@@ -220,6 +248,12 @@ pub fn parse(text: &str) -> Result<Vec<Residual>, robocal_solver::TableError> {
                 })
             }
         };
+        let orientation = |k: usize| -> Result<Option<f64>, TableError> {
+            match orientation_cols[k] {
+                Some(c) if !row.text(c).is_empty() => row.number(c, names[required + k]).map(Some),
+                _ => Ok(None),
+            }
+        };
         let line = match opt(2)? {
             Some(v) => Some(whole(2, v)?),
             None => None,
@@ -233,6 +267,8 @@ pub fn parse(text: &str) -> Result<Vec<Residual>, robocal_solver::TableError> {
             before: xyz(7)?,
             after: xyz(10)?,
             weight: opt(15)?,
+            orientation_before_rad: orientation(0)?,
+            orientation_after_rad: orientation(1)?,
         });
     }
     Ok(out)

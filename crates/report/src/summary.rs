@@ -411,6 +411,21 @@ fn errors(s: &mut String, r: &Report) {
             mm(v.max_before_m),
             mm(v.max_after_m)
         );
+        if let (Some(rb), Some(ra), Some(mb), Some(ma)) = (
+            v.orientation_rms_before_rad,
+            v.orientation_rms_after_rad,
+            v.orientation_max_before_rad,
+            v.orientation_max_after_rad,
+        ) {
+            let _ = writeln!(
+                s,
+                "validation orientation: RMS {} mrad → {} mrad, max {} mrad → {} mrad",
+                mm(rb),
+                mm(ra),
+                mm(mb),
+                mm(ma)
+            );
+        }
         if !v.candidate_per_fold.is_empty() {
             let n = v.candidate_per_fold.len();
             let counts: Vec<String> = ["frames_only", "sparse", "prior"]
@@ -440,6 +455,13 @@ fn errors(s: &mut String, r: &Report) {
             s,
             "validation RMS the covariance predicts: {} mm{declared}",
             mm(p)
+        );
+    }
+    if let Some(o) = r.uncertainty.predicted_validation_orientation_rms_rad {
+        let _ = writeln!(
+            s,
+            "validation orientation RMS the covariance predicts: {} mrad",
+            mm(o)
         );
     }
     findings_at(s, r, Place::Validation);

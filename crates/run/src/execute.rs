@@ -36,6 +36,9 @@ pub struct Outcome {
     pub predicted_validation_rms_m: Option<f64>,
     /// The same at the declared noise (m): a function of the poses alone.
     pub predicted_validation_rms_declared_m: Option<f64>,
+    /// Pose data: the validation orientation RMS (rad) the covariance
+    /// predicts ([`crate::stats::predicted_validation_orientation_rms`]).
+    pub predicted_validation_orientation_rms_rad: Option<f64>,
     /// The compensated targets.
     pub compensation: Vec<Compensated>,
     /// Wall-clock time of each stage (not part of the report: it changes
@@ -141,6 +144,13 @@ pub fn execute(setup: &Setup, progress: &dyn Progress) -> Result<Outcome, RunErr
     );
     let predicted_validation_rms_m = predicted.map(|p| p.0);
     let predicted_validation_rms_declared_m = predicted.map(|p| p.1).filter(|v| v.is_finite());
+    let predicted_validation_orientation_rms_rad =
+        crate::stats::predicted_validation_orientation_rms(
+            setup,
+            &fit.calibration,
+            &measured,
+            validation.as_ref(),
+        );
     (timing.validate_s, timing.truth_s) = (validate_s, truth_s);
     lap();
     let compensation = compensate_targets(setup, &fit, &baseline, measured.truth.as_ref())?;
@@ -153,6 +163,7 @@ pub fn execute(setup: &Setup, progress: &dyn Progress) -> Result<Outcome, RunErr
         validation,
         predicted_validation_rms_m,
         predicted_validation_rms_declared_m,
+        predicted_validation_orientation_rms_rad,
         compensation,
         timing,
     })

@@ -8,6 +8,10 @@
 //!   max(1.5, √(χ²₀.₉₉₉(ν)/ν)) with ν the residual degrees of freedom, so a
 //!   correct model with correctly declared noise is flagged by chance less
 //!   than once in a thousand runs even with few equations;
+//! - the fit is far below the declared noise: σ̂ under
+//!   min(0.3, √(χ²₀.₀₀₁(ν)/ν)), a noise declared over 3× too high (often a
+//!   number written without its unit, read as metres), which makes the
+//!   rank analysis drop parameters the data determine and widens every σ;
 //! - the fit has no redundancy (ν = 0), so nothing checks it;
 //! - validation says the calibration generalises badly: validation RMS
 //!   above 1.5 × the RMS its covariance predicts. A validation RMS merely
@@ -27,12 +31,12 @@
 //!   that already matches its nominal model is such a case: its
 //!   compensation can only add the estimate's noise).
 
-use robocal_common::verdict::PREDICTION_FACTOR;
+use robocal_common::verdict::{IterationCap, PREDICTION_FACTOR};
 use robocal_common::{Finding, FindingKind, Problem};
 use robocal_config::Setup;
 use robocal_solver::calibrate::rms;
 use robocal_solver::compensate::{Target, TargetFrame};
-use robocal_solver::{Status, Termination};
+use robocal_solver::{MeasurementKind, Scheme, Status, Termination};
 
 use crate::execute::Outcome;
 
@@ -47,6 +51,28 @@ pub fn chi2_quantile_999(dof: usize) -> f64 {
     let k = dof as f64;
     let c = 2.0 / (9.0 * k);
     k * (1.0 - c + Z_999 * c.sqrt()).powi(3)
+}
+
+/// Factor under the declared noise below which a fit is poor, whatever the
+/// degrees of freedom: a declared noise over 3× what the fit finds.
+pub const LOW_NOISE_FACTOR: f64 = 0.3;
+
+/// The 0.1 % quantile of χ² with `dof` degrees of freedom, by the
+/// Wilson–Hilferty approximation (below the true quantile for few degrees
+/// of freedom, so a rule built on it errs towards not flagging; within 7 %
+/// for dof ≥ 10, 1 % for dof ≥ 30).
+pub fn chi2_quantile_001(dof: usize) -> f64 {
+    const Z_999: f64 = 3.090_232_306_167_813;
+    let k = dof as f64;
+    let c = 2.0 / (9.0 * k);
+    k * (1.0 - c - Z_999 * c.sqrt()).max(0.0).powi(3)
+}
+
+/// Smallest acceptable σ̂ (declared-noise units) with `dof` degrees of
+/// freedom: min(0.3, √(χ²₀.₀₀₁(ν)/ν)), so that a correctly declared noise
+/// is flagged by chance less than once in a thousand runs.
+pub fn sigma_floor(dof: usize) -> f64 {
+    LOW_NOISE_FACTOR.min((chi2_quantile_001(dof) / dof as f64).sqrt())
 }
 
 /// Largest acceptable σ̂ (declared-noise units) with `dof` degrees of freedom.
@@ -126,6 +152,28 @@ pub fn findings(setup: &Setup, outcome: &Outcome) -> Vec<Finding> {
     out
 }
 
+/// The setting that ended the iterations when they ran out: under
+/// `fit: newest` with several batches, the batches when the last one was
+/// fitted (each iteration fits the next batch alone), else
+/// `solver.max_iterations`.
+fn iteration_cap(setup: &Setup, outcome: &Outcome) -> Option<IterationCap> {
+    let cal = &outcome.fit.calibration;
+    if cal.termination != Termination::MaxIterations {
+        return None;
+    }
+    let batches = outcome.measured.batches.len();
+    let last_batch = cal.iterations.last().and_then(|i| i.batch);
+    if setup.calibrator.options.scheme == Scheme::Newest
+        && batches > 1
+        && last_batch == Some(batches)
+    {
+        return Some(IterationCap::NewestBatches { batches });
+    }
+    Some(IterationCap::MaxIterations {
+        value: setup.calibrator.options.max_iterations,
+    })
+}
+
 /// Why the calibration is poor; empty when it is good.
 pub fn judge(setup: &Setup, outcome: &Outcome) -> Vec<Problem> {
     let noise_position_m = setup.setup().noise.position_m;
@@ -138,6 +186,7 @@ pub fn judge(setup: &Setup, outcome: &Outcome) -> Vec<Problem> {
     if cal.termination != Termination::Converged {
         out.push(Problem::NotConverged {
             termination: cal.termination,
+            cap: iteration_cap(setup, outcome),
         });
     }
     match cal.sigma_hat {
@@ -148,6 +197,19 @@ pub fn judge(setup: &Setup, outcome: &Outcome) -> Vec<Problem> {
                 limit: sigma_limit(cal.residual_dof),
                 residual_dof: cal.residual_dof,
                 noise_position_m,
+            })
+        }
+        Some(s) if s.is_finite() && s < sigma_floor(cal.residual_dof) => {
+            let noise = &setup.setup().noise;
+            let pose = setup.setup().kind == MeasurementKind::Pose;
+            out.push(Problem::BelowNoise {
+                sigma_hat: s,
+                limit: sigma_floor(cal.residual_dof),
+                residual_dof: cal.residual_dof,
+                noise_position_m,
+                position_unitless: setup.unitless_noise.position,
+                noise_orientation_rad: pose.then_some(noise.orientation_rad),
+                orientation_unitless: pose && setup.unitless_noise.orientation,
             })
         }
         Some(_) => {}
@@ -209,5 +271,25 @@ mod tests {
         }
         assert!((sigma_limit(5) - (20.515_f64 / 5.0).sqrt()).abs() < 0.05);
         assert_eq!(sigma_limit(1000), NOISE_FACTOR);
+    }
+
+    #[test]
+    fn lower_chi2_quantile_matches_tables_and_errs_low() {
+        // χ²₀.₀₀₁ from the same tables.
+        for (dof, table) in [(5, 0.210), (10, 1.479), (30, 11.588), (100, 61.918)] {
+            let q = chi2_quantile_001(dof);
+            assert!(q <= table * 1.001, "dof {dof}: {q} above {table}");
+            let tol = match dof {
+                d if d >= 30 => 0.01,
+                d if d >= 10 => 0.07,
+                _ => 0.4,
+            };
+            assert!((q / table - 1.0).abs() < tol, "dof {dof}: {q} vs {table}");
+        }
+        // Few degrees of freedom: chance alone gives small σ̂, the floor drops.
+        assert!(sigma_floor(3) < 0.1);
+        assert!((sigma_floor(5) - (0.140_f64 / 5.0).sqrt()).abs() < 0.01);
+        assert_eq!(sigma_floor(10), LOW_NOISE_FACTOR);
+        assert_eq!(sigma_floor(1000), LOW_NOISE_FACTOR);
     }
 }

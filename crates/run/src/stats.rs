@@ -2,8 +2,8 @@
 //! covariance predicts, strongly correlated estimates, and the paper's
 //! stopping rule.
 
-use robocal_solver::uncertainty::position_variances;
-use robocal_solver::{Calibration, Observation, Status};
+use robocal_solver::uncertainty::{orientation_variances, position_variances};
+use robocal_solver::{Calibration, MeasurementKind, Observation, Status};
 
 use robocal_common::ValidationKind;
 use robocal_config::setup::Validation;
@@ -33,18 +33,7 @@ pub fn predicted_validation_rms(
     measured: &Measured,
     validation: Option<&Validated>,
 ) -> Option<(f64, f64)> {
-    let (data, new_noise): (Vec<Observation>, bool) = match (validation?, &setup.validation) {
-        (v, _) if v.kind == ValidationKind::Simulated => (
-            measured
-                .truth
-                .as_ref()
-                .map(|t| t.validation.clone())
-                .unwrap_or_default(),
-            false,
-        ),
-        (_, Some(Validation::File(f))) => (f.data.observations.clone(), true),
-        _ => (measured.all(), true),
-    };
+    let (data, new_noise) = validation_data(setup, measured, validation?);
     let variances = position_variances(cal, &data)?;
     if variances.is_empty() {
         return None;
@@ -61,6 +50,53 @@ pub fn predicted_validation_rms(
         f64::NAN
     };
     Some((estimated, at_declared))
+}
+
+/// The held-out orientation RMS (rad) the covariance predicts for pose
+/// data, as [`predicted_validation_rms`] does for positions: per reading
+/// 3·σ̂_o² (σ̂_o = σ̂ × the declared orientation noise; none for a
+/// simulation's noise-free poses) plus the trace of the covariance of the
+/// predicted frame's small rotation. `None` for position data, without a
+/// validation or without a covariance.
+pub fn predicted_validation_orientation_rms(
+    setup: &Setup,
+    cal: &Calibration,
+    measured: &Measured,
+    validation: Option<&Validated>,
+) -> Option<f64> {
+    if setup.setup().kind != MeasurementKind::Pose {
+        return None;
+    }
+    let (data, new_noise) = validation_data(setup, measured, validation?);
+    let variances = orientation_variances(cal, &data)?;
+    if variances.is_empty() {
+        return None;
+    }
+    let propagated = variances.iter().sum::<f64>() / variances.len() as f64;
+    let sigma = cal.sigma_hat? * setup.setup().noise.orientation_rad;
+    let noise = if new_noise { 3.0 * sigma * sigma } else { 0.0 };
+    Some((noise + propagated).sqrt())
+}
+
+/// The observations a validation predicts, and whether they carry a new
+/// measurement's noise (not a simulation's noise-free poses).
+fn validation_data(
+    setup: &Setup,
+    measured: &Measured,
+    validation: &Validated,
+) -> (Vec<Observation>, bool) {
+    match (validation, &setup.validation) {
+        (v, _) if v.kind == ValidationKind::Simulated => (
+            measured
+                .truth
+                .as_ref()
+                .map(|t| t.validation.clone())
+                .unwrap_or_default(),
+            false,
+        ),
+        (_, Some(Validation::File(f))) => (f.data.observations.clone(), true),
+        _ => (measured.all(), true),
+    }
 }
 
 /// A pair of estimates correlated with |ρ| above [`STRONG_CORRELATION`].

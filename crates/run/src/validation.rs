@@ -5,7 +5,7 @@
 //! model selection): a fold that reused the full fit's choices would have
 //! seen its held-out poses, and would flatter the calibration.
 
-use robocal_solver::calibrate::{predicted_positions, CrossValidation, Fit, HeldOut};
+use robocal_solver::calibrate::{held_out_readings, CrossValidation, Fit, HeldOut};
 use robocal_solver::progress::Progress;
 use robocal_solver::{Estimate, Observation};
 
@@ -30,23 +30,8 @@ pub struct Validated {
 
 /// Held-out readings of `data` predicted by `before` and `after`.
 fn held_out(before: &Estimate, after: &Estimate, data: &[Observation]) -> Vec<HeldOut> {
-    let b = predicted_positions(before, data);
-    let a = predicted_positions(after, data);
-    let readings = data
-        .iter()
-        .enumerate()
-        .flat_map(|(pose, o)| o.readings.iter().map(move |r| (pose, r)));
-    readings
-        .zip(b.into_iter().zip(a))
-        .map(|((pose, r), (before, after))| HeldOut {
-            fold: 0,
-            pose,
-            marker: r.marker,
-            measured: r.position,
-            before,
-            after,
-        })
-        .collect()
+    let poses: Vec<usize> = (0..data.len()).collect();
+    held_out_readings(0, &poses, data, before, after)
 }
 
 /// A fold's fit failed: too few training poses is the validation's

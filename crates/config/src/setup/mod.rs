@@ -183,6 +183,17 @@ pub struct Setup {
     /// `plan:` as written, for pose planning (resolved by
     /// [`crate::pose_planning::settings`]; a run does not use it).
     pub planning: Option<schema::PlanConfig>,
+    /// Which noise levels were written without a unit (and read as m, rad).
+    pub unitless_noise: UnitlessNoise,
+}
+
+/// Which of `measurements.noise` was written as a bare number.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct UnitlessNoise {
+    /// `measurements.noise.position` (read as m).
+    pub position: bool,
+    /// `measurements.noise.orientation` (read as rad).
+    pub orientation: bool,
 }
 
 impl Setup {
@@ -280,6 +291,15 @@ impl Setup {
             config_dir: dir,
             findings: dedup(r.findings),
             planning: config.plan,
+            unitless_noise: UnitlessNoise {
+                position: config.measurements.noise.position.unitless(),
+                orientation: config
+                    .measurements
+                    .noise
+                    .orientation
+                    .as_ref()
+                    .is_some_and(|q| q.unitless()),
+            },
         })
     }
 

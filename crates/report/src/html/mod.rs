@@ -173,10 +173,15 @@ fn summary_rows(r: &Report, estimated: usize) -> Vec<(&'static str, String)> {
         ));
     }
     if let Some(v) = &r.validation {
+        let predicted = r
+            .uncertainty
+            .predicted_validation_rms_m
+            .map(|p| format!(" (predicted {} mm)", mm(Some(p))))
+            .unwrap_or_default();
         rows.push((
             "validation",
             format!(
-                "{} ({} poses): RMS {} → {} mm, max {} → {} mm",
+                "{} ({} poses): RMS {} → {} mm{predicted}, max {} → {} mm",
                 v.kind.as_str(),
                 v.poses,
                 mm(Some(v.rms_before_m)),
@@ -185,6 +190,28 @@ fn summary_rows(r: &Report, estimated: usize) -> Vec<(&'static str, String)> {
                 mm(Some(v.max_after_m))
             ),
         ));
+        if let (Some(rb), Some(ra), Some(mb), Some(ma)) = (
+            v.orientation_rms_before_rad,
+            v.orientation_rms_after_rad,
+            v.orientation_max_before_rad,
+            v.orientation_max_after_rad,
+        ) {
+            let predicted = r
+                .uncertainty
+                .predicted_validation_orientation_rms_rad
+                .map(|p| format!(" (predicted {:.4} mrad)", p * 1e3))
+                .unwrap_or_default();
+            rows.push((
+                "validation orientation",
+                format!(
+                    "RMS {:.4} → {:.4} mrad{predicted}, max {:.4} → {:.4} mrad",
+                    rb * 1e3,
+                    ra * 1e3,
+                    mb * 1e3,
+                    ma * 1e3
+                ),
+            ));
+        }
     }
     rows.push(("termination", escape(r.termination.as_str())));
     let verdict = if r.quality.poor {

@@ -64,6 +64,8 @@ impl Report {
                 correlations_above_0_95: strong_correlations(cal),
                 predicted_validation_rms_m: outcome.predicted_validation_rms_m,
                 predicted_validation_rms_declared_m: outcome.predicted_validation_rms_declared_m,
+                predicted_validation_orientation_rms_rad: outcome
+                    .predicted_validation_orientation_rms_rad,
             },
             overfitting: overfitting(outcome)
                 .into_iter()
@@ -351,6 +353,9 @@ fn validation(setup: &Setup, outcome: &Outcome) -> Option<ValidationReport> {
     let v = outcome.validation.as_ref()?;
     let (rb, mb) = rms_max(&v.held_out.before_errors());
     let (ra, ma) = rms_max(&v.held_out.after_errors());
+    let ob = v.held_out.orientation_before_errors();
+    let oa = v.held_out.orientation_after_errors();
+    let orientation = (!ob.is_empty()).then(|| (rms_max(&ob), rms_max(&oa)));
     let poses: BTreeSet<usize> = v.held_out.readings.iter().map(|r| r.pose).collect();
     let folds = v
         .held_out
@@ -391,6 +396,10 @@ fn validation(setup: &Setup, outcome: &Outcome) -> Option<ValidationReport> {
         rms_after_m: ra,
         max_before_m: mb,
         max_after_m: ma,
+        orientation_rms_before_rad: orientation.map(|o| o.0 .0),
+        orientation_rms_after_rad: orientation.map(|o| o.1 .0),
+        orientation_max_before_rad: orientation.map(|o| o.0 .1),
+        orientation_max_after_rad: orientation.map(|o| o.1 .1),
         parameters_per_fold: v.held_out.model_sizes.clone(),
         candidate_per_fold: v.held_out.candidates.clone(),
         source: match &setup.validation {

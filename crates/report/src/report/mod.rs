@@ -195,6 +195,18 @@ pub struct ValidationReport {
     pub max_before_m: f64,
     /// Largest position error after, m.
     pub max_after_m: f64,
+    /// Pose data: the orientation RMS before calibration, rad.
+    #[serde(default)]
+    pub orientation_rms_before_rad: Option<f64>,
+    /// Pose data: the orientation RMS after calibration, rad.
+    #[serde(default)]
+    pub orientation_rms_after_rad: Option<f64>,
+    /// Pose data: the largest orientation error before, rad.
+    #[serde(default)]
+    pub orientation_max_before_rad: Option<f64>,
+    /// Pose data: the largest orientation error after, rad.
+    #[serde(default)]
+    pub orientation_max_after_rad: Option<f64>,
     /// Cross-validation: the robot parameters each fold's selection kept.
     pub parameters_per_fold: Vec<usize>,
     /// Cross-validation with `select_model: evidence`: the candidate each
@@ -283,6 +295,11 @@ pub struct UncertaintyReport {
     /// validation readings it adds their declared noise (3σ² a reading).
     #[serde(default)]
     pub predicted_validation_rms_declared_m: Option<f64>,
+    /// Pose data: the validation orientation RMS the covariance predicts,
+    /// rad (σ̂ times the declared orientation noise for a new reading's
+    /// noise, plus the estimate's uncertainty propagated).
+    #[serde(default)]
+    pub predicted_validation_orientation_rms_rad: Option<f64>,
 }
 
 /// A pose the robust loss down-weighted.

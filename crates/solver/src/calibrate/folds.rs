@@ -42,23 +42,8 @@ impl Calibrator {
             let train = [train];
             let before = self.baseline_with(&frames_only, &train)?;
             let after = self.fit(&train)?;
-            let b = predicted_positions(&before, &held);
-            let a = predicted_positions(&after.calibration.estimate, &held);
-            let readings = test
-                .iter()
-                .flat_map(|&pose| data[pose].readings.iter().map(move |r| (pose, r)));
-            let held_out: Vec<HeldOut> = readings
-                .zip(b)
-                .zip(a)
-                .map(|(((pose, r), before), after)| HeldOut {
-                    fold,
-                    pose,
-                    marker: r.marker,
-                    measured: r.position,
-                    before,
-                    after,
-                })
-                .collect();
+            let held_out =
+                held_out_readings(fold, test, &held, &before, &after.calibration.estimate);
             progress.advance();
             let chosen = after
                 .evidence
@@ -95,6 +80,83 @@ pub struct HeldOut {
     pub before: Vector3<f64>,
     /// Predicted by the calibration of the other poses (m).
     pub after: Vector3<f64>,
+    /// Its orientation errors, when the reading has an orientation.
+    pub orientation: Option<OrientationErrors>,
+}
+
+/// A held-out reading's orientation errors (the angle of the rotation
+/// between measured and predicted), rad.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OrientationErrors {
+    /// Of the frames-only fit (rad).
+    pub before_rad: f64,
+    /// Of the calibration (rad).
+    pub after_rad: f64,
+}
+
+/// The readings of `held` (the poses `poses` of the data, held out by fold
+/// `fold`) predicted by `before` and `after`: positions, and orientations
+/// where a reading has one.
+pub fn held_out_readings(
+    fold: usize,
+    poses: &[usize],
+    held: &[Observation],
+    before: &Estimate,
+    after: &Estimate,
+) -> Vec<HeldOut> {
+    let b = predicted_positions(before, held);
+    let a = predicted_positions(after, held);
+    let ob = reading_orientation_errors(before, held);
+    let oa = reading_orientation_errors(after, held);
+    let readings = poses
+        .iter()
+        .zip(held)
+        .flat_map(|(&pose, o)| o.readings.iter().map(move |r| (pose, r)));
+    readings
+        .zip(b.into_iter().zip(a))
+        .zip(ob.into_iter().zip(oa))
+        .map(|(((pose, r), (before, after)), (ob, oa))| HeldOut {
+            fold,
+            pose,
+            marker: r.marker,
+            measured: r.position,
+            before,
+            after,
+            orientation: ob.zip(oa).map(|(before_rad, after_rad)| OrientationErrors {
+                before_rad,
+                after_rad,
+            }),
+        })
+        .collect()
+}
+
+/// Each reading's orientation error (rad) under an estimate, `None` for a
+/// reading without an orientation; observation by observation, reading by
+/// reading.
+pub fn reading_orientation_errors(e: &Estimate, data: &[Observation]) -> Vec<Option<f64>> {
+    if !data
+        .iter()
+        .any(|o| o.readings.iter().any(|r| r.orientation.is_some()))
+    {
+        return data
+            .iter()
+            .flat_map(|o| o.readings.iter().map(|_| None))
+            .collect();
+    }
+    crate::measurement::par_chunks(data, |_, chunk| {
+        let mut ws = robocal_model::Workspace::new(&e.model);
+        chunk
+            .iter()
+            .flat_map(|o| o.readings.iter().map(move |r| (o, r)))
+            .map(|(o, r)| {
+                r.orientation.as_ref().map(|measured| {
+                    let pose =
+                        crate::measurement::predict(&e.model, &e.frames, r.marker, &o.q, &mut ws);
+                    robocal_model::frame::rotation_distance(measured, &pose.rotation)
+                })
+            })
+            .collect()
+    })
 }
 
 /// Held-out predictions of a cross-validation.
@@ -122,6 +184,23 @@ impl CrossValidation {
         self.readings
             .iter()
             .map(|r| (r.measured - r.after).norm())
+            .collect()
+    }
+
+    /// Orientation errors (rad) of the frames-only fits, of the readings
+    /// that have an orientation (none for position data).
+    pub fn orientation_before_errors(&self) -> Vec<f64> {
+        self.readings
+            .iter()
+            .filter_map(|r| r.orientation.map(|o| o.before_rad))
+            .collect()
+    }
+
+    /// Orientation errors (rad) of the calibrations, likewise.
+    pub fn orientation_after_errors(&self) -> Vec<f64> {
+        self.readings
+            .iter()
+            .filter_map(|r| r.orientation.map(|o| o.after_rad))
             .collect()
     }
 }

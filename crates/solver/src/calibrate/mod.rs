@@ -40,7 +40,10 @@ use crate::registration::initial_frames;
 mod folds;
 mod selection;
 
-pub use folds::{holdout, kfold, loo, predicted_positions, CrossValidation, HeldOut};
+pub use folds::{
+    held_out_readings, holdout, kfold, loo, predicted_positions, reading_orientation_errors,
+    CrossValidation, HeldOut, OrientationErrors,
+};
 use selection::State;
 pub use selection::{bic, ln_choose};
 
