@@ -1,7 +1,8 @@
 //! The shape of the code, checked on every test run (STYLE.md, issue 22):
 //! layers that point one way, no import circle among a crate's modules,
-//! rooms of at most 800 lines, "plan" for pose planning only, and no test
-//! that picks findings out of rendered text by their prefix.
+//! rooms of at most 800 lines, "plan" for pose planning only, no test
+//! that picks findings out of rendered text by their prefix, and one build
+//! of each dependency for the command line, the Python crate and the tests.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic
 
@@ -17,7 +18,8 @@ fn repo() -> PathBuf {
 /// A crate uses only crates below it; the configuration and the run never
 /// reach the report, the saved calibration's writer or the tools.
 const LAYERS: &[(&str, &[&str])] = &[
-    ("model", &[]),
+    ("features", &[]),
+    ("model", &["features"]),
     ("solver", &["model"]),
     ("outputs", &[]),
     ("common", &["model", "solver"]),
@@ -408,4 +410,71 @@ fn no_test_picks_findings_out_of_rendered_text() {
         }
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+/// Each crate of a `cargo tree` graph (name and version) with the features
+/// it is built with (proc macros and their dependencies left out: they are
+/// built for the host, apart).
+fn feature_sets(args: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = std::process::Command::new(cargo)
+        .args(["tree", "--locked", "--offline", "--prefix", "none"])
+        .args(["-f", "{p}|{f}"])
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut sets: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        // A crate seen before is marked " (*)".
+        let line = line.trim_end_matches(" (*)");
+        let Some((package, features)) = line.split_once('|') else {
+            continue;
+        };
+        let mut words = package.split_whitespace();
+        let (Some(name), Some(version)) = (words.next(), words.next()) else {
+            continue;
+        };
+        sets.entry(format!("{name} {version}")).or_default().extend(
+            features
+                .split(',')
+                .filter(|f| !f.is_empty())
+                .map(String::from),
+        );
+    }
+    sets
+}
+
+/// The README's run command builds the command line's graph, scripts/test.sh
+/// the whole workspace's (with the tests' dev-dependencies) and the Python
+/// crate's (maturin): a crate built with other features in one of them is
+/// built twice, and with it every crate above it. crates/features asks for
+/// the union.
+#[test]
+fn the_run_command_the_python_crate_and_the_tests_share_one_build() {
+    let workspace = feature_sets(&["--workspace", "-e", "normal,dev,no-proc-macro"]);
+    for package in ["robocal", "robocal-python"] {
+        let graph = feature_sets(&["-p", package, "-e", "normal,no-proc-macro"]);
+        let differ: Vec<String> = graph
+            .iter()
+            .filter_map(|(krate, features)| {
+                let all = workspace.get(krate)?;
+                (all != features).then(|| {
+                    let extra: Vec<&String> = all.difference(features).collect();
+                    format!("{krate}: the tests add {extra:?}")
+                })
+            })
+            .collect();
+        assert!(
+            differ.is_empty(),
+            "{package} builds these crates with other features than the tests do; \
+             ask for them in crates/features/Cargo.toml:\n{}",
+            differ.join("\n")
+        );
+    }
 }

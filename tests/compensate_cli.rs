@@ -118,10 +118,10 @@ fn bad_targets_are_flagged_row_by_row() {
     );
 }
 
-/// A program written in mm or degrees: its rows stay flagged (exit 3), none
-/// carries joint values, the summary counts no usable row and a warning
-/// names the option; with that option the same file compensates cleanly,
-/// to the joints of the program written in SI.
+/// Targets written in mm: the rows stay flagged (exit 3), none carries
+/// joint values, the summary counts no usable row and a warning names the
+/// option; with that option the same file compensates to the joints of the
+/// program written in m.
 #[test]
 fn programs_in_the_wrong_unit_are_flagged_with_the_option_that_reads_them() {
     let (dir, cal) = calibrated("configs/puma-tool.yaml");
@@ -192,7 +192,24 @@ fn programs_in_the_wrong_unit_are_flagged_with_the_option_that_reads_them() {
             assert!((qa - qb).abs() < 1e-9, "{j}: {qa} {qb}");
         }
     }
-    // A trajectory in degrees: rows outside the limits, the angle option named.
+}
+
+/// A trajectory in degrees: rows outside the limits, no joint values, the
+/// angle option named; read with it, corrected close to the SI program.
+#[test]
+fn trajectories_in_degrees_are_flagged_with_the_option_that_reads_them() {
+    let (dir, cal) = calibrated("configs/puma-tool.yaml");
+    let cal = cal.to_str().unwrap();
+    let write = |name: &str, text: String| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let run = |args: &[&str]| {
+        let mut all = vec!["compensate", "--calibration", cal];
+        all.extend_from_slice(args);
+        robocal(&all)
+    };
     let q_rad = [
         [0.3, -0.5, 0.4, 0.2, 0.6, -0.3],
         [-0.4, -0.7, 0.5, -0.6, 0.3, 0.5],

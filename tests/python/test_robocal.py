@@ -17,7 +17,7 @@ import pytest
 import robocal
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-BIN = os.environ.get("ROBOCAL_BIN") or os.path.join(REPO, "target", "debug", "robocal")
+BIN = os.environ.get("ROBOCAL_BIN") or os.path.join(REPO, "target", "release", "robocal")
 
 
 def cli(*args, cwd=REPO):
@@ -327,3 +327,33 @@ def test_the_ur10_example_runs():
     line = next(l for l in out.stdout.splitlines() if l.startswith("leave-one-out"))
     before, after = [float(w) for w in line.replace(",", " ").split() if w.replace(".", "").isdigit()][1:3]
     assert after < before, line
+
+
+def test_a_poor_calibration_raises_unless_allowed_as_the_binary_withholds_it():
+    # The paper's newest-batch reading: the batches cap the iterations, so
+    # the binary exits 3 without the URDF.
+    config = os.path.join(REPO, "configs/puma-newest.yaml")
+    with pytest.raises(robocal.PoorCalibrationError, match="simulate.batches") as e:
+        robocal.run(config)
+    assert isinstance(e.value, robocal.CalibrationError)
+    assert e.value.report["quality"]["poor"]
+    assert e.value.report["quality"]["problems"][0]["kind"] == "not_converged"
+    assert e.value.calibration["verdict"]["poor"]
+    report, urdf = robocal.run(config, allow_poor=True)
+    assert report["quality"]["poor"] and "<robot" in urdf
+
+
+def test_fk_warns_outside_the_joint_limits_and_names_a_degree_slip():
+    robot = robocal.Robot.from_urdf(os.path.join(REPO, "robots/puma560.urdf"))
+    table = robot.dh_table()
+    inside = np.array([[(r["lower"] + r["upper"]) / 2 for r in table["rows"]]])
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robot.fk(inside)  # no warning
+    q = random_q(robot, 20, 4) * 0.9
+    with pytest.warns(robocal.JointLimitWarning, match=r"of 20 configurations are outside") as w:
+        p_deg, _ = robot.fk(np.degrees(q))
+    assert "look like deg, not rad" in str(w[0].message)
+    # The poses are computed all the same (what the values say, in rad).
+    assert np.all(np.isfinite(p_deg))

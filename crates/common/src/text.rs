@@ -97,10 +97,20 @@ pub fn yaml_number(v: f64) -> String {
     }
 }
 
-/// A length (m) in mm with 4 decimals (also mrad of an angle in rad);
-/// −0 shows as 0.
+/// A length (m) in mm with 4 decimals (also mrad of an angle in rad); a
+/// value that rounds to zero shows as 0.0000, never -0.0000.
 pub fn mm(v: f64) -> String {
-    format!("{:.4}", v * 1e3 + 0.0)
+    fixed(v * 1e3, 4)
+}
+
+/// `v` with `digits` decimals; a value that rounds to zero has no sign
+/// ("0.0000", never "-0.0000").
+pub fn fixed(v: f64, digits: usize) -> String {
+    let s = format!("{v:.digits$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
 }
 
 /// [`mm`] of a value that may be missing or not finite: "—" then.
@@ -123,6 +133,16 @@ mod tests {
             t.finish(),
             "# robocal: a table\n# second\na,\"b,c\",\"say \"\"hi\"\"\",\"x\ny\",,\"c\rr\"\n1,2\n"
         );
+    }
+
+    #[test]
+    fn values_that_round_to_zero_have_no_sign() {
+        assert_eq!(mm(-4e-8), "0.0000");
+        assert_eq!(mm(-0.0), "0.0000");
+        assert_eq!(mm(-6e-8), "-0.0001");
+        assert_eq!(fixed(-0.00004, 4), "0.0000");
+        assert_eq!(fixed(-1.25, 1), "-1.2");
+        assert_eq!(fixed(-3.0, 0), "-3");
     }
 
     #[test]

@@ -1,7 +1,7 @@
-//! Configurations the tests of robocal's layers start from: compiled for
-//! this crate's tests and, through the `fixtures` feature, for the tests of
-//! the layers above (their dev-dependency turns it on). Not part of the
-//! API.
+//! Configurations the tests of robocal's layers start from. Not part of the
+//! API (hidden from the docs). Compiled always rather than behind a feature:
+//! a feature that only the tests turn on would build this crate and every
+//! crate above it a second time for the tests (see crates/features).
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 

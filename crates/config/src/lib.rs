@@ -21,7 +21,6 @@
 //! and nothing above it: it never names the run, the report or the tools.
 
 pub mod error;
-#[cfg(any(test, feature = "fixtures"))]
 #[doc(hidden)]
 pub mod fixtures;
 pub mod joint_files;

@@ -1,5 +1,7 @@
 //! The calibrated URDF: the input file with only the `<origin>` elements of
-//! joints whose kinematics changed rewritten, every other byte unchanged.
+//! joints whose kinematics changed rewritten (by more than [`UNCHANGED`] in
+//! an element of the translation or rotation matrix), in the rpy branch the
+//! file wrote them in, every other byte unchanged.
 //!
 //! Each URDF link frame keeps its rigid relation to its calibrated DH frame.
 //! Link k (child of moving joint k) sits on joint k's axis, so its DH frame
@@ -120,11 +122,39 @@ fn number(v: f64) -> String {
     }
 }
 
-fn origin_element(t: &Isometry3<f64>) -> String {
+/// `t` as xyz and rpy, the rpy in the branch of `written` (the origin as
+/// the file wrote it): of the two roll-pitch-yaw triples of a rotation,
+/// (r, p, y) and (r + π, π − p, y + π), the one nearer the written angles,
+/// each angle then taken within π of its written value. A joint written
+/// "1.5708 3.14159 3.14159" keeps that form rather than turning into the
+/// equivalent "-1.5708 0 0". Angles within rounding of a quarter turn are
+/// that quarter turn.
+pub fn written_like(t: &Isometry3<f64>, written: Option<&XyzRpy>) -> XyzRpy {
+    use std::f64::consts::{PI, TAU};
     let f = XyzRpy::from_isometry(t);
-    // Angles within rounding of a quarter turn are written as that quarter turn.
+    let wrap = |a: f64| a - TAU * (a / TAU).round();
+    let rpy = match written {
+        Some(w) => {
+            let [r, p, y] = f.rpy;
+            let other = [r + PI, PI - p, y + PI];
+            let far = |c: &[f64; 3]| -> f64 {
+                c.iter().zip(&w.rpy).map(|(a, b)| wrap(a - b).abs()).sum()
+            };
+            let best = if far(&other) < far(&f.rpy) {
+                other
+            } else {
+                f.rpy
+            };
+            let mut out = [0.0; 3];
+            for k in 0..3 {
+                out[k] = w.rpy[k] + wrap(best[k] - w.rpy[k]);
+            }
+            out
+        }
+        None => f.rpy,
+    };
     let quarter = std::f64::consts::FRAC_PI_2;
-    let rpy = f.rpy.map(|a| {
+    let rpy = rpy.map(|a| {
         let k = (a / quarter).round();
         if (a - k * quarter).abs() < 1e-15 {
             k * quarter
@@ -132,7 +162,11 @@ fn origin_element(t: &Isometry3<f64>) -> String {
             a
         }
     });
-    let f = XyzRpy { xyz: f.xyz, rpy };
+    XyzRpy { xyz: f.xyz, rpy }
+}
+
+fn origin_element(t: &Isometry3<f64>, written: Option<&XyzRpy>) -> String {
+    let f = written_like(t, written);
     format!(
         "<origin xyz=\"{} {} {}\" rpy=\"{} {} {}\"/>",
         number(f.xyz[0]),
@@ -144,8 +178,19 @@ fn origin_element(t: &Isometry3<f64>) -> String {
     )
 }
 
-/// Origins that differ by less than this (m, rad) are left as written.
-const UNCHANGED: f64 = 1e-15;
+/// Origins that differ by less than this in every element of their
+/// translation (m) and rotation matrix are left as written.
+pub const UNCHANGED: f64 = 1e-12;
+
+/// Whether two origins differ by more than [`UNCHANGED`] in any element of
+/// their translation or rotation matrix.
+fn changed(a: &Isometry3<f64>, b: &Isometry3<f64>) -> bool {
+    let dt = (a.translation.vector - b.translation.vector).amax();
+    let dr = (a.rotation.to_rotation_matrix().into_inner()
+        - b.rotation.to_rotation_matrix().into_inner())
+    .amax();
+    dt > UNCHANGED || dr > UNCHANGED
+}
 
 /// The new `<origin>` of every joint of `chain`'s path whose origin the
 /// calibration changes, in path order: what the calibrated URDF writes
@@ -190,11 +235,14 @@ pub fn changed_origins(
             link * joint.origin
         };
         let origin = link.inverse() * new_frame;
-        let (dp, dr) = pose_distance(&origin, &joint.origin);
-        if dp > UNCHANGED || dr > UNCHANGED {
+        if changed(&origin, &joint.origin) {
             rewrites.push((joint.name.clone(), origin));
+            link = new_frame;
+        } else {
+            // Kept as written: the next origin is taken from the link as
+            // the file places it, so what is left out does not add up.
+            link *= joint.origin;
         }
-        link = new_frame;
     }
     let (dp, dr) = pose_distance(&link, &tip);
     if dp > 1e-12 || dr > 1e-12 {
@@ -231,11 +279,17 @@ pub fn calibrated_urdf(
         .filter_map(|(name, origin)| {
             let joint = tree.joint(name)?;
             Some(match &joint.origin_span {
-                Some(span) => (span.clone(), origin_element(origin)),
+                Some(span) => (
+                    span.clone(),
+                    origin_element(origin, Some(&joint.origin_xyz_rpy)),
+                ),
                 None => {
                     let at = joint.start_tag.end;
                     let indent = line_indent(source, joint.start_tag.start);
-                    (at..at, format!("\n{indent}  {}", origin_element(origin)))
+                    (
+                        at..at,
+                        format!("\n{indent}  {}", origin_element(origin, None)),
+                    )
                 }
             })
         })

@@ -23,6 +23,7 @@ use pyo3::exceptions::{
 use pyo3::prelude::*;
 use pyo3::types::PyByteArray;
 use robocal_model::tables::DhTable;
+use robocal_model::units::{unit_slips, JointRange};
 use robocal_model::{joint_jacobian, tip_pose, KinematicModel, Workspace};
 use robocal_pipeline::common::input::{read_text, MAX_MEASUREMENT_BYTES};
 use robocal_pipeline::tools::planning::{self, PlanRequest, PlanSize};
@@ -91,6 +92,10 @@ fn to_bytes(v: &[f64]) -> Vec<u8> {
     }
     out
 }
+
+/// Slack on the joint limits for `Robot.fk`'s warning, rad or m: a value
+/// this close to a limit is at it (rounding in a logged value).
+const LIMIT_SLACK: f64 = 1e-9;
 
 /// A serial chain of a URDF as robocal models it: the exact DH/Hayati
 /// model with base and tool.
@@ -171,6 +176,65 @@ impl Robot {
             PyByteArray::new(py, &positions),
             PyByteArray::new(py, &quaternions),
         ))
+    }
+
+    /// Why the configurations in `q` (rows of n float64) fall outside the
+    /// URDF's joint limits, if any does: a warning's text, naming the rows,
+    /// the first joint outside and, when the values look written in another
+    /// unit (robocal-model's `units` rule), that unit.
+    fn limits_warning(&self, q: &[u8]) -> PyResult<Option<String>> {
+        let n = self.model.dof();
+        let q = values(q, n, "q")?;
+        let rows = &self.model.rows;
+        let outside = |v: f64, r: &robocal_model::DhRow| {
+            r.lower.is_some_and(|lo| v < lo - LIMIT_SLACK)
+                || r.upper.is_some_and(|hi| v > hi + LIMIT_SLACK)
+        };
+        let mut count = 0;
+        let mut first = None;
+        for (k, qi) in q.chunks_exact(n).enumerate() {
+            if let Some(j) = qi.iter().zip(rows).position(|(&v, r)| outside(v, r)) {
+                count += 1;
+                first.get_or_insert((k, j, qi[j]));
+            }
+        }
+        let Some((k, j, v)) = first else {
+            return Ok(None);
+        };
+        let r = &rows[j];
+        let unit = match r.kind {
+            robocal_model::JointKind::Revolute => "rad",
+            robocal_model::JointKind::Prismatic => "m",
+        };
+        let bound = |b: Option<f64>| b.map_or("none".to_string(), |b| format!("{b:.4}"));
+        let mut text = format!(
+            "{count} of {} configurations are outside the URDF joint limits (first: row {k}, \
+             joint '{}' = {v:.4} {unit}, limits [{}, {}] {unit}); the poses are computed anyway",
+            q.len() / n,
+            r.joint,
+            bound(r.lower),
+            bound(r.upper)
+        );
+        let ranges: Vec<JointRange> = rows
+            .iter()
+            .map(|r| JointRange {
+                kind: r.kind,
+                lower: r.lower,
+                upper: r.upper,
+            })
+            .collect();
+        for slip in unit_slips(&ranges, q.chunks_exact(n)) {
+            text += &format!(
+                "; the {} joint values look like {}, not {} (numpy.radians, or / 1000)",
+                match slip.kind {
+                    robocal_model::JointKind::Revolute => "revolute",
+                    robocal_model::JointKind::Prismatic => "prismatic",
+                },
+                slip.looks_like(),
+                slip.read_as()
+            );
+        }
+        Ok(Some(text))
     }
 
     /// Geometric Jacobians of the tip link's origin at the configurations in

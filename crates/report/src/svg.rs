@@ -137,6 +137,16 @@ impl Axis {
         }
     }
 
+    /// An axis from `lo` to `hi` exactly (pose numbers: 0.5 to n + 0.5).
+    pub fn exact(title: &str, lo: f64, hi: f64) -> Axis {
+        Axis {
+            title: title.into(),
+            lo,
+            hi: if hi > lo { hi } else { lo + 1.0 },
+            log: false,
+        }
+    }
+
     /// The fraction (0 at lo, 1 at hi) of `v`, `None` when it cannot be shown.
     fn fraction(&self, v: f64) -> Option<f64> {
         let f = if self.log {
@@ -201,6 +211,21 @@ impl Chart {
         self.y
             .fraction(v)
             .map(|f| H - MB - f.clamp(0.0, 1.0) * (H - MT - MB))
+    }
+
+    /// A dashed horizontal line at `y` across the plot, labelled at its
+    /// right end (a threshold); `class="threshold"` with its value.
+    pub fn hline(&mut self, y: f64, colour: &str, text: &str) {
+        let Some(py) = self.py(y) else { return };
+        let _ = write!(
+            self.body,
+            r#"<line class="threshold" data-value="{}" x1="{ML}" x2="{:.1}" y1="{py:.1}" y2="{py:.1}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="6 4"/><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="end" fill="{colour}">{}</text>"#,
+            label(y),
+            W - MR,
+            W - MR - 4.0,
+            py - 4.0,
+            escape(text)
+        );
     }
 
     /// Adds a legend entry.
@@ -284,7 +309,12 @@ impl Chart {
         let mut s = String::new();
         let _ = write!(
             s,
-            r#"<svg class="chart" viewBox="0 0 {W} {H}" width="{W}" height="{H}" role="img"><title>{}</title>"#,
+            r#"<svg class="chart" viewBox="0 0 {W} {H}" width="{W}" height="{H}" role="img" data-x="{} {}" data-y="{} {}" data-y-scale="{}"><title>{}</title>"#,
+            label(self.x.lo),
+            label(self.x.hi),
+            label(self.y.lo),
+            label(self.y.hi),
+            if self.y.log { "log" } else { "linear" },
             escape(&self.title)
         );
         let _ = write!(
@@ -351,8 +381,100 @@ impl Chart {
     }
 }
 
+/// Largest |value| of a deviation chart drawn on a linear axis; beyond it
+/// the axis is symmetric-logarithmic, so values of ±1 stay readable beside
+/// values of ±1000.
+pub const SYMLOG_ABOVE: f64 = 20.0;
+
+/// A symmetric-log axis value: sign(v)·log10(1 + |v|).
+fn symlog(v: f64) -> f64 {
+    v.signum() * v.abs().ln_1p() / std::f64::consts::LN_10
+}
+
+/// The value axis of [`hbars`]: linear, or symmetric-logarithmic past
+/// ±[`SYMLOG_ABOVE`]; `lo`, `hi` and the ticks' positions in the drawn
+/// coordinate ([`BarAxis::at`]).
+struct BarAxis {
+    log: bool,
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+}
+
+impl BarAxis {
+    /// The axis for values within ±`bound`.
+    fn new(title: &str, bound: f64) -> BarAxis {
+        if bound > SYMLOG_ABOVE {
+            let decades = bound.log10().ceil() as i32;
+            let mut ticks = vec![0.0];
+            for e in 0..=decades {
+                let t = 10f64.powi(e);
+                ticks.extend([-t, t]);
+            }
+            ticks.sort_by(f64::total_cmp);
+            let end = symlog(10f64.powi(decades));
+            BarAxis {
+                log: true,
+                lo: -end,
+                hi: end,
+                ticks,
+            }
+        } else {
+            let axis = Axis::fit(title, [-bound, bound].into_iter(), true, false);
+            BarAxis {
+                log: false,
+                lo: axis.lo,
+                hi: axis.hi,
+                ticks: nice_ticks(axis.lo, axis.hi, 6),
+            }
+        }
+    }
+
+    /// The drawn coordinate of value `v`.
+    fn at(&self, v: f64) -> f64 {
+        if self.log {
+            symlog(v)
+        } else {
+            v
+        }
+    }
+
+    /// The value at drawn coordinate `a`.
+    fn value_at(&self, a: f64) -> f64 {
+        if self.log {
+            a.signum() * (10f64.powf(a.abs()) - 1.0)
+        } else {
+            a
+        }
+    }
+}
+
+/// The legend of [`hbars`]' two colours: beyond ±`g`, within.
+fn guide_legend(s: &mut String, g: f64) {
+    let mut lx = W - MR - 8.0;
+    for (name, colour) in [
+        (format!("beyond ±{}", label(g)), COLOURS[0]),
+        (format!("within ±{}", label(g)), COLOURS[1]),
+    ]
+    .iter()
+    .rev()
+    {
+        lx -= 7.0 * name.chars().count() as f64 + 22.0;
+        let _ = write!(
+            s,
+            r#"<rect class="legend" x="{lx:.1}" y="8" width="12" height="12" fill="{colour}"/><text x="{:.1}" y="18" font-size="12">{}</text>"#,
+            lx + 16.0,
+            escape(name)
+        );
+    }
+}
+
 /// Horizontal bars of `values` (one a labelled row), from 0, on an axis
-/// titled `x_title`; dashed guides at ±`guide` when given.
+/// titled `x_title`; dashed guides at ±`guide` when given, and a legend of
+/// the bars' two colours (beyond the guides, within them). Past
+/// ±[`SYMLOG_ABOVE`] the axis is symmetric-logarithmic (ticks 0, ±1, ±10,
+/// ...), and says so. The `<svg>` carries its range (`data-x`) and scale
+/// (`data-x-scale`), the guides `class="guide"` with their values.
 pub fn hbars(
     title: &str,
     x_title: &str,
@@ -370,17 +492,21 @@ pub fn hbars(
         .iter()
         .filter(|v| v.is_finite())
         .fold(guide.unwrap_or(0.0), |m, v| m.max(v.abs()));
-    let axis = Axis::fit(x_title, [-bound, bound].into_iter(), true, false);
-    let px = |v: f64| left + ((v - axis.lo) / (axis.hi - axis.lo)).clamp(0.0, 1.0) * plot;
+    let axis = BarAxis::new(x_title, bound);
+    let px = |v: f64| left + ((axis.at(v) - axis.lo) / (axis.hi - axis.lo)).clamp(0.0, 1.0) * plot;
+    let log = axis.log;
     let mut s = String::new();
     let _ = write!(
         s,
-        r#"<svg class="chart" viewBox="0 0 {W} {height:.0}" width="{W}" height="{height:.0}" role="img"><title>{}</title><text x="10" y="18" font-size="13" font-weight="bold">{}</text>"#,
+        r#"<svg class="chart" viewBox="0 0 {W} {height:.0}" width="{W}" height="{height:.0}" role="img" data-x="{} {}" data-x-scale="{}"><title>{}</title><text x="10" y="18" font-size="13" font-weight="bold">{}</text>"#,
+        label(axis.value_at(axis.lo)),
+        label(axis.value_at(axis.hi)),
+        if log { "symlog" } else { "linear" },
         escape(title),
         escape(title)
     );
     let bottom = top + row * n as f64;
-    for t in nice_ticks(axis.lo, axis.hi, 6) {
+    for &t in &axis.ticks {
         let x = px(t);
         let _ = write!(
             s,
@@ -394,7 +520,8 @@ pub fn hbars(
             let x = px(v);
             let _ = write!(
                 s,
-                r##"<line x1="{x:.1}" x2="{x:.1}" y1="{top:.1}" y2="{bottom:.1}" stroke="#555" stroke-dasharray="4 3"/>"##
+                r##"<line class="guide" data-value="{}" x1="{x:.1}" x2="{x:.1}" y1="{top:.1}" y2="{bottom:.1}" stroke="#555" stroke-dasharray="4 3"/>"##,
+                label(v)
             );
         }
     }
@@ -419,19 +546,27 @@ pub fn hbars(
         };
         let _ = write!(
             s,
-            r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{colour}"/>"#,
+            r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{colour}" data-value="{}"/>"#,
             zero.min(x),
             y + 3.0,
             (x - zero).abs().max(0.5),
-            row - 6.0
+            row - 6.0,
+            label(v)
         );
+    }
+    if let Some(g) = guide {
+        guide_legend(&mut s, g);
     }
     let _ = write!(
         s,
         r#"<text x="{:.1}" y="{:.1}" font-size="12" text-anchor="middle">{}</text></svg>"#,
         left + plot / 2.0,
         bottom + 32.0,
-        escape(x_title)
+        escape(&if log {
+            format!("{x_title}; symmetric log scale")
+        } else {
+            x_title.to_string()
+        })
     );
     s
 }

@@ -1,6 +1,7 @@
 //! Saved calibrations built by hand, for the tests of the layers that read
-//! them (compiled for this crate's tests and, through the `fixtures`
-//! feature, for the tests of the layers above). Not part of the API.
+//! them. Not part of the API (hidden from the docs); compiled always, as
+//! robocal-config's fixtures are, so the tests reuse the build of the run
+//! command.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 

@@ -15,7 +15,6 @@
 
 pub mod error;
 pub mod file;
-#[cfg(any(test, feature = "fixtures"))]
 #[doc(hidden)]
 pub mod fixtures;
 pub mod read;

@@ -196,6 +196,16 @@ pub struct UnitlessNoise {
     pub orientation: bool,
 }
 
+impl UnitlessNoise {
+    /// Which of `noise` is a bare number.
+    fn of(noise: &schema::NoiseConfig) -> UnitlessNoise {
+        UnitlessNoise {
+            position: noise.position.unitless(),
+            orientation: noise.orientation.as_ref().is_some_and(|q| q.unitless()),
+        }
+    }
+}
+
 impl Setup {
     /// Checks and resolves a configuration (reading the files it names).
     pub fn new(file: ConfigFile) -> Result<Setup, ConfigError> {
@@ -291,15 +301,7 @@ impl Setup {
             config_dir: dir,
             findings: dedup(r.findings),
             planning: config.plan,
-            unitless_noise: UnitlessNoise {
-                position: config.measurements.noise.position.unitless(),
-                orientation: config
-                    .measurements
-                    .noise
-                    .orientation
-                    .as_ref()
-                    .is_some_and(|q| q.unitless()),
-            },
+            unitless_noise: UnitlessNoise::of(&config.measurements.noise),
         })
     }
 

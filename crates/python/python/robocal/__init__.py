@@ -21,6 +21,7 @@ import csv
 import io
 import json
 import os
+import warnings
 
 import numpy as np
 
@@ -28,7 +29,25 @@ from . import _robocal
 from ._robocal import CalibrationError
 
 __version__ = _robocal.__version__
-__all__ = ["Robot", "run", "simulate", "plan", "compensate", "CalibrationError"]
+__all__ = ["Robot", "run", "simulate", "plan", "compensate", "CalibrationError",
+           "PoorCalibrationError", "JointLimitWarning"]
+
+
+class PoorCalibrationError(CalibrationError):
+    """The run judged its calibration poor (``robocal run``'s exit 3): its
+    calibrated URDF should not be used as it is. ``report`` (report.json as
+    a dict) and ``calibration`` (calibration.json as a dict) hold what the
+    run computed; ``report["quality"]["problems"]`` says why."""
+
+    def __init__(self, message, report, calibration):
+        super().__init__(message)
+        self.report = report
+        self.calibration = calibration
+
+
+class JointLimitWarning(UserWarning):
+    """Configurations given to ``Robot.fk`` lie outside the URDF's joint
+    limits (the poses are computed anyway)."""
 
 
 def _rows(q, n, name):
@@ -73,8 +92,14 @@ class Robot:
     def fk(self, q):
         """Tip link poses at configurations ``q`` (shape (N, n), rad / m):
         positions (N, 3) in m and unit quaternions (N, 4) as (w, x, y, z)
-        with w >= 0, in the base link frame."""
+        with w >= 0, in the base link frame. Configurations outside the
+        URDF's joint limits are computed all the same, with a
+        ``JointLimitWarning`` naming the first (and the unit the values look
+        written in, when they look like degrees or mm)."""
         a = _rows(q, self.dof, "q")
+        why = self._inner.limits_warning(a.tobytes())
+        if why is not None:
+            warnings.warn(why, JointLimitWarning, stacklevel=2)
         p, r = self._inner.fk(a.tobytes())
         n = a.shape[0]
         return (np.frombuffer(p, dtype=np.float64).reshape(n, 3),
@@ -99,20 +124,33 @@ def _config(config, base_dir):
     return os.fspath(config), None, None
 
 
-def run(config, base_dir=None, with_calibration=False):
+def run(config, base_dir=None, with_calibration=False, allow_poor=False):
     """The whole calibration of a configuration: a path to a YAML file, or a
     dict with the same schema (configs/README.md). Returns ``(report,
     calibrated_urdf)``: report.json as a dict (what ``robocal run`` writes,
     without its ``outputs``) and the calibrated URDF's text; with
     ``with_calibration=True``, ``(report, calibrated_urdf, calibration)``,
     the third calibration.json as a dict (schemas/calibration.schema.json),
-    which ``compensate`` reads once written to a file. A poor calibration is
-    returned like any other: ``report["quality"]`` says so."""
+    which ``compensate`` reads once written to a file.
+
+    A calibration the run judges poor (``report["quality"]["poor"]``, the
+    command line's exit 3) raises ``PoorCalibrationError``, which carries
+    ``report`` and ``calibration``, as ``robocal run`` withholds its URDF;
+    ``allow_poor=True`` returns it like any other, as ``--allow-poor``
+    writes it."""
     path, text, d = _config(config, base_dir)
     report, urdf, calibration = _robocal.run(path, text, d)
+    report, calibration = json.loads(report), json.loads(calibration)
+    quality = report["quality"]
+    if quality["poor"] and not allow_poor:
+        why = "; ".join(p["message"] for p in quality["problems"])
+        raise PoorCalibrationError(
+            f"{path}: poor calibration, so its URDF is withheld: {why}; "
+            "allow_poor=True returns it anyway (this error's .report says more)",
+            report, calibration)
     if with_calibration:
-        return json.loads(report), urdf, json.loads(calibration)
-    return json.loads(report), urdf
+        return report, urdf, calibration
+    return report, urdf
 
 
 def simulate(config, base_dir=None):
@@ -163,8 +201,8 @@ def compensate(calibration, targets=None, trajectory=None, joints_in=None, frame
     An array is passed as the CSV text it stands for, so a row's message
     names line k + 2 for row k (line 1 is the header).
 
-    Returns a dict: ``joints`` (N, n) corrected (NaN on rows that could not
-    be read), ``predicted_error_m``, ``uncertainty_m``, ``correction_rad``
+    Returns a dict: ``joints`` (N, n) corrected (NaN on flagged rows with no
+    usable command: invalid, limits, unreached; a singular row keeps its), ``predicted_error_m``, ``uncertainty_m``, ``correction_rad``
     (N,), ``flag`` and ``message`` (lists of str: "" when fine, else
     invalid, limits, unreached or singular), ``columns`` (every output
     column as read back), ``csv`` (the output text) and ``notes``."""

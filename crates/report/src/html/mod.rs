@@ -18,6 +18,7 @@ use std::fmt::Write;
 
 use robocal_solver::calibrate::rms;
 
+use robocal_common::text::fixed;
 use robocal_common::text::mm_or_dash as mm;
 use robocal_saved::records::SourceReport;
 use robocal_solver::Unit;
@@ -43,14 +44,23 @@ const CSS: &str = "body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,A
 h1{font-size:22px;margin-bottom:4px}h2{font-size:17px;border-bottom:1px solid #ccc;padding-bottom:3px;margin-top:28px}\
 table{border-collapse:collapse;font-size:13px;margin:8px 0}td,th{border:1px solid #ddd;padding:3px 7px;text-align:right}\
 th{background:#f3f3f3}td.l,th.l{text-align:left}.poor{color:#b00;font-weight:bold}.good{color:#070;font-weight:bold}\
-.note{color:#555;font-size:13px}.warning{color:#a50;font-size:13px}svg.chart{display:block;margin:10px 0;max-width:100%;height:auto;font-family:inherit}";
+.note{color:#555;font-size:13px}td:not(.l){white-space:nowrap}.warning{color:#a50;font-size:13px}svg.chart{display:block;margin:10px 0;max-width:100%;height:auto;font-family:inherit}";
 
 /// A parameter value in mm or mrad, with its unit.
 pub(crate) fn value(v: Option<f64>, unit: Unit) -> String {
     match (v.filter(|v| v.is_finite()), unit) {
-        (Some(v), Unit::Metre) => format!("{:.4} mm", v * 1e3),
-        (Some(v), Unit::Radian) => format!("{:.4} mrad", v * 1e3),
+        (Some(v), Unit::Metre) => format!("{} mm", fixed(v * 1e3, 4)),
+        (Some(v), Unit::Radian) => format!("{} mrad", fixed(v * 1e3, 4)),
         (None, _) => "—".into(),
+    }
+}
+
+/// A parameter's own value (nominal, estimate, truth): lengths in mm,
+/// angles in deg (a twist of π/2 reads 90.0000 deg, not 1570.7963 mrad).
+pub(crate) fn absolute(v: Option<f64>, unit: Unit) -> String {
+    match (v.filter(|v| v.is_finite()), unit) {
+        (Some(v), Unit::Radian) => format!("{} deg", fixed(v.to_degrees(), 4)),
+        (v, unit) => value(v, unit),
     }
 }
 
@@ -173,45 +183,7 @@ fn summary_rows(r: &Report, estimated: usize) -> Vec<(&'static str, String)> {
         ));
     }
     if let Some(v) = &r.validation {
-        let predicted = r
-            .uncertainty
-            .predicted_validation_rms_m
-            .map(|p| format!(" (predicted {} mm)", mm(Some(p))))
-            .unwrap_or_default();
-        rows.push((
-            "validation",
-            format!(
-                "{} ({} poses): RMS {} → {} mm{predicted}, max {} → {} mm",
-                v.kind.as_str(),
-                v.poses,
-                mm(Some(v.rms_before_m)),
-                mm(Some(v.rms_after_m)),
-                mm(Some(v.max_before_m)),
-                mm(Some(v.max_after_m))
-            ),
-        ));
-        if let (Some(rb), Some(ra), Some(mb), Some(ma)) = (
-            v.orientation_rms_before_rad,
-            v.orientation_rms_after_rad,
-            v.orientation_max_before_rad,
-            v.orientation_max_after_rad,
-        ) {
-            let predicted = r
-                .uncertainty
-                .predicted_validation_orientation_rms_rad
-                .map(|p| format!(" (predicted {:.4} mrad)", p * 1e3))
-                .unwrap_or_default();
-            rows.push((
-                "validation orientation",
-                format!(
-                    "RMS {:.4} → {:.4} mrad{predicted}, max {:.4} → {:.4} mrad",
-                    rb * 1e3,
-                    ra * 1e3,
-                    mb * 1e3,
-                    ma * 1e3
-                ),
-            ));
-        }
+        validation_rows(&mut rows, r, v);
     }
     rows.push(("termination", escape(r.termination.as_str())));
     let verdict = if r.quality.poor {
@@ -227,6 +199,54 @@ fn summary_rows(r: &Report, estimated: usize) -> Vec<(&'static str, String)> {
     };
     rows.push(("quality", verdict));
     rows
+}
+
+/// The summary's validation rows: position, and orientation for pose data,
+/// each with the RMS the covariance predicts.
+fn validation_rows(
+    rows: &mut Vec<(&'static str, String)>,
+    r: &Report,
+    v: &crate::report::ValidationReport,
+) {
+    let predicted = r
+        .uncertainty
+        .predicted_validation_rms_m
+        .map(|p| format!(" (predicted {} mm)", mm(Some(p))))
+        .unwrap_or_default();
+    rows.push((
+        "validation",
+        format!(
+            "{} ({} poses): RMS {} → {} mm{predicted}, max {} → {} mm",
+            v.kind.as_str(),
+            v.poses,
+            mm(Some(v.rms_before_m)),
+            mm(Some(v.rms_after_m)),
+            mm(Some(v.max_before_m)),
+            mm(Some(v.max_after_m))
+        ),
+    ));
+    if let (Some(rb), Some(ra), Some(mb), Some(ma)) = (
+        v.orientation_rms_before_rad,
+        v.orientation_rms_after_rad,
+        v.orientation_max_before_rad,
+        v.orientation_max_after_rad,
+    ) {
+        let predicted = r
+            .uncertainty
+            .predicted_validation_orientation_rms_rad
+            .map(|p| format!(" (predicted {:.4} mrad)", p * 1e3))
+            .unwrap_or_default();
+        rows.push((
+            "validation orientation",
+            format!(
+                "RMS {:.4} → {:.4} mrad{predicted}, max {:.4} → {:.4} mrad",
+                rb * 1e3,
+                ra * 1e3,
+                mb * 1e3,
+                ma * 1e3
+            ),
+        ));
+    }
 }
 
 /// Whether `after` is so much smaller than `before` (by more than 20×
@@ -270,15 +290,11 @@ fn pose_chart(title: &str, poses: &[(usize, f64, f64)], marked: &[usize]) -> Str
     } else {
         "pose".into()
     };
-    let x = Axis::fit(
-        &x_title,
-        bins.iter()
-            .map(|b| b.0)
-            .chain([0.0])
-            .chain(bins.last().map(|b| b.0 + group as f64)),
-        false,
-        false,
-    );
+    // Poses 1..n: the axis runs from half a pose before the first to half
+    // after the last (a group's centre ± half its size).
+    let first = poses.first().map_or(1.0, |p| p.0 as f64);
+    let last = poses.last().map_or(1.0, |p| p.0 as f64);
+    let x = Axis::exact(&x_title, first - 0.5, last + 0.5);
     let log = wide(bins.iter().map(|b| b.1), bins.iter().map(|b| b.2));
     let y_title = if log {
         "position error (mm, log)"
@@ -414,125 +430,4 @@ fn distribution(s: &mut String, residuals: &[Residual]) {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::residuals::parse;
-    use robocal_config::{ConfigFile, Setup};
-    use robocal_run::Judged;
-    use robocal_solver::Silent;
-
-    /// A configuration file's set-up, run, and report.
-    struct Run {
-        setup: Setup,
-        judged: Judged,
-        report: Report,
-    }
-
-    fn calibrate(path: &std::path::Path) -> Run {
-        let setup = Setup::new(ConfigFile::read(path).unwrap()).unwrap();
-        let judged = robocal_run::run(&setup, &Silent).unwrap();
-        let report = Report::new(&setup, &judged);
-        Run {
-            setup,
-            judged,
-            report,
-        }
-    }
-
-    /// The page of the PUMA run, from its report and from its residuals
-    /// read back from CSV: equal, complete, without any address.
-    #[test]
-    fn the_page_is_the_same_from_memory_and_from_files() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/puma.yaml");
-        let run = calibrate(&path);
-        let rows = crate::residuals::rows(&run.setup, &run.judged.outcome);
-        let page = render(&run.report, &rows);
-        let back = parse(&crate::residuals::csv(&rows)).unwrap();
-        assert_eq!(back, rows, "residuals.csv reads back exactly");
-        let report: Report = serde_json::from_str(&run.report.to_json()).unwrap();
-        assert!(render(&report, &back) == page);
-        assert!(page.matches("<svg").count() >= 5);
-        assert!(!page.contains("//") && !page.contains("NaN"));
-        assert!(page.contains("truth (equivalent)"));
-    }
-
-    /// The PUMA's paper parameters, an off-axis point, simulated with
-    /// `simulate` (its keys), and the configuration's `rest`.
-    fn puma_run(name: &str, simulate: &str, rest: &str) -> Run {
-        let dir = std::env::temp_dir().join(format!("robocal-html-{name}-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let urdf =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/puma560.urdf");
-        let text = format!(
-            "robot: {{urdf: {}}}\nparameters: {{identify: [joints.theta, joints.a]}}\nmeasurements:\n  type: position\n  point: 50 0 100 mm\n  noise: {{position: 0.01 mm}}\n  source:\n    simulate: {{{simulate}}}\n{rest}\n",
-            urdf.display()
-        );
-        let path = dir.join(format!("{name}.yaml"));
-        std::fs::write(&path, text).unwrap();
-        let run = calibrate(&path);
-        let _ = std::fs::remove_dir_all(&dir);
-        run
-    }
-
-    /// The page's numbers against second formulas, on a 5-fold
-    /// cross-validated run: the folds' RMS pooled (by their readings) is the
-    /// validation RMS; each correlation heat map's diagonal is ρ = 1 (pure
-    /// red); the distribution ends at the largest error.
-    #[test]
-    fn the_page_numbers_agree_with_second_formulas() {
-        let run = puma_run(
-            "cv",
-            "seed: 2, poses: 40, random: {length: 1 mm, angle: 1 mrad}",
-            "validation: {kfold: 5, seed: 3}",
-        );
-        let v = run.report.validation.as_ref().unwrap();
-        assert_eq!(v.fold_rms_after_m.len(), 5);
-        // 40 poses in 5 folds of 8: equal weights.
-        let pooled = (v.fold_rms_after_m.iter().map(|e| e * e).sum::<f64>() / 5.0).sqrt();
-        assert!(
-            (pooled - v.rms_after_m).abs() < 1e-12 * v.rms_after_m,
-            "{pooled} vs {}",
-            v.rms_after_m
-        );
-        let rows = crate::residuals::rows(&run.setup, &run.judged.outcome);
-        let page = render(&run.report, &rows);
-        let n = run.report.covariance.as_ref().unwrap().ids.len();
-        let heat = &page[page.find("Correlations of").unwrap()..];
-        assert!(
-            heat.matches("fill=\"rgb(255,0,0)\"").count() >= n,
-            "the diagonal"
-        );
-        let biggest = rows
-            .iter()
-            .filter(|r| r.set == Set::Validation)
-            .map(|r| r.error_after())
-            .fold(0.0, f64::max);
-        assert!((biggest - v.max_after_m).abs() < 1e-15);
-        let last = cdf(rows
-            .iter()
-            .filter(|r| r.set == Set::Validation)
-            .map(|r| r.error_after())
-            .collect());
-        assert_eq!(last.last().copied(), Some((biggest * 1e3, 1.0)));
-    }
-
-    /// Poses the robust loss down-weighted are marked, one triangle each.
-    #[test]
-    fn down_weighted_poses_are_marked() {
-        let run = puma_run(
-            "robust",
-            "seed: 4, poses: 80, random: {length: 1 mm, angle: 1 mrad}, outliers: {fraction: 0.05, size: 5 mm}",
-            "solver: {robust: {loss: huber, scale: 3}}",
-        );
-        let marked = run.report.robust.down_weighted.len();
-        assert!(marked > 0);
-        let page = render(
-            &run.report,
-            &crate::residuals::rows(&run.setup, &run.judged.outcome),
-        );
-        let errors =
-            &page[page.find("id=\"errors\"").unwrap()..page.find("id=\"distribution\"").unwrap()];
-        assert_eq!(errors.matches("<path d=").count(), marked);
-        assert!(errors.contains("down-weighted"));
-    }
-}
+mod tests;

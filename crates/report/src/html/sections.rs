@@ -5,10 +5,14 @@ use std::fmt::Write;
 
 use robocal_solver::calibrate::rms;
 
-use super::{value, MAX_BARS, MAX_HEAT};
+use super::{absolute, value, MAX_BARS, MAX_HEAT};
 use crate::report::{ParameterRow, Report};
 use crate::svg::{escape, hbars, heat_map, Axis, Chart, COLOURS};
 use robocal_common::text::mm_or_dash as mm;
+
+/// The singular-value chart's threshold line, in its units (σ per expected
+/// size): the 0.1 σ below which the rank analysis identifies nothing.
+pub(crate) const SV_THRESHOLD: f64 = 0.1;
 
 fn deviation(p: &ParameterRow) -> f64 {
     p.estimate - p.nominal
@@ -35,15 +39,15 @@ pub(super) fn parameters(s: &mut String, r: &Report) {
             s,
             "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td>",
             escape(&p.id),
-            value(Some(p.nominal), p.unit),
-            value(Some(p.estimate), p.unit),
+            absolute(Some(p.nominal), p.unit),
+            absolute(Some(p.estimate), p.unit),
             value(Some(deviation(p)), p.unit),
             value(p.std, p.unit),
             p.status.as_str(),
             escape(&terms.join(" "))
         );
         if truth {
-            let _ = write!(s, "<td>{}</td>", value(p.truth, p.unit));
+            let _ = write!(s, "<td>{}</td>", absolute(p.truth, p.unit));
         }
         s.push_str("</tr>");
     }
@@ -69,11 +73,64 @@ pub(super) fn parameters(s: &mut String, r: &Report) {
             Some(2.0),
         ));
     }
-    s.push_str("<p class=\"note\">Lengths in mm, angles in mrad. Frame and marker rotations are relative to their start.");
+    s.push_str("<p class=\"note\">Lengths in mm; nominal, estimate and truth angles in deg, deviations and σ of angles in mrad. Frame and marker rotations are relative to their start. The chart's bars: |deviation| beyond 2σ, or within.");
     if truth {
         s.push_str(" Truth: a simulation's equivalent truth, the value the same set takes fitted to noise-free readings of the true robot.");
     }
     s.push_str("</p></section>\n");
+}
+
+/// The singular values (index, value) with the threshold line; the first
+/// `rank` of them are identifiable.
+fn singular_value_chart(s: &mut String, rank: usize, sv: &[(f64, f64)]) {
+    if sv.is_empty() {
+        s.push_str("<p class=\"note\">no singular values in this report</p>");
+    } else {
+        let x = Axis::exact("index", 0.5, sv.len() as f64 + 0.5);
+        // The axis spans the identifiable values (the largest `rank`) and
+        // the threshold, down to a decade below it; smaller values, down to
+        // rounding (1e-13), would squash them, and sit at its foot.
+        let floor = SV_THRESHOLD / 10.0;
+        let shown = sv
+            .iter()
+            .take(rank.max(1))
+            .map(|p| p.1)
+            .chain(sv.iter().map(|p| p.1).filter(|v| *v >= floor))
+            .chain([SV_THRESHOLD, floor]);
+        let y = Axis::fit(
+            "singular value (σ units per expected size, log)",
+            shown,
+            false,
+            true,
+        );
+        let below: Vec<f64> = sv.iter().map(|p| p.1).filter(|v| *v < y.lo).collect();
+        let mut c = Chart::new(
+            "Singular values of the scaled identification Jacobian",
+            x,
+            y,
+        );
+        c.hline(SV_THRESHOLD, COLOURS[0], "0.1 σ: identification threshold");
+        c.line(sv, COLOURS[1], true);
+        s.push_str(&c.render());
+        let zeros = below.iter().filter(|v| **v <= 0.0).count();
+        let small: Vec<f64> = below.iter().copied().filter(|v| *v > 0.0).collect();
+        let mut foot = String::new();
+        if !small.is_empty() {
+            let least = small.iter().copied().fold(f64::INFINITY, f64::min);
+            let _ = write!(
+                foot,
+                "; {} below the axis (down to {least:.1e}) drawn at its foot",
+                small.len()
+            );
+        }
+        if zeros > 0 {
+            let _ = write!(foot, "; {zeros} exactly zero, not drawn on the log axis");
+        }
+        let _ = write!(
+            s,
+            "<p class=\"note\">Every unknown asked for, frozen ones included{foot}. Dashed: 0.1 σ, below which nothing is identified. The rank is decided on the pivots of the column-pivoted QR (a pivot above 10⁻⁶ of the largest and above 0.1 σ), not on these values: a singular value can be small while every pivot passes.</p>"
+        );
+    }
 }
 
 pub(super) fn identifiability(s: &mut String, r: &Report) {
@@ -91,35 +148,7 @@ pub(super) fn identifiability(s: &mut String, r: &Report) {
         .enumerate()
         .map(|(k, &v)| ((k + 1) as f64, v))
         .collect();
-    if sv.is_empty() {
-        s.push_str("<p class=\"note\">no singular values in this report</p>");
-    } else {
-        let x = Axis::fit(
-            "index",
-            [0.0, sv.len() as f64 + 1.0].into_iter(),
-            false,
-            false,
-        );
-        let y = Axis::fit(
-            "singular value (σ units per expected size, log)",
-            sv.iter().map(|p| p.1).chain([0.1]),
-            false,
-            true,
-        );
-        let mut c = Chart::new(
-            "Singular values of the scaled identification Jacobian",
-            x,
-            y,
-        );
-        c.line(&sv, COLOURS[1], true);
-        s.push_str(&c.render());
-        let zeros = sv.iter().filter(|p| p.1 <= 0.0).count();
-        let _ = write!(
-            s,
-            "<p class=\"note\">Every unknown asked for, frozen ones included{}. The rank is decided on the pivots of the column-pivoted QR (a pivot above 10⁻⁶ of the largest and above 0.1 σ), not on these values: a singular value can be small while every pivot passes.</p>",
-            if zeros > 0 { format!("; {zeros} exactly zero, not drawn on the log axis") } else { String::new() }
-        );
-    }
+    singular_value_chart(s, id.rank, &sv);
     match &r.covariance {
         Some(cov)
             if !cov.ids.is_empty()
@@ -175,6 +204,15 @@ pub(super) fn cross_validation(s: &mut String, r: &Report) {
         .as_ref()
         .filter(|v| !v.fold_rms_after_m.is_empty());
     match folds {
+        // Leave-one-out: each fold is one pose, which the validation chart
+        // of the errors section already shows pose by pose.
+        Some(v) if v.kind == robocal_common::ValidationKind::Loo => {
+            let _ = write!(
+                s,
+                "<p class=\"note\">leave-one-out: each of the {} folds holds out one pose; the validation chart under “Error at every pose” shows each fold's held-out error</p>",
+                v.fold_rms_after_m.len()
+            );
+        }
         Some(v) => {
             let n = v.fold_rms_after_m.len();
             // Past MAX_BARS folds (leave-one-out of many poses), the RMS of
@@ -200,7 +238,7 @@ pub(super) fn cross_validation(s: &mut String, r: &Report) {
             } else {
                 "fold".into()
             };
-            let x = Axis::fit(&x_title, [0.0, n as f64 + 1.0].into_iter(), false, false);
+            let x = Axis::exact(&x_title, 0.5, n as f64 + 0.5);
             let y = Axis::fit(
                 "held-out position RMS (mm)",
                 b.iter().chain(&a).map(|p| p.1),

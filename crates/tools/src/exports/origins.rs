@@ -11,7 +11,7 @@ use robocal_common::format::{ur_prefix, UR_JOINTS};
 use robocal_common::input::sha256_hex;
 use robocal_common::text::yaml_number;
 use robocal_common::Format;
-use robocal_model::export::{changed_origins, check_fk, ExportError};
+use robocal_model::export::{changed_origins, check_fk, written_like, ExportError};
 use robocal_model::tables::{chain_urdf, FrameTable, UrdfJointTable};
 use robocal_model::{chain_fk, SerialChain, XyzRpy};
 use serde::Deserialize;
@@ -38,8 +38,9 @@ impl Origin6 {
     }
 }
 
-fn origin_yaml(indent: &str, name: &str, t: &Isometry3<f64>) -> String {
-    let f = XyzRpy::from_isometry(t);
+/// One origin as YAML, its rpy in the branch the URDF wrote it in (`written`).
+fn origin_yaml(indent: &str, name: &str, t: &Isometry3<f64>, written: Option<&XyzRpy>) -> String {
+    let f = written_like(t, written);
     let mut out = format!("{indent}{name}:\n");
     for (key, v) in ["x", "y", "z", "roll", "pitch", "yaw"]
         .iter()
@@ -99,7 +100,8 @@ pub(super) fn joint_origins(x: &Exportable<'_>) -> Result<String, ExportError> {
     } else {
         out += "joints:\n";
         for (name, origin) in &changed {
-            out += &origin_yaml("  ", &quoted(name), origin);
+            let written = x.tree.joint(name).map(|j| &j.origin_xyz_rpy);
+            out += &origin_yaml("  ", &quoted(name), origin, written);
         }
     }
     #[derive(Deserialize)]
@@ -152,7 +154,8 @@ pub(super) fn ur_kinematics(x: &Exportable<'_>) -> Result<String, ExportError> {
     };
     let mut body = String::from("kinematics:\n");
     for ((key, _), name) in UR_JOINTS.iter().zip(&ur_names) {
-        body += &origin_yaml("  ", key, &origin_of(name));
+        let written = x.tree.joint(name).map(|j| &j.origin_xyz_rpy);
+        body += &origin_yaml("  ", key, &origin_of(name), written);
     }
     let digest = sha256_hex(body.as_bytes());
     let mut out = format!(
