@@ -880,3 +880,62 @@ fn a_bom_and_skipped_timestamp_columns_are_accepted() {
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["measurement"]["source"]["rows"], 23);
 }
+
+/// The small frictions of a first session: each gets a message that says
+/// what is expected, and exit 2 (bad input).
+#[test]
+fn first_session_slips_say_what_is_expected() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let code = |args: &[&str]| robocal(args).status.code();
+    // A link-name typo: the nearest link is suggested.
+    let puma = repo().join("robots/puma560.urdf").display().to_string();
+    assert_has(
+        &fails(&["dh", &puma, "--tip", "link6"]),
+        &["unknown link 'link6' (did you mean 'link_6'?)"],
+    );
+    // `--joints` with values instead of a file.
+    let o = robocal(&["fk", &puma, "--joints", "0,0,0,0,0,0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_has(
+        &stderr(&o),
+        &[
+            "no such file",
+            "--joints takes a CSV file",
+            "joint_1, joint_2",
+        ],
+    );
+    // plan's usage names both ways to size a plan.
+    let o = robocal(&["plan", "configs/puma.yaml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_has(&stderr(&o), &["--poses <K>|--target-rms <LENGTH>"]);
+
+    // `robocal report` takes the run's folder, as export and compensate do;
+    // without its residuals.csv the report says the file is needed there.
+    let out = d.join("run");
+    binary::run_into("configs/puma.yaml", &out);
+    let page = std::fs::read(out.join("report.html")).unwrap();
+    std::fs::remove_file(out.join("report.html")).unwrap();
+    assert_eq!(code(&["report", out.to_str().unwrap()]), Some(0));
+    assert_eq!(std::fs::read(out.join("report.html")).unwrap(), page);
+    let alone = d.join("alone");
+    std::fs::create_dir(&alone).unwrap();
+    std::fs::copy(out.join("report.json"), alone.join("report.json")).unwrap();
+    let o = robocal(&["report", alone.join("report.json").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_has(
+        &stderr(&o),
+        &["residuals.csv, which must sit beside it", "is missing"],
+    );
+    let o = robocal(&["report", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_has(&stderr(&o), &["a folder without report.json"]);
+
+    // An export format that does not fit the chain is a bad request.
+    let o = robocal(&["export", out.to_str().unwrap(), "--format", "ur-kinematics"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_has(
+        &stderr(&o),
+        &["ur-kinematics is for a chain laid out as ur_description's"],
+    );
+}

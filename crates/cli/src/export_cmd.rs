@@ -61,9 +61,16 @@ pub fn run(args: &ExportArgs) -> Result<(), Failure> {
     let mut outputs = Vec::new();
     let mut findings = saved.findings.clone();
     for &f in &formats {
-        let written = export(&exportable, f).map_err(|e| Failure {
-            code: CALIBRATION_FAILED,
-            error: anyhow!("{}: {}: {e}", saved.path.display(), f.as_str()),
+        let written = export(&exportable, f).map_err(|e| {
+            let error = anyhow!("{}: {}: {e}", saved.path.display(), f.as_str());
+            if e.is_bad_request() {
+                Failure::input(error)
+            } else {
+                Failure {
+                    code: CALIBRATION_FAILED,
+                    error,
+                }
+            }
         })?;
         outputs.extend(written.files.into_iter().map(|(n, t)| (n, t.into_bytes())));
         findings.extend(written.findings);

@@ -40,14 +40,24 @@ const MAX_WARNINGS: usize = 10;
 pub fn run(args: &FkArgs) -> anyhow::Result<()> {
     let chain = args.chain.load()?;
     let path = &args.joints;
+    if !path.exists() {
+        bail!(
+            "--joints {}: no such file; --joints takes a CSV file whose header names the chain's moving joints ({}) and whose rows are configurations (rad, m), not the values themselves",
+            path.display(),
+            chain.joint_names().join(", ")
+        );
+    }
     let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
     let table =
         robocal_solver::csv::parse_csv(&text).with_context(|| format!("{}", path.display()))?;
     let names = chain.joint_names();
     for column in &table.header {
         if !names.contains(&column.as_str()) {
+            let hint = robocal_model::suggest::did_you_mean(column, names.iter().copied())
+                .map(|n| format!(" (did you mean '{n}'?)"))
+                .unwrap_or_default();
             bail!(
-                "{}: column '{column}' is not a moving joint of the chain {} → {} (joints: {})",
+                "{}: column '{column}' is not a moving joint of the chain {} → {}{hint} (joints: {})",
                 path.display(),
                 chain.base_link,
                 chain.tip_link,

@@ -15,17 +15,12 @@ use crate::files;
 
 /// Arguments of `robocal plan`.
 #[derive(clap::Args, Debug)]
+#[command(group(clap::ArgGroup::new("size").required(true).args(["poses", "target_rms"])))]
 pub struct PlanArgs {
     /// Configuration file of the calibration to plan for (its `plan:` section holds the constraints).
     config: PathBuf,
     /// Poses to plan.
-    #[arg(
-        long,
-        short = 'k',
-        value_name = "K",
-        required_unless_present = "target_rms",
-        conflicts_with = "target_rms"
-    )]
+    #[arg(long, short = 'k', value_name = "K")]
     poses: Option<usize>,
     /// Plan the fewest poses whose predicted validation RMS (the model error, at the declared noise) meets this, e.g. 0.02mm.
     #[arg(long, value_name = "LENGTH", allow_hyphen_values = true)]

@@ -1,11 +1,13 @@
-//! `robocal report`: report.html again, from a saved report.json and the
-//! residuals.csv beside it.
+//! `robocal report`: report.html again, from a saved report.json (named, or
+//! in a run's folder) and the residuals.csv beside it.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context};
 use robocal_pipeline::common::input::read_text;
-use robocal_pipeline::common::names::{HTML_FILE, MAX_SAVED_BYTES, RESIDUALS_FILE};
+use robocal_pipeline::common::names::{
+    CALIBRATION_FILE, HTML_FILE, MAX_SAVED_BYTES, REPORT_FILE, RESIDUALS_FILE,
+};
 use robocal_pipeline::report::{html, residuals};
 use robocal_pipeline::Report;
 
@@ -15,7 +17,9 @@ use crate::files;
 /// Arguments of `robocal report`.
 #[derive(clap::Args, Debug)]
 pub struct ReportArgs {
-    /// A report.json written by `robocal run` (its residuals.csv beside it).
+    /// A run's folder, or a report.json written by `robocal run` (its
+    /// residuals.csv beside it).
+    #[arg(value_name = "DIR|REPORT.json")]
     report: PathBuf,
     /// The page to write (default: report.html beside the report).
     #[arg(long, short = 'o', value_name = "FILE.html")]
@@ -30,8 +34,42 @@ fn read(path: &Path) -> Result<String, Failure> {
     Ok(read_text(path, MAX_SAVED_BYTES, None)?.text)
 }
 
+/// The report.json of a run's folder: the name its calibration.json
+/// records (`outputs.report`), else report.json.
+fn report_in(dir: &Path) -> Result<PathBuf, Failure> {
+    let calibration = dir.join(CALIBRATION_FILE);
+    let name = match std::fs::read(&calibration) {
+        Ok(bytes) => serde_json::from_slice::<serde_json::Value>(&bytes)
+            .ok()
+            .and_then(|v| v["outputs"]["report"].as_str().map(String::from))
+            .filter(|n| robocal_outputs::check_name(n).is_ok())
+            .unwrap_or_else(|| REPORT_FILE.to_string()),
+        Err(_) => REPORT_FILE.to_string(),
+    };
+    let path = dir.join(name);
+    if !path.is_file() {
+        return Err(Failure::input(anyhow!(
+            "{}: a folder without {}; robocal report takes a run's folder or its report.json",
+            dir.display(),
+            path.file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+        )));
+    }
+    Ok(path)
+}
+
 /// Runs `robocal report`.
 pub fn run(args: &ReportArgs) -> Result<(), Failure> {
+    let report_path = if args.report.is_dir() {
+        report_in(&args.report)?
+    } else {
+        args.report.clone()
+    };
+    let args = &ReportArgs {
+        report: report_path,
+        out: args.out.clone(),
+        force: args.force,
+    };
     let text = read(&args.report)?;
     let report: Report = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a robocal report.json", args.report.display()))
@@ -45,6 +83,13 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         .map_err(|e| anyhow!("{}: outputs.residuals: {e}", args.report.display()))
         .input()?;
     let residuals_path = dir.join(&residuals_name);
+    if !residuals_path.exists() {
+        return Err(Failure::input(anyhow!(
+            "{}: the page is drawn from the report and its {residuals_name}, which must sit beside it ({} is missing); copy it there, or run the calibration again",
+            args.report.display(),
+            residuals_path.display()
+        )));
+    }
     let rows = residuals::parse(&read(&residuals_path)?)
         .map_err(|e| anyhow!("{}: {e}", residuals_path.display()))
         .input()?;

@@ -236,6 +236,7 @@ fn known_link(tree: &RobotTree, name: &str) -> Result<String, ModelError> {
         return Ok(name.to_string());
     }
     let mut known: Vec<&str> = tree.links.iter().map(|l| l.name.as_str()).collect();
+    let suggestion = crate::suggest::did_you_mean(name, known.iter().copied()).map(String::from);
     let more = known.len().saturating_sub(20);
     known.truncate(20);
     let mut known = known.join(", ");
@@ -244,6 +245,7 @@ fn known_link(tree: &RobotTree, name: &str) -> Result<String, ModelError> {
     }
     Err(ModelError::UnknownLink {
         name: name.to_string(),
+        suggestion,
         known,
     })
 }

@@ -142,10 +142,12 @@ pub enum ModelError {
         roots: String,
     },
     /// A link name asked for does not exist.
-    #[error("unknown link '{name}'; the file defines: {known}")]
+    #[error("unknown link '{name}'{}; the file defines: {known}", suggestion.as_ref().map(|s| format!(" (did you mean '{s}'?)")).unwrap_or_default())]
     UnknownLink {
         /// The requested name.
         name: String,
+        /// The defined link nearest it, if it looks like a typo of one.
+        suggestion: Option<String>,
         /// Some of the defined link names.
         known: String,
     },

@@ -60,9 +60,26 @@ pub enum ExportError {
         /// Rotation difference, rad.
         rotation_rad: f64,
     },
+    /// An export written does not read back (a bug, not the input's fault).
+    #[error("internal check failed: {what} does not read back: {reason}")]
+    Unreadable {
+        /// The file.
+        what: String,
+        /// Why.
+        reason: String,
+    },
     /// The rewritten file does not parse.
     #[error("internal check failed: the calibrated URDF does not parse: {0}")]
     Reparse(#[from] ModelError),
+}
+
+impl ExportError {
+    /// Whether the request is at fault (a format that cannot hold this
+    /// chain or calibration: the command line's exit 2), not the
+    /// calibration or robocal.
+    pub fn is_bad_request(&self) -> bool {
+        matches!(self, ExportError::Unsupported { .. })
+    }
 }
 
 /// Parameters whose change no joint origin can carry: the tool transform

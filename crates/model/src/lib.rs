@@ -28,6 +28,7 @@ pub mod frame;
 pub mod kinematics;
 pub mod params;
 pub mod reference;
+pub mod suggest;
 pub mod tables;
 pub mod tree;
 mod trig;

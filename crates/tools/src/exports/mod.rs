@@ -67,8 +67,9 @@ pub(super) fn quoted(s: &str) -> String {
 }
 
 pub(super) fn mismatch(what: &str, why: impl std::fmt::Display) -> ExportError {
-    ExportError::Unsupported {
-        reason: format!("internal check failed: {what} does not read back: {why}"),
+    ExportError::Unreadable {
+        what: what.to_string(),
+        reason: why.to_string(),
     }
 }
 
