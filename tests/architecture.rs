@@ -413,8 +413,9 @@ fn no_test_picks_findings_out_of_rendered_text() {
 }
 
 /// Each crate of a `cargo tree` graph (name and version) with the features
-/// it is built with (proc macros and their dependencies left out: they are
-/// built for the host, apart).
+/// it is built with (proc macros and build dependencies included: a host
+/// crate built with other features rebuilds every proc macro on it, and
+/// every crate that derives with them).
 fn feature_sets(args: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = std::process::Command::new(cargo)
@@ -457,9 +458,9 @@ fn feature_sets(args: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
 /// the union.
 #[test]
 fn the_run_command_the_python_crate_and_the_tests_share_one_build() {
-    let workspace = feature_sets(&["--workspace", "-e", "normal,dev,no-proc-macro"]);
+    let workspace = feature_sets(&["--workspace", "-e", "normal,build,dev"]);
     for package in ["robocal", "robocal-python"] {
-        let graph = feature_sets(&["-p", package, "-e", "normal,no-proc-macro"]);
+        let graph = feature_sets(&["-p", package, "-e", "normal,build"]);
         let differ: Vec<String> = graph
             .iter()
             .filter_map(|(krate, features)| {

@@ -607,15 +607,15 @@ fn every_export_reproduces_the_calibrated_urdf() {
     }
 }
 
-/// ur-kinematics for an arm that is not laid out as UR's is refused, by
-/// `export` (exit 1, nothing written) and by a configuration's
-/// `output.formats` (exit 2, before any work); `output.formats: [dh]`
+/// ur-kinematics for an arm that is not laid out as UR's is refused as a
+/// bad request (exit 2), by `export` (nothing written) and by a
+/// configuration's `output.formats` (before any work); `output.formats: [dh]`
 /// writes the table with the run, and a rerun without it withdraws it.
 #[test]
 fn exports_follow_the_configuration_and_refuse_what_they_cannot_express() {
     let (dir, cal) = calibrated("configs/puma-tool.yaml");
     let o = robocal(&["export", cal.to_str().unwrap(), "--format", "ur-kinematics"]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("shoulder_pan_joint"), "{}", stderr(&o));
     assert!(!cal.join("ur_kinematics.yaml").exists());
     let o = robocal(&["export", cal.to_str().unwrap(), "--format", "stl"]);
