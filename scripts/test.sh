@@ -19,7 +19,7 @@ if ! command -v chromium >/dev/null 2>&1; then
     if ! apt-get install -y -qq chromium >"$log" 2>&1 \
         && ! { apt-get update -qq >>"$log" 2>&1 && apt-get install -y -qq chromium >>"$log" 2>&1; }; then
         cat "$log" >&2
-        echo "error: could not install chromium (needs root and Debian's package registry); cargo test --workspace runs the tests without the browser check" >&2
+        echo "error: could not install chromium (needs root and Debian's package registry); cargo test --release --workspace runs the tests without the browser check" >&2
         exit 1
     fi
     rm -f "$log"

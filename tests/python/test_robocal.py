@@ -338,7 +338,7 @@ def test_a_poor_calibration_raises_unless_allowed_as_the_binary_withholds_it():
     assert isinstance(e.value, robocal.CalibrationError)
     assert e.value.report["quality"]["poor"]
     assert e.value.report["quality"]["problems"][0]["kind"] == "not_converged"
-    assert e.value.calibration["verdict"]["poor"]
+    assert e.value.calibration["quality"]["poor"]
     report, urdf = robocal.run(config, allow_poor=True)
     assert report["quality"]["poor"] and "<robot" in urdf
 
