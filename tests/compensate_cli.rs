@@ -118,6 +118,20 @@ fn bad_targets_are_flagged_row_by_row() {
     );
 }
 
+/// `text` written as `dir/name`; its path.
+fn write_in(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+/// `robocal compensate --calibration CAL ARGS...`.
+fn compensate_with(cal: &str, args: &[&str]) -> std::process::Output {
+    let mut all = vec!["compensate", "--calibration", cal];
+    all.extend_from_slice(args);
+    robocal(&all)
+}
+
 /// Targets written in mm: the rows stay flagged (exit 3), none carries
 /// joint values, the summary counts no usable row and a warning names the
 /// option; with that option the same file compensates to the joints of the
@@ -126,11 +140,7 @@ fn bad_targets_are_flagged_row_by_row() {
 fn programs_in_the_wrong_unit_are_flagged_with_the_option_that_reads_them() {
     let (dir, cal) = calibrated("configs/puma-tool.yaml");
     let cal = cal.to_str().unwrap();
-    let write = |name: &str, text: String| {
-        let p = dir.path().join(name);
-        std::fs::write(&p, text).unwrap();
-        p.display().to_string()
-    };
+    let write = |name: &str, text: String| write_in(dir.path(), name, &text);
     let targets_m = [[0.5, 0.1, 0.2], [0.55, -0.1, 0.1], [0.45, 0.2, 0.3]];
     let table = |scale: f64, rows: &[[f64; 3]], header: &str| {
         let mut t = format!("{header}\n");
@@ -142,11 +152,7 @@ fn programs_in_the_wrong_unit_are_flagged_with_the_option_that_reads_them() {
     };
     let in_mm = write("mm.csv", table(1e3, &targets_m, "x,y,z"));
     let in_m = write("m.csv", table(1.0, &targets_m, "x,y,z"));
-    let run = |args: &[&str]| {
-        let mut all = vec!["compensate", "--calibration", cal];
-        all.extend_from_slice(args);
-        robocal(&all)
-    };
+    let run = |args: &[&str]| compensate_with(cal, args);
     let out = dir.path().join("out.csv").display().to_string();
     let o = run(&["--targets", &in_mm, "-o", &out]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
@@ -200,16 +206,8 @@ fn programs_in_the_wrong_unit_are_flagged_with_the_option_that_reads_them() {
 fn trajectories_in_degrees_are_flagged_with_the_option_that_reads_them() {
     let (dir, cal) = calibrated("configs/puma-tool.yaml");
     let cal = cal.to_str().unwrap();
-    let write = |name: &str, text: String| {
-        let p = dir.path().join(name);
-        std::fs::write(&p, text).unwrap();
-        p.display().to_string()
-    };
-    let run = |args: &[&str]| {
-        let mut all = vec!["compensate", "--calibration", cal];
-        all.extend_from_slice(args);
-        robocal(&all)
-    };
+    let write = |name: &str, text: String| write_in(dir.path(), name, &text);
+    let run = |args: &[&str]| compensate_with(cal, args);
     let q_rad = [
         [0.3, -0.5, 0.4, 0.2, 0.6, -0.3],
         [-0.4, -0.7, 0.5, -0.6, 0.3, 0.5],

@@ -523,15 +523,7 @@ fn check_joint_units(
     chain: &SerialChain,
     layout: &FileLayout,
 ) -> Result<(), ConfigError> {
-    let ranges: Vec<JointRange> = chain
-        .joints
-        .iter()
-        .map(|j| JointRange {
-            kind: j.kind,
-            lower: j.lower,
-            upper: j.upper,
-        })
-        .collect();
+    let ranges = JointRange::of_chain(chain);
     let rows = data.observations.iter().map(|o| o.q.as_slice());
     let slip = unit_slips(&ranges, rows)
         .into_iter()

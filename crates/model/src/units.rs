@@ -61,6 +61,32 @@ impl UnitSlip {
 }
 
 impl JointRange {
+    /// Each joint's range, as a model's rows hold them.
+    pub fn of_model(model: &crate::KinematicModel) -> Vec<JointRange> {
+        model
+            .rows
+            .iter()
+            .map(|r| JointRange {
+                kind: r.kind,
+                lower: r.lower,
+                upper: r.upper,
+            })
+            .collect()
+    }
+
+    /// Each moving joint's range, as a chain's joints hold them.
+    pub fn of_chain(chain: &crate::SerialChain) -> Vec<JointRange> {
+        chain
+            .joints
+            .iter()
+            .map(|j| JointRange {
+                kind: j.kind,
+                lower: j.lower,
+                upper: j.upper,
+            })
+            .collect()
+    }
+
     /// The range the check holds values to: the limits, or ±2π for a
     /// revolute joint without them (`None`: not judged).
     fn bounds(&self) -> Option<(f64, f64)> {

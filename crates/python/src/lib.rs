@@ -215,14 +215,7 @@ impl Robot {
             bound(r.lower),
             bound(r.upper)
         );
-        let ranges: Vec<JointRange> = rows
-            .iter()
-            .map(|r| JointRange {
-                kind: r.kind,
-                lower: r.lower,
-                upper: r.upper,
-            })
-            .collect();
+        let ranges = JointRange::of_model(&self.model);
         for slip in unit_slips(&ranges, q.chunks_exact(n)) {
             text += &format!(
                 "; the {} joint values look like {}, not {} (numpy.radians, or / 1000)",

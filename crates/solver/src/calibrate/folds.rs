@@ -143,19 +143,11 @@ pub fn reading_orientation_errors(e: &Estimate, data: &[Observation]) -> Vec<Opt
             .flat_map(|o| o.readings.iter().map(|_| None))
             .collect();
     }
-    crate::measurement::par_chunks(data, |_, chunk| {
-        let mut ws = robocal_model::Workspace::new(&e.model);
-        chunk
-            .iter()
-            .flat_map(|o| o.readings.iter().map(move |r| (o, r)))
-            .map(|(o, r)| {
-                r.orientation.as_ref().map(|measured| {
-                    let pose =
-                        crate::measurement::predict(&e.model, &e.frames, r.marker, &o.q, &mut ws);
-                    robocal_model::frame::rotation_distance(measured, &pose.rotation)
-                })
-            })
-            .collect()
+    per_reading(e, data, |o, r, ws| {
+        r.orientation.as_ref().map(|measured| {
+            let pose = crate::measurement::predict(&e.model, &e.frames, r.marker, &o.q, ws);
+            robocal_model::frame::rotation_distance(measured, &pose.rotation)
+        })
     })
 }
 
@@ -240,14 +232,25 @@ fn permutation(n: usize, seed: u64) -> Vec<usize> {
 /// Position (m) of every reading predicted by an estimate, observation by
 /// observation, reading by reading.
 pub fn predicted_positions(e: &Estimate, data: &[Observation]) -> Vec<Vector3<f64>> {
+    per_reading(e, data, |o, r, ws| {
+        crate::measurement::predict_position(&e.model, &e.frames, r.marker, &o.q, ws)
+    })
+}
+
+/// `f` of every reading of `data` under estimate `e` (in parallel, one
+/// workspace a chunk), observation by observation, reading by reading.
+fn per_reading<T: Send>(
+    e: &Estimate,
+    data: &[Observation],
+    f: impl Fn(&Observation, &crate::measurement::MarkerReading, &mut robocal_model::Workspace) -> T
+        + Sync,
+) -> Vec<T> {
     crate::measurement::par_chunks(data, |_, chunk| {
         let mut ws = robocal_model::Workspace::new(&e.model);
         chunk
             .iter()
             .flat_map(|o| o.readings.iter().map(move |r| (o, r)))
-            .map(|(o, r)| {
-                crate::measurement::predict_position(&e.model, &e.frames, r.marker, &o.q, &mut ws)
-            })
+            .map(|(o, r)| f(o, r, &mut ws))
             .collect()
     })
 }

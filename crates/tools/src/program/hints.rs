@@ -32,15 +32,7 @@ pub(super) fn unit_hints(
 
 fn joint_hints(saved: &Saved, read: &[Read], units: InputUnits) -> Vec<Finding> {
     let model = &saved.calibrated.model;
-    let ranges: Vec<JointRange> = model
-        .rows
-        .iter()
-        .map(|r| JointRange {
-            kind: r.kind,
-            lower: r.lower,
-            upper: r.upper,
-        })
-        .collect();
+    let ranges = JointRange::of_model(model);
     let joints: Vec<&[f64]> = read
         .iter()
         .filter_map(|r| r.content.as_ref().ok()?.1.as_deref())
