@@ -162,6 +162,14 @@ impl DhTable {
                 }
             };
             let limit = |name: &str, v: Option<f64>| v.map(|v| finite(&at(name), v)).transpose();
+            if let (Some(lo), Some(hi)) = (r.lower, r.upper) {
+                if lo > hi {
+                    return Err(bad(format!(
+                        "{}: lower limit {lo} is above upper limit {hi}",
+                        at("lower")
+                    )));
+                }
+            }
             rows.push(DhRow {
                 joint: r.joint.clone(),
                 kind,

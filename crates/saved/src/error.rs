@@ -102,9 +102,54 @@ pub enum Problem {
         /// The chain's joints.
         expected: Vec<String>,
     },
+    /// A covariance with a negative eigenvalue: no variance can be negative
+    /// in any direction.
+    #[error("not positive semi-definite: its correlation matrix has the eigenvalue {eigenvalue:.3e} (below −{tolerance:e}), mostly along {id}")]
+    NotPositiveSemiDefinite {
+        /// The most negative eigenvalue of the correlation matrix.
+        eigenvalue: f64,
+        /// The tolerance it is held to.
+        tolerance: f64,
+        /// The id with the largest weight in its eigenvector.
+        id: String,
+    },
+    /// A joint's limits reversed.
+    #[error("joint '{joint}': lower limit {lower} is above upper limit {upper}")]
+    LimitsReversed {
+        /// The joint.
+        joint: String,
+        /// Its lower limit.
+        lower: f64,
+        /// Its upper limit.
+        upper: f64,
+    },
+    /// The models' limits of a joint are not its URDF joint's.
+    #[error("joint '{joint}': the model's limits [{}] {unit} are not its URDF joint's [{}] {unit} (chain.urdf_joints)", range(*model), range(*urdf))]
+    LimitsDiffer {
+        /// The joint.
+        joint: String,
+        /// `rad` or `m`.
+        unit: &'static str,
+        /// (lower, upper) in the model.
+        model: (Option<f64>, Option<f64>),
+        /// (lower, upper) in chain.urdf_joints.
+        urdf: (Option<f64>, Option<f64>),
+    },
+    /// Keys this release does not know.
+    #[error("unknown key(s) {}: written by another release of robocal, or edited by hand", keys.join(", "))]
+    UnknownKeys {
+        /// The keys, as paths (`models.extra`).
+        keys: Vec<String>,
+    },
     /// A layout version that is not a version.
     #[error("is {0}: versions start at 1")]
     Version(u32),
+}
+
+/// "lower, upper" of optional limits ("none" for a missing one).
+fn range((lower, upper): (Option<f64>, Option<f64>)) -> String {
+    let one = |v: Option<f64>| v.map_or("none".to_string(), |v| v.to_string());
+    format!("{}, {}", one(lower), one(upper))
 }
 
 /// Why a saved calibration cannot be used.

@@ -99,6 +99,9 @@ enum Parsed {
 }
 
 fn parse(text: &str) -> Result<Parsed, serde_json::Error> {
+    // A UTF-8 byte-order mark, which editors on some systems add and the
+    // CSV readers accept, is no JSON: it is left out.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let version: Version = serde_json::from_str(text)?;
     Ok(match version.schema_version {
         Some(_) => Parsed::Calibration(Box::new(serde_json::from_str(text)?)),
@@ -135,6 +138,100 @@ impl ReportView {
             outputs: self.outputs,
         })
     }
+}
+
+/// The keys of `text` (a calibration.json) that `file`, parsed from it,
+/// does not hold: what this release would silently drop. Keys whose value
+/// is null are not counted (an absent optional value).
+fn unknown_keys(text: &str, file: &CalibrationFile) -> Vec<String> {
+    fn walk(input: &serde_json::Value, known: &serde_json::Value, at: &str, out: &mut Vec<String>) {
+        use serde_json::Value;
+        match (input, known) {
+            (Value::Object(a), Value::Object(b)) => {
+                for (k, v) in a {
+                    let path = if at.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{at}.{k}")
+                    };
+                    match b.get(k) {
+                        Some(w) => walk(v, w, &path, out),
+                        None if v.is_null() => {}
+                        None => out.push(path),
+                    }
+                }
+            }
+            (Value::Array(a), Value::Array(b)) => {
+                for (k, (v, w)) in a.iter().zip(b).enumerate() {
+                    walk(v, w, &format!("{at}[{k}]"), out);
+                }
+            }
+            _ => {}
+        }
+    }
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let (Ok(input), Ok(known)) = (
+        serde_json::from_str::<serde_json::Value>(text),
+        serde_json::to_value(file),
+    ) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    walk(&input, &known, "", &mut out);
+    out
+}
+
+/// The joint limits of a saved calibration: ordered in its URDF joints, and
+/// the same in both models.
+fn check_limits(
+    file: &CalibrationFile,
+    nominal: &KinematicModel,
+    calibrated: &KinematicModel,
+) -> Result<(), (&'static str, Problem)> {
+    let joints = &file.chain.urdf_joints;
+    limits_ordered(joints).map_err(|p| ("chain.urdf_joints", p))?;
+    limits_agree(nominal, joints).map_err(|p| ("models.nominal", p))?;
+    limits_agree(calibrated, joints).map_err(|p| ("models.calibrated", p))
+}
+
+/// The chain's URDF joints' limits, each lower at most its upper.
+fn limits_ordered(joints: &[robocal_model::tables::UrdfJointTable]) -> Result<(), Problem> {
+    for j in joints {
+        if let (Some(lower), Some(upper)) = (j.lower, j.upper) {
+            if lower > upper {
+                return Err(Problem::LimitsReversed {
+                    joint: j.name.clone(),
+                    lower,
+                    upper,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A model's joint limits against the chain's URDF joints': the same.
+fn limits_agree(
+    model: &KinematicModel,
+    joints: &[robocal_model::tables::UrdfJointTable],
+) -> Result<(), Problem> {
+    for r in &model.rows {
+        let Some(j) = joints.iter().find(|j| j.name == r.joint) else {
+            continue;
+        };
+        if (r.lower, r.upper) != (j.lower, j.upper) {
+            return Err(Problem::LimitsDiffer {
+                joint: r.joint.clone(),
+                unit: match r.kind {
+                    robocal_model::JointKind::Revolute => "rad",
+                    robocal_model::JointKind::Prismatic => "m",
+                },
+                model: (r.lower, r.upper),
+                urdf: (j.lower, j.upper),
+            });
+        }
+    }
+    Ok(())
 }
 
 fn invalid(path: &Path, key: &str, problem: Problem) -> SavedError {
@@ -184,6 +281,67 @@ fn first_difference(a: &CalibrationFile, b: &CalibrationFile) -> Option<&'static
 
 /// The covariance of a saved calibration, its ids read back as unknowns of
 /// `model` with `markers` markers; an error names the key.
+/// Most negative eigenvalue a saved covariance's correlation matrix may
+/// have: rounding, in a matrix whose entries are at most 1.
+pub const PSD_TOLERANCE: f64 = 1e-9;
+
+/// A symmetric, finite covariance with non-negative variances checked for
+/// negative directions: the eigenvalues of its correlation matrix (the
+/// covariance scaled by its standard deviations; a zero variance leaves
+/// its row and column zero) must be at least −[`PSD_TOLERANCE`].
+fn positive_semi_definite(c: &CovarianceReport) -> Result<(), (&'static str, Problem)> {
+    let p = c.ids.len();
+    if p == 0 {
+        return Ok(());
+    }
+    let s: Vec<f64> = (0..p).map(|i| c.matrix[i][i].sqrt()).collect();
+    let rho = DMatrix::from_fn(p, p, |i, j| {
+        if s[i] > 0.0 && s[j] > 0.0 {
+            c.matrix[i][j] / (s[i] * s[j])
+        } else if i == j || c.matrix[i][j] == 0.0 {
+            0.0
+        } else {
+            // A covariance with a zero variance: no correlation can be
+            // anything but 0; an infinite entry shows the contradiction.
+            f64::INFINITY
+        }
+    });
+    if rho.iter().any(|v| !v.is_finite()) {
+        let (i, _) = (0..p)
+            .flat_map(|i| (0..p).map(move |j| (i, j)))
+            .find(|&(i, j)| !rho[(i, j)].is_finite())
+            .unwrap_or((0, 0));
+        return Err((
+            "covariance.matrix",
+            Problem::NotPositiveSemiDefinite {
+                eigenvalue: f64::NEG_INFINITY,
+                tolerance: PSD_TOLERANCE,
+                id: c.ids[i].clone(),
+            },
+        ));
+    }
+    let eigen = nalgebra::SymmetricEigen::new(rho);
+    let (k, &least) = eigen
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .unwrap_or((0, &0.0));
+    if least < -PSD_TOLERANCE {
+        let v = eigen.eigenvectors.column(k);
+        let heaviest = v.iamax();
+        return Err((
+            "covariance.matrix",
+            Problem::NotPositiveSemiDefinite {
+                eigenvalue: least,
+                tolerance: PSD_TOLERANCE,
+                id: c.ids[heaviest].clone(),
+            },
+        ));
+    }
+    Ok(())
+}
+
 fn covariance(
     c: &CovarianceReport,
     model: &KinematicModel,
@@ -231,6 +389,7 @@ fn covariance(
             ));
         }
     }
+    positive_semi_definite(c)?;
     let unknowns = c
         .ids
         .iter()
@@ -294,6 +453,11 @@ impl Saved {
         };
         match parse(&input.text).map_err(not_json)? {
             Parsed::Calibration(file) => {
+                let keys = unknown_keys(&input.text, &file);
+                if !keys.is_empty() {
+                    let first = keys[0].clone();
+                    return Err(invalid(path, &first, Problem::UnknownKeys { keys }));
+                }
                 let mut saved = Saved::from_file(*file, path, input.sha256)?;
                 saved.check_report_beside()?;
                 Ok(saved)
@@ -396,6 +560,7 @@ impl Saved {
                 },
             ));
         }
+        check_limits(&file, &nominal, &calibrated).map_err(|(key, p)| bad(key, p))?;
         let nominal_frames = models
             .nominal_frames
             .to_frames()
@@ -562,6 +727,22 @@ mod tests {
             (report(&["joint_1.q"], vec![vec![1.0]]), "joint_1"),
             (report(&["marker2.x"], vec![vec![1.0]]), "marker"),
             (report(&["joint_1.a"], vec![vec![f64::NAN]]), "finite"),
+            // Symmetric, variances positive, but |ρ| = 2: a negative direction.
+            (
+                report(
+                    &["joint_1.a", "joint_1.d"],
+                    vec![vec![1.0, 2.0], vec![2.0, 1.0]],
+                ),
+                "not positive semi-definite: its correlation matrix has the eigenvalue -1.000e0",
+            ),
+            // A zero variance with a non-zero covariance.
+            (
+                report(
+                    &["joint_1.a", "joint_1.d"],
+                    vec![vec![0.0, 0.1], vec![0.1, 1.0]],
+                ),
+                "not positive semi-definite",
+            ),
             (angle.clone(), "unit of joint_1.theta is m"),
         ];
         for (bad, word) in cases {
@@ -570,5 +751,88 @@ mod tests {
         }
         angle.units = vec![Unit::Radian];
         assert!(covariance(&angle, &model, 1).is_ok());
+        // Singular but semi-definite (ρ = 1, the rounding of a real fit): kept.
+        let singular = report(
+            &["joint_1.a", "joint_1.d"],
+            vec![vec![4.0, 2.0], vec![2.0, 1.0]],
+        );
+        assert!(covariance(&singular, &model, 1).is_ok());
+    }
+
+    /// A saved PUMA calibration (nominal = calibrated) written to a folder.
+    fn puma_file() -> CalibrationFile {
+        let text = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/puma560.urdf"),
+        )
+        .unwrap();
+        let tree = urdf::parse_str(&text).unwrap();
+        let chain = SerialChain::from_tree(&tree, None, None).unwrap();
+        let model = KinematicModel::from_chain(&chain);
+        crate::fixtures::position_file(&tree, &chain, &model, &model, [0.05, 0.0, 0.1])
+    }
+
+    fn read_text_as_calibration(text: &str) -> Result<Saved, SavedError> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(CALIBRATION_FILE);
+        std::fs::write(&path, text).unwrap();
+        Saved::read(dir.path())
+    }
+
+    #[test]
+    fn a_tampered_calibration_is_refused_naming_the_key_and_a_bom_is_accepted() {
+        let file = puma_file();
+        let text = file.to_json();
+        assert!(read_text_as_calibration(&text).is_ok());
+        // A byte-order mark, as some editors write it.
+        assert!(read_text_as_calibration(&format!("\u{feff}{text}")).is_ok());
+        let refused = |f: &dyn Fn(&mut serde_json::Value), words: &[&str]| {
+            let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            f(&mut v);
+            let e = read_text_as_calibration(&v.to_string())
+                .unwrap_err()
+                .to_string();
+            for w in words {
+                assert!(e.contains(w), "'{w}' not in: {e}");
+            }
+        };
+        refused(
+            &|v| {
+                v["extra"] = 1.into();
+                v["models"]["surprise"] = serde_json::json!({"a": 1});
+            },
+            &["unknown key(s) extra, models.surprise"],
+        );
+        refused(
+            &|v| {
+                let j = &mut v["chain"]["urdf_joints"][1];
+                let (lo, hi) = (j["lower"].clone(), j["upper"].clone());
+                j["lower"] = hi;
+                j["upper"] = lo;
+            },
+            &[
+                "chain.urdf_joints",
+                "joint 'joint_2': lower limit",
+                "is above upper limit",
+            ],
+        );
+        refused(
+            &|v| v["models"]["calibrated"]["rows"][0]["upper"] = 1.0.into(),
+            &[
+                "models.calibrated",
+                "joint 'joint_1'",
+                "are not its URDF joint's",
+                "rad",
+            ],
+        );
+        refused(
+            &|v| {
+                let r = &mut v["models"]["nominal"]["rows"][2];
+                let (lo, hi) = (r["lower"].clone(), r["upper"].clone());
+                r["lower"] = hi;
+                r["upper"] = lo;
+            },
+            &["models.nominal", "row 'joint_3'", "is above upper limit"],
+        );
+        refused(&|v| v["schema_version"] = 99.into(), &["99"]);
     }
 }
