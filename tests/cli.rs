@@ -930,6 +930,15 @@ fn first_session_slips_say_what_is_expected() {
     let o = robocal(&["report", d.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert_has(&stderr(&o), &["a folder without report.json"]);
+    // A report.json an editor saved with a byte-order mark renders the same page.
+    let bom = d.join("bom");
+    std::fs::create_dir(&bom).unwrap();
+    let mut text = b"\xef\xbb\xbf".to_vec();
+    text.extend(std::fs::read(out.join("report.json")).unwrap());
+    std::fs::write(bom.join("report.json"), text).unwrap();
+    std::fs::copy(out.join("residuals.csv"), bom.join("residuals.csv")).unwrap();
+    assert_eq!(code(&["report", bom.to_str().unwrap()]), Some(0));
+    assert_eq!(std::fs::read(bom.join("report.html")).unwrap(), page);
 
     // An export format that does not fit the chain is a bad request.
     let o = robocal(&["export", out.to_str().unwrap(), "--format", "ur-kinematics"]);

@@ -357,3 +357,26 @@ def test_fk_warns_outside_the_joint_limits_and_names_a_degree_slip():
     assert "look like deg, not rad" in str(w[0].message)
     # The poses are computed all the same (what the values say, in rad).
     assert np.all(np.isfinite(p_deg))
+
+
+def test_every_array_argument_refuses_a_wrong_shape_or_type_with_value_error(tmp_path):
+    robot = robocal.Robot.from_urdf(os.path.join(REPO, "robots/puma560.urdf"))
+    bad = [np.zeros((2, 5)), np.zeros((2, 6, 1)), [[0.0] * 6, [0.0] * 5], [["a"] * 6],
+           np.zeros((1, 6), dtype=complex), np.zeros((1, 6), dtype=bool), {"q": 1}]
+    for q in bad:
+        with pytest.raises(ValueError):
+            robot.fk(q)
+        with pytest.raises(ValueError):
+            robot.joint_jacobian(q)
+    out = tmp_path / "puma"
+    assert cli("run", "configs/puma-tool.yaml", "--out", str(out), "-q").returncode == 0
+    for targets in [np.zeros((2, 4)), np.zeros(3), [["x", "y", "z"]], {"x": 1}]:
+        with pytest.raises(ValueError):
+            robocal.compensate(out, targets=targets)
+    for trajectory in [np.zeros((2, 5)), np.zeros(6), [[0.0] * 6, [0.0]]]:
+        with pytest.raises(ValueError):
+            robocal.compensate(out, trajectory=trajectory)
+    with pytest.raises(ValueError):
+        robocal.compensate(out, targets=np.zeros((2, 3)), joints_in=np.zeros((2, 5)))
+    with pytest.raises(ValueError):
+        robocal.compensate(out, targets=np.zeros((2, 3)), joints_in=np.zeros((3, 6)))

@@ -58,6 +58,39 @@ fn report_in(dir: &Path) -> Result<PathBuf, Failure> {
     Ok(path)
 }
 
+/// `out` is not one of the run's other outputs in its folder: those are
+/// robocal's too, and never get an HTML page written over them.
+fn not_a_run_output(report: &Report, out: &Path, dir: &Path) -> Result<(), Failure> {
+    // The run's other outputs are robocal's too: never an HTML page over them.
+    if let Some(o) = &report.outputs {
+        let others = [
+            Some(&o.report),
+            o.calibrated_urdf.as_ref(),
+            Some(&o.residuals),
+            Some(&o.timing),
+        ];
+        let same_dir = |p: &Path| {
+            let parent = match p.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            files::same_file(parent, dir)
+        };
+        if same_dir(out)
+            && others
+                .iter()
+                .flatten()
+                .any(|n| out.file_name() == Some(std::ffi::OsStr::new(n.as_str())))
+        {
+            return Err(Failure::input(anyhow!(
+                "{}: that is one of the run's own outputs, not its page; choose another -o",
+                out.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Runs `robocal report`.
 pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     let report_path = if args.report.is_dir() {
@@ -71,7 +104,9 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         force: args.force,
     };
     let text = read(&args.report)?;
-    let report: Report = serde_json::from_str(&text)
+    // A byte-order mark is no JSON; the other readers leave it out too.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let report: Report = serde_json::from_str(text)
         .with_context(|| format!("{}: not a robocal report.json", args.report.display()))
         .input()?;
     let dir = files::folder_of(&args.report);
@@ -121,33 +156,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
             dir.join(name)
         }
     };
-    // The run's other outputs are robocal's too: never an HTML page over them.
-    if let Some(o) = &report.outputs {
-        let others = [
-            Some(&o.report),
-            o.calibrated_urdf.as_ref(),
-            Some(&o.residuals),
-            Some(&o.timing),
-        ];
-        let same_dir = |p: &Path| {
-            let parent = match p.parent() {
-                Some(d) if !d.as_os_str().is_empty() => d,
-                _ => Path::new("."),
-            };
-            files::same_file(parent, &dir)
-        };
-        if same_dir(&out)
-            && others
-                .iter()
-                .flatten()
-                .any(|n| out.file_name() == Some(std::ffi::OsStr::new(n.as_str())))
-        {
-            return Err(Failure::input(anyhow!(
-                "{}: that is one of the run's own outputs, not its page; choose another -o",
-                out.display()
-            )));
-        }
-    }
+    not_a_run_output(&report, &out, &dir)?;
     if out.extension().and_then(|e| e.to_str()) != Some("html") {
         return Err(Failure::input(anyhow!(
             "{}: the page is written to a .html file",

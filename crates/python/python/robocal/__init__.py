@@ -50,9 +50,22 @@ class JointLimitWarning(UserWarning):
     limits (the poses are computed anyway)."""
 
 
+def _array(x, name):
+    """``x`` as a C-contiguous float64 array; ``ValueError`` for anything
+    that is not an array of real numbers (text, objects, complex or boolean
+    values, ragged rows)."""
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name}: not an array of numbers ({e})") from None
+    if a.dtype.kind not in "fiu":
+        raise ValueError(f"{name}: expected real numbers, got an array of {a.dtype}")
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
 def _rows(q, n, name):
     """``q`` as a C-contiguous float64 array of shape (N, n)."""
-    a = np.ascontiguousarray(q, dtype=np.float64)
+    a = _array(q, name)
     if a.ndim == 1:
         a = a.reshape(1, -1)
     if a.ndim != 2 or a.shape[1] != n:
@@ -215,10 +228,14 @@ def compensate(calibration, targets=None, trajectory=None, joints_in=None, frame
     if isinstance(source, (str, os.PathLike)):
         out, notes, names = _robocal.compensate(calibration, path=os.fspath(source), **args)
     else:
-        a = np.asarray(source, dtype=np.float64)
+        what = "trajectory" if trajectory is not None else "targets"
+        a = _array(source, what)
         if a.ndim != 2:
-            raise ValueError(f"expected a 2-D array, got shape {a.shape}")
+            raise ValueError(f"{what}: expected a 2-D array, got shape {a.shape}")
         if trajectory is not None:
+            n = len(_robocal.joint_names(calibration))
+            if a.shape[1] != n:
+                raise ValueError(f"trajectory: expected shape (N, {n}), one column a joint, got {a.shape}")
             header, cols = None, list(a.T)  # the calibration's joint names, below
         elif a.shape[1] in (3, 7):
             header = ["x", "y", "z", "qw", "qx", "qy", "qz"][: a.shape[1]]
