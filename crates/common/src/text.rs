@@ -135,6 +135,43 @@ mod tests {
         );
     }
 
+    /// Names as URDFs may hold them (commas, quotes, comment markers and
+    /// YAML's specials inside, separators, Unicode, inner spaces), generated
+    /// from a fixed seed: each one robocal-model lets in reads back exactly
+    /// from a CSV header and from a first cell, through robocal's reader.
+    #[test]
+    fn every_name_a_urdf_may_hold_round_trips_through_csv() {
+        let alphabet: Vec<char> = "ab_Z09,\"';|#: {}[]&*!%@`-.é日本/\\ \t\n".chars().collect();
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut tried = 0;
+        while tried < 2000 {
+            let len = 1 + (next() % 8) as usize;
+            let name: String = (0..len)
+                .map(|_| alphabet[(next() % alphabet.len() as u64) as usize])
+                .collect();
+            if robocal_model::suggest::unwritable(&name).is_some() {
+                continue;
+            }
+            tried += 1;
+            let mut t = CsvText::new();
+            t.record([name.as_str(), "x"]);
+            t.record([name.as_str(), "1"]);
+            let text = t.finish();
+            let mut table = robocal_solver::csv::Table::new(&text)
+                .unwrap_or_else(|e| panic!("{name:?}: {e} in {text:?}"));
+            assert_eq!(table.header(), [name.clone(), "x".to_string()], "{text:?}");
+            let rows: Vec<_> = table.rows().collect::<Result<_, _>>().unwrap();
+            assert_eq!(rows.len(), 1, "{name:?}: {text:?}");
+            assert_eq!(rows[0].text(0), name, "{text:?}");
+        }
+    }
+
     #[test]
     fn values_that_round_to_zero_have_no_sign() {
         assert_eq!(mm(-4e-8), "0.0000");

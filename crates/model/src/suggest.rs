@@ -1,5 +1,6 @@
-//! "Did you mean": the name nearest a mistyped one, for error messages that
-//! would otherwise only list what exists.
+//! Names: "did you mean", the name nearest a mistyped one, for error
+//! messages that would otherwise only list what exists; and which names
+//! robocal's outputs can carry.
 
 /// Edit distance (insertions, deletions, substitutions) between `a` and
 /// `b`, compared case-insensitively, character by character.
@@ -37,6 +38,24 @@ pub fn did_you_mean<'a>(
     best.map(|(_, c)| c)
 }
 
+/// Why a link or joint name cannot go into the files robocal writes, if it
+/// cannot: every CSV reader drops a cell's surrounding spaces and takes a
+/// line beginning with `#` for a comment, and no line-based format carries
+/// a control character (a tab, a line break). Any other name (commas,
+/// quotes, `;`, YAML's `:` `{` `&` `*`, any Unicode) is written quoted where
+/// a format needs it and reads back exactly.
+pub fn unwritable(name: &str) -> Option<&'static str> {
+    if name.chars().any(char::is_control) {
+        Some("holds a control character (a tab or a line break), which the CSV and YAML files robocal writes cannot carry")
+    } else if name.trim() != name {
+        Some("begins or ends with white space, which CSV readers drop")
+    } else if name.starts_with('#') {
+        Some("begins with '#', which CSV readers take for a comment")
+    } else {
+        None
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -62,5 +81,24 @@ mod tests {
         assert_eq!(did_you_mean("tool_0", links), Some("tool0"));
         assert_eq!(did_you_mean("Flange", links), Some("flange"));
         assert_eq!(did_you_mean("gripper", links), None);
+    }
+
+    #[test]
+    fn names_that_no_output_carries_are_named() {
+        for bad in ["a\tb", "a\nb", " a", "a ", "#a", "a\u{7}"] {
+            assert!(unwritable(bad).is_some(), "{bad:?}");
+        }
+        for good in [
+            "a,b",
+            "a\"b",
+            "a#b",
+            "é 日本",
+            "a: {b}",
+            "&x",
+            "*y",
+            "a;b|c",
+        ] {
+            assert_eq!(unwritable(good), None, "{good:?}");
+        }
     }
 }

@@ -179,7 +179,7 @@ impl Walk {
             out.open_robot(e, &name, line)?;
             self.saw_robot = true;
         } else if depth == 1 && name == "link" {
-            let link = required(e, "name", &name, line)?;
+            let link = required_name(e, &name, line)?;
             out.xml.push_str("<link");
             push_attr(&mut out.xml, "name", &link);
             out.xml.push_str("/>");
@@ -315,7 +315,7 @@ impl Skeleton {
         line: usize,
         tag: Range<usize>,
     ) -> Result<(String, JointInfo), ModelError> {
-        let joint = required(e, "name", name, line)?;
+        let joint = required_name(e, name, line)?;
         let kind = required(e, "type", name, line)?;
         if UrdfJointType::parse(&kind).is_none() {
             return Err(ModelError::BadAttribute {
@@ -450,6 +450,21 @@ fn attribute(
         }
     }
     Ok(None)
+}
+
+/// A link's or joint's `name`: required, and one robocal's outputs can
+/// carry ([`crate::suggest::unwritable`]).
+fn required_name(e: &BytesStart<'_>, element: &str, line: usize) -> Result<String, ModelError> {
+    let name = required(e, "name", element, line)?;
+    match crate::suggest::unwritable(&name) {
+        Some(why) => Err(ModelError::BadAttribute {
+            line,
+            element: element.to_string(),
+            attribute: "name".into(),
+            problem: format!("{name:?} {why}; rename it"),
+        }),
+        None => Ok(name),
+    }
 }
 
 fn required(

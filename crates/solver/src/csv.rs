@@ -130,6 +130,7 @@ fn cells(text: &str, line: usize) -> Result<Vec<Cow<'_, str>>, TableError> {
     if !text.contains('"') {
         return Ok(text.split(',').map(|c| Cow::Borrowed(c.trim())).collect());
     }
+    let text = &quotes_at_field_edges(text);
     let mut reader = ::csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
@@ -147,19 +148,59 @@ fn cells(text: &str, line: usize) -> Result<Vec<Cow<'_, str>>, TableError> {
     if reader.read_record(&mut rest).unwrap_or(false) || text.matches('"').count() % 2 == 1 {
         return Err(malformed("a quoted field is not closed on its line".into()));
     }
-    Ok(record
-        .iter()
-        .map(|c| Cow::Owned(unquote(c).to_string()))
-        .collect())
+    Ok(record.iter().map(|c| Cow::Owned(c.to_string())).collect())
 }
 
-/// A cell without its surrounding spaces and quotes (a quote after spaces,
-/// `a, "b"`, is not CSV quoting, but its intent is plain).
-fn unquote(cell: &str) -> &str {
-    let c = cell.trim();
-    c.strip_prefix('"')
-        .and_then(|c| c.strip_suffix('"'))
-        .map_or(c, str::trim)
+/// `line` with the spaces between a field's edge and its opening or closing
+/// quote left out: `a, "b" ,c` is meant as `a,"b",c`, which the CSV parser
+/// reads as quoting (a quote after spaces is text to it). A quote inside a
+/// field stays text, and a quoted field's content is kept whole: a name
+/// that itself begins and ends with a quote reads back as written.
+fn quotes_at_field_edges(line: &str) -> String {
+    let chars: Vec<char> = line.chars().collect();
+    let mut out = String::with_capacity(line.len());
+    let (mut quoted, mut i) = (false, 0);
+    let spaces_from = |mut j: usize| {
+        while j < chars.len() && chars[j].is_whitespace() {
+            j += 1;
+        }
+        j
+    };
+    while i < chars.len() {
+        let c = chars[i];
+        if quoted {
+            out.push(c);
+            if c == '"' {
+                if chars.get(i + 1) == Some(&'"') {
+                    out.push('"');
+                    i += 2;
+                    continue;
+                }
+                quoted = false;
+                let j = spaces_from(i + 1);
+                if j == chars.len() || chars[j] == ',' {
+                    i = j;
+                    continue;
+                }
+            }
+            i += 1;
+            continue;
+        }
+        let at_start = out.is_empty() || out.ends_with(',');
+        if at_start && c.is_whitespace() {
+            let j = spaces_from(i);
+            if chars.get(j) == Some(&'"') {
+                i = j;
+                continue;
+            }
+        }
+        if at_start && c == '"' {
+            quoted = true;
+        }
+        out.push(c);
+        i += 1;
+    }
+    out
 }
 
 impl<'a> Table<'a> {
@@ -176,7 +217,7 @@ impl<'a> Table<'a> {
         };
         let header: Vec<String> = cells(header, header_line)?
             .iter()
-            .map(|c| unquote(c).to_string())
+            .map(|c| c.to_string())
             .collect();
         if header.len() > MAX_COLUMNS {
             return Err(TableError::TooManyColumns {
@@ -333,6 +374,13 @@ mod tests {
         assert_eq!(t.header, ["a", "b"]);
         assert_eq!(t.rows, vec![vec![1.0, -0.5e-3], vec![2.0, 3.0]]);
         assert_eq!(t.lines, [3, 5]);
+        // Spaces at a quoted field's edges are not part of it; quotes that a
+        // name itself holds (written doubled) are.
+        assert_eq!(
+            cells(r#"a, "b" ,"""c""", "d,e" "#, 1).unwrap(),
+            ["a", "b", "\"c\"", "d,e"]
+        );
+        assert_eq!(cells(r#"x "y" z,w"#, 1).unwrap(), ["x \"y\" z", "w"]);
     }
 
     #[test]
