@@ -3,8 +3,9 @@
 //! round-trip digits, and lengths for people in mm.
 
 /// A CSV text being written: optional `#` comment lines, a header, records.
-/// Cells holding a comma, a quote or a line break are quoted (doubling
-/// quotes), as the csv crate's readers and every spreadsheet expect.
+/// Cells holding a comma, a quote or a line break, or beginning with `#`,
+/// are quoted (doubling quotes), as the csv crate's readers and every
+/// spreadsheet expect.
 pub struct CsvText {
     writer: csv::Writer<Vec<u8>>,
 }
@@ -38,6 +39,9 @@ impl CsvText {
         CsvText {
             writer: csv::WriterBuilder::new()
                 .flexible(true)
+                // A cell that begins with '#' is quoted: at the start of a
+                // line it would read back as a comment.
+                .comment(Some(b'#'))
                 .terminator(csv::Terminator::Any(b'\n'))
                 .from_writer(start),
         }
@@ -170,6 +174,21 @@ mod tests {
             assert_eq!(rows.len(), 1, "{name:?}: {text:?}");
             assert_eq!(rows[0].text(0), name, "{text:?}");
         }
+    }
+
+    /// A carried cell that begins with '#' (a point id copied from a
+    /// quoted input cell) is quoted, so its row is no comment.
+    #[test]
+    fn a_first_cell_beginning_with_a_hash_is_not_a_comment() {
+        let mut t = CsvText::new();
+        t.record(["id", "x"]);
+        t.record(["#12", "1"]);
+        let text = t.finish();
+        assert_eq!(text, "id,x\n\"#12\",1\n");
+        let mut table = robocal_solver::csv::Table::new(&text).unwrap();
+        let rows: Vec<_> = table.rows().collect::<Result<_, _>>().unwrap();
+        assert_eq!(rows.len(), 1);
+        assert_eq!(rows[0].text(0), "#12");
     }
 
     #[test]
