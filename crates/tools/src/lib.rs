@@ -15,6 +15,7 @@
 
 pub mod error;
 pub mod exports;
+pub mod fk;
 pub mod planning;
 pub mod program;
 

@@ -6,7 +6,7 @@ use robocal_common::text::{yaml_number, CsvText};
 use robocal_common::Format;
 use robocal_model::export::{check_fk, ExportError};
 use robocal_model::tables::{DhTable, FrameTable, RowTable};
-use robocal_model::{tip_pose, Workspace};
+use robocal_model::{tip_pose, Convention, KinematicModel, Workspace, XyzRpy};
 
 use super::{mismatch, quoted, Exportable};
 
@@ -187,6 +187,69 @@ pub(super) fn dh(x: &Exportable<'_>) -> Result<Vec<(String, String)>, ExportErro
         (names[1].into(), json),
         (names[2].into(), csv),
     ])
+}
+
+/// `v` with 4 decimals in `width` columns, never "-0.0000".
+fn fixed(v: f64, width: usize) -> String {
+    format!("{:>width$}", robocal_common::text::fixed(v, 4))
+}
+
+fn frame_line(name: &str, f: &XyzRpy) -> String {
+    let mm = f.xyz.map(|v| fixed(v * 1e3, 10));
+    let deg = f.rpy.map(|v| fixed(v.to_degrees(), 9));
+    format!(
+        "{name:<5} xyz = ({}, {}, {}) mm   rpy = ({}, {}, {}) deg",
+        mm[0], mm[1], mm[2], deg[0], deg[1], deg[2]
+    )
+}
+
+/// The model as `robocal dh` prints it: a table for people (mm, deg).
+pub fn dh_text(model: &KinematicModel) -> String {
+    let mut out = format!(
+        "robot '{}': {} → {}, {} moving joints\n",
+        model.robot,
+        model.base_link,
+        model.tip_link,
+        model.dof()
+    );
+    out += &frame_line("base", &model.base);
+    out += "\n";
+    let width = model
+        .rows
+        .iter()
+        .map(|r| r.joint.chars().count())
+        .max()
+        .unwrap_or(5)
+        .max(5);
+    out += &format!(
+        " #  {:<width$}  {:<9}  {:<6}  {:>11}  {:>11}  {:>11}  {:>11}  {:>10}\n",
+        "joint", "kind", "conv", "theta (deg)", "d (mm)", "a (mm)", "alpha (deg)", "beta (deg)"
+    );
+    for (i, r) in model.rows.iter().enumerate() {
+        let d = match r.convention {
+            Convention::Dh => fixed(r.d * 1e3, 11),
+            Convention::Hayati => format!("{:>11}", "-"),
+        };
+        let beta = match r.convention {
+            Convention::Hayati => fixed(r.beta.to_degrees(), 10),
+            Convention::Dh => format!("{:>10}", "-"),
+        };
+        out += &format!(
+            "{:>2}  {:<width$}  {:<9}  {:<6}  {}  {d}  {}  {}  {beta}\n",
+            i + 1,
+            r.joint,
+            r.kind.as_str(),
+            r.convention.as_str(),
+            fixed(r.theta.to_degrees(), 11),
+            fixed(r.a * 1e3, 11),
+            fixed(r.alpha.to_degrees(), 11),
+        );
+    }
+    out += &frame_line("tool", &model.tool);
+    out += "\n\nrows: dh     A = Rz(theta + q) Tz(d) Tx(a) Rx(alpha)\n";
+    out += "      hayati A = Rz(theta + q) Tx(a) Rx(alpha) Ry(beta), no d (axis parallel to the next)\n";
+    out += "      prismatic joints add q to d instead of theta\n";
+    out
 }
 
 #[cfg(test)]

@@ -36,6 +36,7 @@ use robocal_model::{KinematicModel, SerialChain};
 use crate::error::ExportFailure;
 
 mod dh;
+pub use dh::dh_text;
 mod origins;
 
 /// What an export is made from.
