@@ -98,30 +98,25 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     } else {
         args.report.clone()
     };
-    let args = &ReportArgs {
-        report: report_path,
-        out: args.out.clone(),
-        force: args.force,
-    };
-    let text = read(&args.report)?;
+    let text = read(&report_path)?;
     // A byte-order mark is no JSON; the other readers leave it out too.
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let report: Report = serde_json::from_str(text)
-        .with_context(|| format!("{}: not a robocal report.json", args.report.display()))
+        .with_context(|| format!("{}: not a robocal report.json", report_path.display()))
         .input()?;
-    let dir = files::folder_of(&args.report);
+    let dir = files::folder_of(&report_path);
     let residuals_name = report
         .outputs
         .as_ref()
         .map_or(RESIDUALS_FILE.to_string(), |o| o.residuals.clone());
     robocal_outputs::check_name(&residuals_name)
-        .map_err(|e| anyhow!("{}: outputs.residuals: {e}", args.report.display()))
+        .map_err(|e| anyhow!("{}: outputs.residuals: {e}", report_path.display()))
         .input()?;
     let residuals_path = dir.join(&residuals_name);
     if !residuals_path.exists() {
         return Err(Failure::input(anyhow!(
             "{}: the page is drawn from the report and its {residuals_name}, which must sit beside it ({} is missing); copy it there, or run the calibration again",
-            args.report.display(),
+            report_path.display(),
             residuals_path.display()
         )));
     }
@@ -137,7 +132,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         return Err(Failure::input(anyhow!(
             "{} has {fit} fit and {validation} validation readings, but {} reports {} and {expected}: they are not from the same run",
             residuals_path.display(),
-            args.report.display(),
+            report_path.display(),
             report.fit.readings
         )));
     }
@@ -151,7 +146,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
                 .and_then(|o| o.html.clone())
                 .unwrap_or_else(|| HTML_FILE.into());
             robocal_outputs::check_name(&name)
-                .map_err(|e| anyhow!("{}: outputs.html: {e}", args.report.display()))
+                .map_err(|e| anyhow!("{}: outputs.html: {e}", report_path.display()))
                 .input()?;
             dir.join(name)
         }
@@ -166,7 +161,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     files::write_one(
         &out,
         page.into_bytes(),
-        &[&args.report, &residuals_path],
+        &[&report_path, &residuals_path],
         args.force,
     )?;
     println!("wrote {}", out.display());

@@ -2,6 +2,8 @@
 //! covariance predicts, strongly correlated estimates, and the paper's
 //! stopping rule.
 
+use std::borrow::Cow;
+
 use robocal_solver::uncertainty::{orientation_variances, position_variances};
 use robocal_solver::{Calibration, MeasurementKind, Observation, Status};
 
@@ -80,22 +82,24 @@ pub fn predicted_validation_orientation_rms(
 
 /// The observations a validation predicts, and whether they carry a new
 /// measurement's noise (not a simulation's noise-free poses).
-fn validation_data(
-    setup: &Setup,
-    measured: &Measured,
+fn validation_data<'a>(
+    setup: &'a Setup,
+    measured: &'a Measured,
     validation: &Validated,
-) -> (Vec<Observation>, bool) {
+) -> (Cow<'a, [Observation]>, bool) {
     match (validation, &setup.validation) {
         (v, _) if v.kind == ValidationKind::Simulated => (
             measured
                 .truth
                 .as_ref()
-                .map(|t| t.validation.clone())
-                .unwrap_or_default(),
+                .map_or(Cow::Borrowed(&[][..]), |t| Cow::Borrowed(&t.validation[..])),
             false,
         ),
-        (_, Some(Validation::File(f))) => (f.data.observations.clone(), true),
-        _ => (measured.all(), true),
+        (_, Some(Validation::File(f))) => (Cow::Borrowed(&f.data.observations[..]), true),
+        _ => match &measured.batches[..] {
+            [one] => (Cow::Borrowed(&one[..]), true),
+            _ => (Cow::Owned(measured.all()), true),
+        },
     }
 }
 
