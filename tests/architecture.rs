@@ -23,7 +23,7 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("solver", &["model"]),
     ("outputs", &[]),
     ("common", &["model", "solver"]),
-    ("saved", &["common", "model", "solver"]),
+    ("saved", &["common", "model", "solver", "outputs"]),
     ("config", &["common", "saved", "model", "solver", "outputs"]),
     ("run", &["common", "saved", "config", "model", "solver"]),
     (

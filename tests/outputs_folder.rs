@@ -303,11 +303,14 @@ fn concurrent_runs_into_one_folder_never_mix() {
 }
 
 /// Two configurations with their own report names share a folder: the
-/// manifest keeps both reports.
+/// second run's calibration supersedes the first's, so the first's report
+/// and URDF (derived from a calibration no longer there) are withdrawn, and
+/// every file left is recorded as derived from the calibration beside it.
 #[test]
-fn two_report_names_in_one_folder_both_stay_recorded() {
+fn a_second_calibration_in_one_folder_withdraws_the_firsts_files() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("o");
+    let mut stdout = String::new();
     for (k, config) in ["puma.yaml", "puma-tool.yaml"].iter().enumerate() {
         let text = std::fs::read_to_string(repo().join("configs").join(config))
             .unwrap()
@@ -318,12 +321,27 @@ fn two_report_names_in_one_folder_both_stay_recorded() {
             + &format!("\noutput: {{report: r{k}.json, urdf: u{k}.urdf}}\n");
         let path = dir.path().join(config);
         std::fs::write(&path, text).unwrap();
-        assert!(run(path.to_str().unwrap(), &out, &[]).status.success());
+        let o = robocal(&[
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        stdout = String::from_utf8_lossy(&o.stdout).into_owned();
     }
     assert_manifest_matches(&out);
+    binary::assert_one_calibration(&out);
     let files = contents(&out);
-    for name in ["r0.json", "r1.json", "u0.urdf", "u1.urdf"] {
+    for name in ["r1.json", "u1.urdf"] {
         assert!(files.contains_key(name), "{name}");
+    }
+    for name in ["r0.json", "u0.urdf"] {
+        assert!(!files.contains_key(name), "{name} stayed");
+        assert!(
+            stdout.contains(&format!("removed {}", out.join(name).display())),
+            "{stdout}"
+        );
     }
 }
 

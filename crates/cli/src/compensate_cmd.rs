@@ -152,7 +152,14 @@ pub fn run(args: &CompensateArgs) -> Result<(), Failure> {
     let program = program::compensate(&saved, &text.text, path, &settings)?;
     let mut inputs: Vec<&std::path::Path> = saved.read.iter().map(PathBuf::as_path).collect();
     inputs.push(path);
-    files::write_one(&args.out, program.csv().into_bytes(), &inputs, args.force)?;
+    files::write_one(
+        &args.out,
+        program.csv().into_bytes(),
+        &inputs,
+        args.force,
+        "compensate",
+        (&saved.path, &saved.sha256),
+    )?;
     files::print_findings(&saved.findings);
     files::print_findings(&program.findings);
     if !args.quiet {

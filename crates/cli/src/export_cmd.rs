@@ -8,7 +8,7 @@ use robocal_pipeline::common::{Format, FORMATS};
 use robocal_pipeline::tools::exports::{export, Exportable};
 use robocal_pipeline::Saved;
 
-use crate::failure::{FailExt, Failure, CALIBRATION_FAILED};
+use crate::failure::{Failure, CALIBRATION_FAILED};
 use crate::files;
 
 /// Arguments of `robocal export`.
@@ -79,10 +79,15 @@ pub fn run(args: &ExportArgs) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(|| files::folder_of(&saved.path));
-    let names: Vec<&str> = outputs.iter().map(|(n, _)| n.as_str()).collect();
     let inputs: Vec<&Path> = saved.read.iter().map(PathBuf::as_path).collect();
-    let folder = files::ready_folder(&dir, &names, &inputs, args.force, "--out")?;
-    folder.write(&outputs, &[], args.force).input()?;
+    files::write_derived(
+        &dir,
+        &outputs,
+        &inputs,
+        args.force,
+        "export",
+        (&saved.path, &saved.sha256),
+    )?;
     files::print_findings(&findings);
     for (name, _) in &outputs {
         println!("wrote {}", dir.join(name).display());

@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::bail;
+use robocal_outputs::Origin;
+use robocal_pipeline::common::names::CALIBRATION_FILE;
 use robocal_pipeline::common::Finding;
 use robocal_pipeline::Saved;
 
@@ -119,18 +121,84 @@ pub fn ready_folder(
     Ok(folder)
 }
 
-/// Writes one file atomically (robocal's output folder transaction, in
-/// the file's folder), never over one of `inputs`, nor over a file robocal
-/// did not write unless `force`.
-pub fn write_one(out: &Path, bytes: Vec<u8>, inputs: &[&Path], force: bool) -> Result<(), Failure> {
+/// Refuses to put files derived from the calibration whose bytes hash to
+/// `sha256` (read from `source`) into a folder that holds another
+/// calibration: checked under the folder's lock, so no run can replace
+/// its calibration between the check and the commit.
+pub fn check_beside(
+    txn: &robocal_outputs::Transaction<'_>,
+    sha256: &str,
+    source: &Path,
+) -> Result<(), Failure> {
+    let Some(there) = txn.hash_now(CALIBRATION_FILE) else {
+        return Ok(());
+    };
+    if there == sha256 {
+        return Ok(());
+    }
+    let beside = txn.folder().dir().join(CALIBRATION_FILE);
+    let why = if same_file(&beside, source) {
+        format!(
+            "{} changed while robocal read it (another robocal run wrote a new calibration there): nothing was written; run the command again",
+            beside.display()
+        )
+    } else {
+        format!(
+            "{} holds another calibration (sha256 {}…) than {} (sha256 {}…), which these files come from: files derived from one calibration are never put beside another's; choose another output folder",
+            beside.display(),
+            &there[..12.min(there.len())],
+            source.display(),
+            &sha256[..12.min(sha256.len())]
+        )
+    };
+    Err(Failure::input(anyhow::anyhow!(why)))
+}
+
+/// Writes `files`, derived by `command` from `saved`, into `dir` as one
+/// transaction: never over one of `inputs`, nor over a file robocal did
+/// not write unless `force`, and never beside another calibration
+/// ([`check_beside`]); each file's origin (the command, the calibration's
+/// sha256) goes into the folder's manifest.
+pub fn write_derived(
+    dir: &Path,
+    files: &[(String, Vec<u8>)],
+    inputs: &[&Path],
+    force: bool,
+    command: &str,
+    source: (&Path, &str),
+) -> Result<(), Failure> {
+    let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+    let flag = if command == "export" { "--out" } else { "-o" };
+    let folder = ready_folder(dir, &names, inputs, force, flag)?;
+    let txn = folder.begin().input()?;
+    check_beside(&txn, source.1, source.0)?;
+    txn.write(files, &[], force, &Origin::derived(command, source.1))
+        .input()?;
+    Ok(())
+}
+
+/// Writes one file derived from a calibration ([`write_derived`]).
+pub fn write_one(
+    out: &Path,
+    bytes: Vec<u8>,
+    inputs: &[&Path],
+    force: bool,
+    command: &str,
+    source: (&Path, &str),
+) -> Result<(), Failure> {
     let name = out
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .ok_or_else(|| anyhow::anyhow!("{}: not a file name", out.display()))
         .input()?;
-    let folder = ready_folder(&folder_of(out), &[&name], inputs, force, "--out")?;
-    folder.write(&[(name, bytes)], &[], force).input()?;
-    Ok(())
+    write_derived(
+        &folder_of(out),
+        &[(name, bytes)],
+        inputs,
+        force,
+        command,
+        source,
+    )
 }
 
 /// Refuses a calibration its run judged poor, unless `allow`: exit 3, the

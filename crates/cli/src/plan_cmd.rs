@@ -133,6 +133,7 @@ pub fn run(args: &PlanArgs) -> Result<(), Failure> {
             ],
             &[],
             args.force,
+            &robocal_outputs::Origin::command("plan"),
         )
         .input()?;
     if args.json {

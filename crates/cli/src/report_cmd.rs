@@ -91,6 +91,43 @@ fn not_a_run_output(report: &Report, out: &Path, dir: &Path) -> Result<(), Failu
     Ok(())
 }
 
+/// The calibration the page comes from, as (file, sha256): the
+/// calibration.json beside the report, else the report itself (a run
+/// before calibration.json). Where the folder's manifest records what the
+/// report and the residuals were derived from, both must be that
+/// calibration: the folder then holds one run's files.
+fn calibration_of(
+    dir: &Path,
+    report: &Path,
+    residuals: &Path,
+    report_text: &str,
+) -> Result<(PathBuf, String), Failure> {
+    let folder = robocal_outputs::Folder::new(dir);
+    let beside = dir.join(CALIBRATION_FILE);
+    let source = match folder.hash_now(CALIBRATION_FILE) {
+        Some(h) => (beside, h),
+        None => (
+            report.to_path_buf(),
+            robocal_outputs::content_hash(report_text.as_bytes()),
+        ),
+    };
+    for file in [report, residuals] {
+        let name = file
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let from = folder.origin(&name).and_then(|o| o.calibration_sha256);
+        if from.is_some_and(|h| h != source.1) {
+            return Err(Failure::input(anyhow!(
+                "{} was written from another calibration than {}: the folder holds files of two runs; run the calibration again",
+                file.display(),
+                source.0.display()
+            )));
+        }
+    }
+    Ok(source)
+}
+
 /// Runs `robocal report`.
 pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     let report_path = if args.report.is_dir() {
@@ -98,13 +135,16 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     } else {
         args.report.clone()
     };
-    let text = read(&report_path)?;
+    let dir = files::folder_of(&report_path);
+    // Read under the folder's lock, after an interrupted write is
+    // completed: the report, its residuals and calibration are one run's.
+    let lock = robocal_outputs::Folder::new(&dir).read_lock().input()?;
+    let raw = read(&report_path)?;
     // A byte-order mark is no JSON; the other readers leave it out too.
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let text = raw.strip_prefix('\u{feff}').unwrap_or(&raw);
     let report: Report = serde_json::from_str(text)
         .with_context(|| format!("{}: not a robocal report.json", report_path.display()))
         .input()?;
-    let dir = files::folder_of(&report_path);
     let residuals_name = report
         .outputs
         .as_ref()
@@ -136,6 +176,8 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
             report.fit.readings
         )));
     }
+    let source = calibration_of(&dir, &report_path, &residuals_path, &raw)?;
+    drop(lock);
     let page = html::render(&report, &rows);
     let out = match &args.out {
         Some(o) => o.clone(),
@@ -163,6 +205,8 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
         page.into_bytes(),
         &[&report_path, &residuals_path],
         args.force,
+        "report",
+        (&source.0, &source.1),
     )?;
     println!("wrote {}", out.display());
     Ok(())

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::anyhow;
-use robocal_outputs::Folder;
+use robocal_outputs::{Folder, Origin};
 use robocal_pipeline::common::names::{CALIBRATION_FILE, HTML_FILE, RESIDUALS_FILE, TIMING_FILE};
 use robocal_pipeline::common::FORMATS;
 use robocal_pipeline::report::{html, residuals, summary};
@@ -151,7 +151,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     if !accepted {
         withdraw.push(paths.urdf.clone());
     }
-    let removed = folder.write(&written, &withdraw, args.force).input()?;
+    let removed = commit(&folder, &paths, &written, withdraw, args.force)?;
     let mut findings = report.findings.clone();
     findings.extend(run.exports.findings.iter().cloned());
     if args.json || args.quiet {
@@ -174,12 +174,40 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         }
         for name in &removed {
             println!(
-                "removed {} (the previous run's, superseded by this one)",
+                "removed {} (from the folder's previous calibration, superseded by this one)",
                 paths.path(name).display()
             );
         }
     }
     verdict(args, &run, &paths)
+}
+
+/// Commits the run's files as one transaction. Every file is recorded as
+/// derived from the new calibration.json; what robocal wrote here from an
+/// earlier calibration (another configuration's report, an export, a page
+/// or a compensated program) is withdrawn with it, so the folder never
+/// holds files of two calibrations.
+fn commit(
+    folder: &Folder,
+    paths: &OutputPaths,
+    written: &[(String, Vec<u8>)],
+    mut withdraw: Vec<String>,
+    force: bool,
+) -> Result<Vec<String>, Failure> {
+    let sha = written
+        .iter()
+        .find(|(n, _)| *n == paths.calibration)
+        .map(|(_, b)| robocal_outputs::content_hash(b))
+        .unwrap_or_default();
+    let txn = folder.begin().input()?;
+    for (name, origin) in txn.origins() {
+        let stale = origin.calibration_sha256.is_some_and(|c| c != sha);
+        if stale && !written.iter().any(|(n, _)| *n == name) && !withdraw.contains(&name) {
+            withdraw.push(name);
+        }
+    }
+    txn.write(written, &withdraw, force, &Origin::derived("run", &sha))
+        .input()
 }
 
 /// The files a run writes: the calibrated URDF and the exports when the

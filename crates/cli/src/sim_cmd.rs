@@ -66,6 +66,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
             ],
             &[],
             args.force,
+            &robocal_outputs::Origin::command("simulate"),
         )
         .input()?;
     println!(

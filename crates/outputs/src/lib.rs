@@ -24,6 +24,15 @@
 //! Each file on its own is always either its old or its new complete
 //! version, since a rename replaces it in one step.
 //!
+//! A command that reads the folder and writes there holds the lock from
+//! its first read to its commit ([`Folder::begin`] and [`Transaction`]);
+//! one that only reads takes it for the read ([`Folder::read_lock`]).
+//! Either way an interrupted transaction is completed first, so a command
+//! never reads a half-committed set. The manifest also records where each
+//! file came from ([`Origin`]: the command, and the sha256 of the
+//! calibration it was derived from), so a folder's files can be checked
+//! against the calibration beside them.
+//!
 //! Names are confined to the folder ([`check_name`]): a configuration
 //! cannot make robocal write anywhere else.
 //!
@@ -32,13 +41,22 @@
 //! `ROBOCAL_TEST_PAUSE_MS=M` it goes on after M ms), and
 //! `ROBOCAL_TEST_WRITE_DELAY_MS` makes it wait after each temporary.
 
-use std::collections::BTreeMap;
+mod journal;
+mod manifest;
+mod transaction;
+
+pub use manifest::Origin;
+pub use transaction::Transaction;
+
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
+
+use journal::Journal;
+use manifest::Manifest;
 
 /// The manifest kept in every output folder: file name → content hash.
 pub const MANIFEST: &str = ".robocal-manifest.json";
@@ -278,72 +296,6 @@ pub struct Folder {
     dir: PathBuf,
 }
 
-/// What the journal of a transaction says.
-#[derive(Debug, Default, PartialEq)]
-struct Journal {
-    /// (temporary, final) names, in order.
-    renames: Vec<(String, String)>,
-    /// Names to remove after the renames.
-    remove: Vec<String>,
-}
-
-impl Journal {
-    fn to_bytes(&self) -> Vec<u8> {
-        let json = serde_json::json!({
-            "about": "a robocal write in progress: these renames complete it (robocal redoes them if the writer was killed)",
-            "renames": self.renames,
-            "remove": self.remove,
-        });
-        let mut text = serde_json::to_string_pretty(&json).unwrap_or_default();
-        text.push('\n');
-        text.into_bytes()
-    }
-
-    fn parse(path: &Path, bytes: &[u8]) -> Result<Journal, Error> {
-        let bad = |why: &str| Error::BadJournal {
-            path: path.to_path_buf(),
-            why: why.to_string(),
-        };
-        let v: serde_json::Value = serde_json::from_slice(bytes)
-            .map_err(|e| bad(&format!("not a robocal journal ({e})")))?;
-        let names = |key: &str| -> Result<Vec<serde_json::Value>, Error> {
-            v.get(key)
-                .and_then(|x| x.as_array())
-                .cloned()
-                .ok_or_else(|| bad(&format!("no `{key}` list")))
-        };
-        let text = |x: &serde_json::Value| -> Result<String, Error> {
-            x.as_str()
-                .map(str::to_string)
-                .ok_or_else(|| bad("a name is not text"))
-        };
-        let mut journal = Journal::default();
-        for pair in names("renames")? {
-            let pair = pair
-                .as_array()
-                .ok_or_else(|| bad("a rename is not a pair"))?;
-            let [tmp, target] = pair.as_slice() else {
-                return Err(bad("a rename is not a pair"));
-            };
-            let (tmp, target) = (text(tmp)?, text(target)?);
-            // Only robocal's temporaries, only names inside the folder.
-            let plain = |n: &str| {
-                !n.is_empty() && !n.contains('/') && !n.contains('\\') && n != "." && n != ".."
-            };
-            if !tmp.starts_with(TEMP_PREFIX) || !plain(&tmp) || !plain(&target) {
-                return Err(bad("a rename leaves the folder or is not robocal's"));
-            }
-            journal.renames.push((tmp, target));
-        }
-        for name in names("remove")? {
-            let name = text(&name)?;
-            check_name(&name).map_err(|e| bad(&e.to_string()))?;
-            journal.remove.push(name);
-        }
-        Ok(journal)
-    }
-}
-
 /// The lock on a folder, released when dropped (or when the process dies).
 pub struct Locked {
     _file: File,
@@ -508,27 +460,38 @@ impl Folder {
         Ok(())
     }
 
-    /// The manifest: file name → content hash. A missing or unreadable
-    /// manifest is empty (every existing file then needs `force`).
-    fn manifest(&self) -> BTreeMap<String, String> {
+    /// The manifest (a missing or unreadable one is empty: every existing
+    /// file then needs `force`).
+    pub(crate) fn manifest(&self) -> Manifest {
         std::fs::read(self.path(MANIFEST))
-            .ok()
-            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-            .and_then(|v| {
-                v.get("written")?.as_object().map(|m| {
-                    m.iter()
-                        .filter_map(|(k, v)| Some((k.clone(), v.as_str()?.to_string())))
-                        .collect()
-                })
-            })
+            .map(|b| Manifest::parse(&b))
             .unwrap_or_default()
     }
 
+    /// sha256 of the file `name` as it is now, if it is a readable file.
+    pub fn hash_now(&self, name: &str) -> Option<String> {
+        let path = self.path(name);
+        if !path.is_file() {
+            return None;
+        }
+        std::fs::read(path).ok().map(|b| content_hash(&b))
+    }
+
     /// Whether the file `name` holds what the manifest says robocal wrote.
-    fn is_ours(&self, manifest: &BTreeMap<String, String>, name: &str) -> bool {
-        std::fs::read(self.path(name))
-            .ok()
-            .is_some_and(|b| manifest.get(name) == Some(&content_hash(&b)))
+    pub(crate) fn is_ours(&self, manifest: &Manifest, name: &str) -> bool {
+        self.hash_now(name)
+            .is_some_and(|h| manifest.written.get(name) == Some(&h))
+    }
+
+    /// Where the file `name` came from, if robocal wrote it, unchanged
+    /// since, and recorded its origin (read under [`Folder::read_lock`] or
+    /// in a [`Transaction`] for an answer that holds).
+    pub fn origin(&self, name: &str) -> Option<Origin> {
+        let manifest = self.manifest();
+        if !self.is_ours(&manifest, name) {
+            return None;
+        }
+        manifest.from.get(name).cloned()
     }
 
     /// Checks, changing nothing, that
@@ -562,7 +525,7 @@ impl Folder {
         }
     }
 
-    fn check_files(&self, names: &[&str], force: bool) -> Result<(), Error> {
+    pub(crate) fn check_files(&self, names: &[&str], force: bool) -> Result<(), Error> {
         let manifest = self.manifest();
         for (i, name) in names.iter().enumerate() {
             check_name(name)?;
@@ -574,7 +537,7 @@ impl Folder {
                 return Err(Error::IsAFolder { path });
             }
             if path.exists() && !force && !self.is_ours(&manifest, name) {
-                if manifest.get(*name).is_some_and(|h| earlier_hash(h)) {
+                if manifest.written.get(*name).is_some_and(|h| earlier_hash(h)) {
                     return Err(Error::EarlierManifest { path });
                 }
                 return Err(Error::InTheWay { path });
@@ -583,49 +546,71 @@ impl Folder {
         Ok(())
     }
 
+    /// Begins a transaction: takes the lock (step 1), completes an
+    /// interrupted one and removes stale temporaries (step 2). Everything
+    /// read from the folder through it, and everything it writes, then
+    /// belongs to one state of the folder.
+    pub fn begin(&self) -> Result<Transaction<'_>, Error> {
+        let lock = self.lock()?;
+        step(1);
+        self.recover_locked()?;
+        self.remove_stale()?;
+        step(2);
+        Ok(Transaction {
+            folder: self,
+            _lock: Some(lock),
+        })
+    }
+
+    /// For a command that only reads the folder: its lock and a completed
+    /// interrupted transaction, so that what it reads is one run's set.
+    /// A folder robocal cannot lock (read-only, not its owner's) and that
+    /// holds no journal is read without the lock: no robocal process can
+    /// be writing there either.
+    pub fn read_lock(&self) -> Result<Option<Locked>, Error> {
+        if !self.dir.is_dir() {
+            return Ok(None);
+        }
+        match self.lock() {
+            Ok(lock) => {
+                self.recover_locked()?;
+                Ok(Some(lock))
+            }
+            Err(Error::Io { cause, .. })
+                if matches!(
+                    cause.kind(),
+                    std::io::ErrorKind::PermissionDenied | std::io::ErrorKind::ReadOnlyFilesystem
+                ) && !self.path(JOURNAL).exists() =>
+            {
+                Ok(None)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
     /// Writes `files` (name, contents) all-or-nothing as a transaction (see
     /// the crate documentation), replacing only robocal's own files unless
-    /// `force`, and records them in the manifest. Each name of `withdraw`
-    /// that holds an earlier output of robocal's, unchanged, is removed in
-    /// the same transaction (a poor run withdraws the previous run's
-    /// calibrated URDF); the names removed are returned.
+    /// `force`, and records them in the manifest with their `origin`. Each
+    /// name of `withdraw` that holds an earlier output of robocal's,
+    /// unchanged, is removed in the same transaction (a poor run withdraws
+    /// the previous run's calibrated URDF); the names removed are returned.
     pub fn write(
         &self,
         files: &[(String, Vec<u8>)],
         withdraw: &[String],
         force: bool,
+        origin: &Origin,
     ) -> Result<Vec<String>, Error> {
         let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
         self.check(&names, force)?;
-        let _lock = self.lock()?;
-        step(1);
-        self.recover_locked()?;
-        self.remove_stale()?;
-        step(2);
-        // Under the lock the folder cannot change under us: check again.
-        self.check(&names, force)?;
-        let mut manifest = self.manifest();
-        let removed: Vec<String> = withdraw
-            .iter()
-            .filter(|n| !names.contains(&n.as_str()) && self.is_ours(&manifest, n))
-            .cloned()
-            .collect();
-        for n in &removed {
-            manifest.remove(n);
-        }
-        for (name, bytes) in files {
-            manifest.insert(name.clone(), content_hash(bytes));
-        }
-        let mut all: Vec<(&str, Vec<u8>)> =
-            files.iter().map(|(n, b)| (n.as_str(), b.clone())).collect();
-        all.push((MANIFEST, manifest_text(&manifest)));
-        let journal = self.prepare(&all, removed.clone())?;
-        self.commit(&journal)?;
-        Ok(removed)
+        self.begin()?.write(files, withdraw, force, origin)
     }
-
     /// Steps 4 and 5: every temporary written and flushed, then the journal.
-    fn prepare(&self, files: &[(&str, Vec<u8>)], remove: Vec<String>) -> Result<Journal, Error> {
+    pub(crate) fn prepare(
+        &self,
+        files: &[(&str, Vec<u8>)],
+        remove: Vec<String>,
+    ) -> Result<Journal, Error> {
         let delay = std::env::var("ROBOCAL_TEST_WRITE_DELAY_MS")
             .ok()
             .and_then(|v| v.parse::<u64>().ok())
@@ -677,7 +662,7 @@ impl Folder {
     }
 
     /// Steps 5 to 7: journal (the commit point), renames, removals, done.
-    fn commit(&self, journal: &Journal) -> Result<(), Error> {
+    pub(crate) fn commit(&self, journal: &Journal) -> Result<(), Error> {
         let n = journal.renames.len();
         let mut guard = in_flight();
         let path = self.path(JOURNAL);
@@ -722,187 +707,5 @@ fn step_rename(n: usize, k: usize) {
     step(2 * n + 4 + k);
 }
 
-fn manifest_text(entries: &BTreeMap<String, String>) -> Vec<u8> {
-    let json = serde_json::json!({
-        "about": "files robocal wrote in this folder and the sha256 of their contents; robocal replaces only these, unless --force",
-        "written": entries,
-    });
-    let mut text = serde_json::to_string_pretty(&json).unwrap_or_default();
-    text.push('\n');
-    text.into_bytes()
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn names(dir: &Path) -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        v.sort();
-        v
-    }
-
-    fn file(name: &str, bytes: &[u8]) -> (String, Vec<u8>) {
-        (name.to_string(), bytes.to_vec())
-    }
-
-    #[test]
-    fn content_hashes_are_sha256() {
-        // FIPS 180-2 test vectors.
-        assert_eq!(
-            content_hash(b""),
-            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"
-        );
-        assert_eq!(
-            content_hash(b"abc"),
-            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
-        );
-        assert!(earlier_hash("cbf29ce484222325") && !earlier_hash(&content_hash(b"")));
-    }
-
-    /// A folder an earlier robocal wrote (FNV-1a manifest) is refused with
-    /// what to do, and replaced with --force.
-    #[test]
-    fn an_earlier_manifest_asks_for_force_once() {
-        let dir = tempfile::tempdir().unwrap();
-        std::fs::write(dir.path().join("a.txt"), b"old").unwrap();
-        std::fs::write(
-            dir.path().join(MANIFEST),
-            br#"{"written": {"a.txt": "0123456789abcdef"}}"#,
-        )
-        .unwrap();
-        let f = Folder::new(dir.path());
-        let e = f.check(&["a.txt"], false).unwrap_err();
-        assert!(matches!(e, Error::EarlierManifest { .. }), "{e}");
-        f.write(&[file("a.txt", b"new")], &[], true).unwrap();
-        f.check(&["a.txt"], false).unwrap();
-    }
-
-    #[test]
-    fn names_stay_inside_the_folder() {
-        for bad in [
-            "",
-            "..",
-            ".",
-            "../x.json",
-            "a/b.json",
-            "/tmp/x",
-            "a\\b",
-            ".robocal-lock",
-        ] {
-            assert!(check_name(bad).is_err(), "{bad:?}");
-        }
-        for good in ["report.json", "puma_calibrated.urdf", ".hidden", "x..y"] {
-            assert!(check_name(good).is_ok(), "{good:?}");
-        }
-    }
-
-    #[test]
-    fn replaces_own_outputs_only() {
-        let dir = tempfile::tempdir().unwrap();
-        let f = Folder::new(dir.path());
-        let a = dir.path().join("a.txt");
-        f.write(&[file("a.txt", b"one")], &[], false).unwrap();
-        f.write(&[file("a.txt", b"two")], &[], false).unwrap();
-        assert_eq!(std::fs::read(&a).unwrap(), b"two");
-        // Edited by hand: refused, untouched, until forced.
-        std::fs::write(&a, b"mine").unwrap();
-        let e = f.write(&[file("a.txt", b"three")], &[], false).unwrap_err();
-        assert!(e.to_string().contains("--force"), "{e}");
-        assert_eq!(std::fs::read(&a).unwrap(), b"mine");
-        f.write(&[file("a.txt", b"three")], &[], true).unwrap();
-        assert_eq!(std::fs::read(&a).unwrap(), b"three");
-        // A stranger's file next to ours: nothing written.
-        std::fs::write(dir.path().join("b.txt"), b"theirs").unwrap();
-        let e = f
-            .write(&[file("a.txt", b"x"), file("b.txt", b"y")], &[], false)
-            .unwrap_err();
-        assert!(e.to_string().contains("b.txt"), "{e}");
-        assert_eq!(std::fs::read(&a).unwrap(), b"three", "all or nothing");
-        assert_eq!(names(dir.path()), [LOCK, MANIFEST, "a.txt", "b.txt"]);
-        // Withdrawing: our unchanged file goes, a stranger's stays.
-        f.write(&[file("c.txt", b"ours")], &[], false).unwrap();
-        let removed = f
-            .write(&[], &["c.txt".into(), "b.txt".into()], false)
-            .unwrap();
-        assert_eq!(removed, ["c.txt"]);
-        assert!(!dir.path().join("c.txt").exists());
-        assert_eq!(std::fs::read(dir.path().join("b.txt")).unwrap(), b"theirs");
-    }
-
-    /// A journal left by a killed writer: the next write completes it
-    /// first, and removes the stale temporaries of others.
-    #[test]
-    fn a_left_journal_is_completed_before_anything_else() {
-        let dir = tempfile::tempdir().unwrap();
-        let f = Folder::new(dir.path());
-        f.write(
-            &[file("a.txt", b"old a"), file("b.txt", b"old b")],
-            &[],
-            false,
-        )
-        .unwrap();
-        // What a writer killed after its first rename leaves behind.
-        let mut manifest = f.manifest();
-        manifest.insert("a.txt".into(), content_hash(b"new a"));
-        manifest.insert("b.txt".into(), content_hash(b"new b"));
-        std::fs::write(dir.path().join("a.txt"), b"new a").unwrap();
-        std::fs::write(dir.path().join(".robocal-tmp.9.b.txt"), b"new b").unwrap();
-        std::fs::write(
-            dir.path().join(".robocal-tmp.9.manifest"),
-            manifest_text(&manifest),
-        )
-        .unwrap();
-        std::fs::write(dir.path().join(".robocal-tmp.7.stale"), b"junk").unwrap();
-        std::fs::write(dir.path().join(".a.txt.tmp-12345"), b"junk").unwrap();
-        let journal = Journal {
-            renames: vec![
-                (".robocal-tmp.9.a.txt".into(), "a.txt".into()),
-                (".robocal-tmp.9.b.txt".into(), "b.txt".into()),
-                (".robocal-tmp.9.manifest".into(), MANIFEST.into()),
-            ],
-            remove: Vec::new(),
-        };
-        std::fs::write(dir.path().join(JOURNAL), journal.to_bytes()).unwrap();
-        assert!(f.recover().unwrap());
-        assert_eq!(std::fs::read(dir.path().join("b.txt")).unwrap(), b"new b");
-        // Complete and recorded: a rerun replaces it without force.
-        f.write(&[file("b.txt", b"newer b")], &[], false).unwrap();
-        assert_eq!(names(dir.path()), [LOCK, MANIFEST, "a.txt", "b.txt"]);
-        assert!(!f.recover().unwrap());
-    }
-
-    #[test]
-    fn a_journal_that_leaves_the_folder_is_refused() {
-        let dir = tempfile::tempdir().unwrap();
-        let f = Folder::new(dir.path());
-        for journal in [
-            r#"{"renames": [[".robocal-tmp.1.x", "../x"]], "remove": []}"#,
-            r#"{"renames": [["notes.txt", "report.json"]], "remove": []}"#,
-            r#"{"renames": [], "remove": ["/etc/passwd"]}"#,
-            "not json",
-        ] {
-            std::fs::write(dir.path().join(JOURNAL), journal).unwrap();
-            let e = f.recover().unwrap_err();
-            assert!(matches!(e, Error::BadJournal { .. }), "{journal}: {e}");
-        }
-    }
-
-    #[test]
-    fn a_second_writer_is_refused_while_the_lock_is_held() {
-        let dir = tempfile::tempdir().unwrap();
-        let f = Folder::new(dir.path());
-        let held = f.lock().unwrap();
-        // A second handle in the same process: flock locks are per open file.
-        let t0 = Instant::now();
-        let e = f.write(&[file("a.txt", b"x")], &[], false).unwrap_err();
-        assert!(matches!(e, Error::Locked { .. }), "{e}");
-        assert!(t0.elapsed() >= LOCK_WAIT);
-        assert!(!dir.path().join("a.txt").exists());
-        drop(held);
-        f.write(&[file("a.txt", b"x")], &[], false).unwrap();
-    }
-}
+mod tests;

@@ -428,7 +428,20 @@ fn covariance(
 impl Saved {
     /// Reads the calibration of a run's folder, a calibration.json or a
     /// report.json (see the module documentation).
+    ///
+    /// The folder is read under its lock, after an interrupted write there
+    /// is completed (robocal-outputs), so the files read are one run's.
     pub fn read(path: &Path) -> Result<Saved, SavedError> {
+        let dir = if path.is_dir() {
+            path.to_path_buf()
+        } else {
+            folder_of(path)
+        };
+        let _lock = robocal_outputs::Folder::new(&dir).read_lock()?;
+        Saved::read_unlocked(path)
+    }
+
+    fn read_unlocked(path: &Path) -> Result<Saved, SavedError> {
         if path.is_dir() {
             let calibration = path.join(CALIBRATION_FILE);
             if calibration.exists() {

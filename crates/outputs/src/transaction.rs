@@ -1,0 +1,84 @@
+//! A transaction on an output folder ([`crate::Folder::begin`]): the lock
+//! held from the first read to the commit, so that what a command reads
+//! from the folder and what it writes there belong to one state of it.
+
+use std::collections::BTreeMap;
+
+use crate::manifest::Manifest;
+use crate::{content_hash, Error, Folder, Locked, Origin, MANIFEST};
+
+/// A folder held by one process, from [`Folder::begin`] until written or
+/// dropped.
+pub struct Transaction<'a> {
+    pub(crate) folder: &'a Folder,
+    pub(crate) _lock: Option<Locked>,
+}
+
+impl Transaction<'_> {
+    /// The folder.
+    pub fn folder(&self) -> &Folder {
+        self.folder
+    }
+
+    /// Checks that `names` may be written (see [`Folder::check`]); under
+    /// the lock, nothing can change before the write.
+    pub fn check(&self, names: &[&str], force: bool) -> Result<(), Error> {
+        self.folder.check_files(names, force)
+    }
+
+    /// sha256 of the file `name` as it is now (none if it is not there).
+    pub fn hash_now(&self, name: &str) -> Option<String> {
+        self.folder.hash_now(name)
+    }
+
+    /// Where the file `name` came from, if robocal wrote it, unchanged
+    /// since, and recorded its origin.
+    pub fn origin(&self, name: &str) -> Option<Origin> {
+        self.folder.origin(name)
+    }
+
+    /// Every file robocal wrote here, unchanged since, with its recorded
+    /// origin.
+    pub fn origins(&self) -> BTreeMap<String, Origin> {
+        let manifest = self.folder.manifest();
+        manifest
+            .from
+            .iter()
+            .filter(|(name, _)| self.folder.is_ours(&manifest, name))
+            .map(|(n, o)| (n.clone(), o.clone()))
+            .collect()
+    }
+
+    /// Writes `files` as [`Folder::write`] does, under this transaction's
+    /// lock, and ends it.
+    pub fn write(
+        self,
+        files: &[(String, Vec<u8>)],
+        withdraw: &[String],
+        force: bool,
+        origin: &Origin,
+    ) -> Result<Vec<String>, Error> {
+        let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+        self.check(&names, force)?;
+        let folder = self.folder;
+        let mut manifest: Manifest = folder.manifest();
+        let removed: Vec<String> = withdraw
+            .iter()
+            .filter(|n| !names.contains(&n.as_str()) && folder.is_ours(&manifest, n))
+            .cloned()
+            .collect();
+        for n in &removed {
+            manifest.remove(n);
+        }
+        for (name, bytes) in files {
+            manifest.written.insert(name.clone(), content_hash(bytes));
+            manifest.from.insert(name.clone(), origin.clone());
+        }
+        let mut all: Vec<(&str, Vec<u8>)> =
+            files.iter().map(|(n, b)| (n.as_str(), b.clone())).collect();
+        all.push((MANIFEST, manifest.to_bytes()));
+        let journal = folder.prepare(&all, removed.clone())?;
+        folder.commit(&journal)?;
+        Ok(removed)
+    }
+}
