@@ -195,6 +195,17 @@ pub enum FindingKind {
         /// The evidence, in words.
         detail: String,
     },
+    /// An estimated measurement frame fixed by few distinct measured points,
+    /// or by points on one line.
+    FewPoints {
+        /// Distinct measured points (readings within 10σ count once),
+        /// counted up to 4.
+        distinct: usize,
+        /// Readings.
+        readings: usize,
+        /// Whether the points lie on one line.
+        collinear: bool,
+    },
     /// Targets in the base link frame of a calibration that estimated the
     /// measurement frame.
     BaseFrameEstimated,
@@ -235,6 +246,7 @@ impl FindingKind {
             | K::WorseThanBefore { .. }
             | K::AbovePrediction { .. }
             | K::CandidatesMiss { .. }
+            | K::FewPoints { .. }
             | K::ProgramUnit { .. } => Severity::Warning,
             _ => Severity::Note,
         }
@@ -310,6 +322,22 @@ impl FindingKind {
                 "compensation.targets[{target}] has an orientation, but only positions were measured: its orientation error rests on the model alone, unchecked by the data"
             ),
             K::Unused { key, why } => write!(f, "{key} is not used: {why}"),
+            K::FewPoints {
+                distinct,
+                readings,
+                collinear,
+            } => {
+                let what = if *distinct < 4 {
+                    format!("only {distinct} distinct measured points (of {readings} readings)")
+                } else {
+                    format!("measured points that all lie on one line ({readings} readings)")
+                };
+                write!(
+                    f,
+                    "the measurement frame is estimated from {what}{}: it rests on too little, and the parameters that trade with it are poorly fixed; measure points spread over the workspace, at least 4 and not on one line",
+                    if *collinear && *distinct < 4 { ", on one line" } else { "" }
+                )
+            }
             K::Summarised { what, limit } => write!(
                 f,
                 "{what} are given for the last iteration only: all of them would pass the report's {limit} numbers (residuals.csv has every reading)"

@@ -287,6 +287,9 @@ pub(crate) struct FileRequest<'a> {
     pub robot_unknowns: usize,
     /// Whether the frames and marker offsets are unknowns too.
     pub estimate_frames: bool,
+    /// The declared position noise σ, m (data that do not move beyond it
+    /// are left to the identification, which names them).
+    pub noise_m: f64,
 }
 
 /// Refuses, before the rows are parsed, a file whose poses (its lines, at
@@ -422,7 +425,9 @@ pub(crate) fn read_measurement_file(
         check_joint_units(path, &data, chain, &layout)?;
     }
     check_joint_limits(r, path, &named, &data, chain, f.joint_limits)?;
-    check_units(path, &data, chain, &layout)?;
+    if !robocal_solver::identify::degenerate::motionless(&data.observations, req.noise_m) {
+        check_units(path, &data, chain, &layout)?;
+    }
     Ok(MeasuredFile {
         named: named.display().to_string(),
         path: input.path,
@@ -672,6 +677,7 @@ mod tests {
             key: "measurements.source.file.path",
             robot_unknowns: 24,
             estimate_frames: true,
+            noise_m: 1e-5,
         };
         let out = read_measurement_file(&mut r, &req);
         (out, r.findings.into_iter().map(|f| f.kind).collect())

@@ -114,6 +114,7 @@ pub fn overfitting(outcome: &Outcome) -> Vec<FindingKind> {
 pub fn findings(setup: &Setup, outcome: &Outcome) -> Vec<Finding> {
     let cal = &outcome.fit.calibration;
     let mut out = setup.findings.clone();
+    out.extend(few_points(setup, outcome));
     for p in &cal.parameters {
         match p.status {
             Status::Unidentifiable => out.push(
@@ -150,6 +151,25 @@ pub fn findings(setup: &Setup, outcome: &Outcome) -> Vec<Finding> {
     }
     out.extend(overfitting(outcome).into_iter().map(Finding::from));
     out
+}
+
+/// A warning when the measurement frame is estimated from position data
+/// with fewer than 4 distinct measured points, or points on one line.
+fn few_points(setup: &Setup, outcome: &Outcome) -> Option<Finding> {
+    let id = &setup.calibrator;
+    if id.known_frames.is_some() || id.setup.kind != robocal_solver::MeasurementKind::Position {
+        return None;
+    }
+    let batches = &outcome.measured.batches;
+    let spread = robocal_solver::identify::degenerate::point_spread(&id.setup, batches, 4);
+    (spread.distinct < 4 || spread.collinear).then(|| {
+        FindingKind::FewPoints {
+            distinct: spread.distinct,
+            readings: batches.iter().flatten().map(|o| o.readings.len()).sum(),
+            collinear: spread.collinear,
+        }
+        .into()
+    })
 }
 
 /// The setting that ended the iterations when they ran out: under

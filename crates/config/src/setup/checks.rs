@@ -210,6 +210,7 @@ pub(super) fn validation(
             key: "validation.file",
             robot_unknowns: 0,
             estimate_frames: false,
+            noise_m: calibrator.setup.noise.position_m,
         },
     )?;
     let measured = match source {

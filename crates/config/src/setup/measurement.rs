@@ -112,6 +112,7 @@ pub(super) fn source(
                 key: "measurements.source.file",
                 robot_unknowns: params.len(),
                 estimate_frames: config.measurements.frames != Some(schema::FramesMode::Known),
+                noise_m: setup.noise.position_m,
             },
         )?)),
         _ => Err(r.error(

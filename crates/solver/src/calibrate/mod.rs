@@ -240,6 +240,10 @@ impl Calibrator {
         progress: &dyn Progress,
     ) -> Result<Fit, IdentifyError> {
         let all = one_batch(batches);
+        // The true cause of degenerate data first, before a frame is
+        // registered or a model chosen: the same whatever those settings.
+        let complete = self.candidates.last().map_or(0, Vec::len) + self.frame_unknowns().len();
+        crate::identify::degenerate::check(&self.setup, &all[0], complete)?;
         let start = self.start_frames(&all[0]);
         // Candidates are scored on the data their final fit uses (and its
         // robust weights): all poses, or the newest batch (fewer if the

@@ -61,6 +61,7 @@ use crate::measurement::Observation;
 use crate::prior::{Prior, PriorFit};
 use crate::problem::{reduce, Estimate, Problem, Unit, Unknown};
 
+pub mod degenerate;
 mod solver;
 mod step;
 
@@ -498,6 +499,26 @@ pub enum IdentifyError {
     IdenticalPoses {
         /// Number of poses.
         poses: usize,
+    },
+    /// The measured point never moves although the joints do.
+    #[error("all {readings} readings measure one point (within {:.3} mm of each other) although the joints move: the instrument did not follow the target (a lost lock, a value repeated), or the marker sits on the axes of the joints that moved; such data fix no frame and no parameter", spread_m * 1e3)]
+    SamePoint {
+        /// Readings.
+        readings: usize,
+        /// The largest distance of a reading from the first, m.
+        spread_m: f64,
+    },
+    /// Repeated configurations: too few distinct ones for the unknowns.
+    #[error("only {distinct} distinct joint configurations among {poses} poses (the others repeat them and add no information) for {parameters} unknowns, with none to spare: measure at least {needed} varied configurations")]
+    TooFewDistinct {
+        /// Poses.
+        poses: usize,
+        /// Distinct configurations.
+        distinct: usize,
+        /// Unknowns of the complete model (frames included).
+        parameters: usize,
+        /// Distinct configurations needed.
+        needed: usize,
     },
     /// The data identify nothing.
     #[error("the data identify none of the parameters (rank 0): {ids}")]
