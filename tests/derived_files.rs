@@ -287,3 +287,102 @@ fn derived_files_are_refused_beside_another_calibration() {
     );
     assert_eq!(manifest["from"]["calibrated_dh.yaml"]["command"], "export");
 }
+
+/// A saved calibration tampered with is refused by the commands that use
+/// it (exit 2, naming the key), before anything is written: a covariance
+/// no covariance can be, contradictory limits, an array of the wrong
+/// length, a newer schema version, an unknown key. A byte-order mark is
+/// accepted.
+#[test]
+fn tampered_saved_calibrations_are_refused_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("run");
+    assert!(run("configs/puma-tool.yaml", &run_dir).status.success());
+    let good = std::fs::read_to_string(run_dir.join("calibration.json")).unwrap();
+    let t = targets(dir.path());
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, Edit, &[&str]); 5] = [
+        (
+            "a correlation of 10",
+            |v| {
+                let m = &mut v["covariance"]["matrix"];
+                let c = 10.0 * (m[0][0].as_f64().unwrap() * m[1][1].as_f64().unwrap()).sqrt();
+                m[0][1] = c.into();
+                m[1][0] = c.into();
+            },
+            &["covariance", "not positive semi-definite"],
+        ),
+        (
+            "limits swapped",
+            |v| {
+                let j = &mut v["chain"]["urdf_joints"][1];
+                let (lo, hi) = (j["lower"].clone(), j["upper"].clone());
+                j["lower"] = hi;
+                j["upper"] = lo;
+            },
+            &["chain.urdf_joints", "lower limit"],
+        ),
+        (
+            "an id short",
+            |v| {
+                v["covariance"]["ids"].as_array_mut().unwrap().pop();
+            },
+            &["covariance"],
+        ),
+        (
+            "a newer version",
+            |v| v["schema_version"] = 99.into(),
+            &["schema_version 99"],
+        ),
+        (
+            "an unknown key",
+            |v| v["surprise"] = 1.into(),
+            &["unknown key(s) surprise"],
+        ),
+    ];
+    // Without the report beside it, each check is the calibration's own.
+    std::fs::remove_file(run_dir.join("report.json")).unwrap();
+    for (what, edit, words) in cases {
+        let mut v: serde_json::Value = serde_json::from_str(&good).unwrap();
+        edit(&mut v);
+        std::fs::write(run_dir.join("calibration.json"), v.to_string()).unwrap();
+        for args in [
+            vec![
+                "export".to_string(),
+                text(&run_dir),
+                "-f".into(),
+                "dh".into(),
+                "--out".into(),
+                text(&dir.path().join("x")),
+            ],
+            vec![
+                "compensate".to_string(),
+                "--calibration".into(),
+                text(&run_dir),
+                "--targets".into(),
+                text(&t),
+                "-o".into(),
+                text(&dir.path().join("x/p.csv")),
+            ],
+        ] {
+            let o = robocal(&args.iter().map(String::as_str).collect::<Vec<_>>());
+            assert_eq!(o.status.code(), Some(2), "{what}: {args:?}: {}", stderr(&o));
+            let e = stderr(&o);
+            assert!(e.contains("calibration.json"), "{what}: {e}");
+            for w in words {
+                assert!(e.contains(w), "{what}: '{w}' not in {e}");
+            }
+            assert!(!dir.path().join("x").exists(), "{what}: wrote output");
+        }
+    }
+    std::fs::write(run_dir.join("calibration.json"), format!("\u{feff}{good}")).unwrap();
+    let o = robocal(&[
+        "export",
+        &text(&run_dir),
+        "-f",
+        "dh",
+        "--out",
+        &text(&dir.path().join("x")),
+    ]);
+    assert!(o.status.success(), "a byte-order mark: {}", stderr(&o));
+}

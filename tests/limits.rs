@@ -168,3 +168,85 @@ fn the_report_stays_in_proportion_to_the_data() {
         .any(|n| n["kind"] == "summarised"));
     assert!(text.len() < 2_000_000, "report of {} bytes", text.len());
 }
+
+/// `robocal plan` beyond its time limit (100 000 candidates × 1 000 poses
+/// of the UR5e's 45 unknowns, about half an hour) is refused at once with
+/// the estimate and the options to change; nothing is written.
+#[test]
+fn a_pose_search_beyond_its_time_limit_is_refused_with_the_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plan");
+    let t = std::time::Instant::now();
+    let o = robocal(&[
+        "plan",
+        "configs/ur5e-sim.yaml",
+        "--poses",
+        "1000",
+        "--candidates",
+        "100000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    // (5 + 0.27 × 45) µs × 1e8 = 1715 s.
+    assert!(
+        e.contains("estimated at 29 min (at most 15 min)") && e.contains("--candidates or --poses"),
+        "{e}"
+    );
+    assert!(
+        t.elapsed().as_secs() < 60,
+        "refused late: {:?}",
+        t.elapsed()
+    );
+    assert!(!out.join("plan.json").exists());
+}
+
+/// A program whose compensation is estimated beyond 4 GiB (here 600 000
+/// rows of 200 columns: 600 002 lines × (448 + 48 × 200) B + 240 MB of
+/// text + 16 MiB = 6.29 GB = 5.85 GiB) is refused before any row is
+/// parsed, naming the estimate; nothing is written.
+#[test]
+fn a_program_beyond_the_memory_limit_is_refused_with_the_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("cal");
+    let o = robocal(&[
+        "run",
+        "configs/ur5e-sim.yaml",
+        "--out",
+        cal.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let program = dir.path().join("wide.csv");
+    let header: Vec<String> = (1..=6)
+        .map(|j| format!("joint_{j}"))
+        .chain((0..194).map(|c| format!("c{c}")))
+        .collect();
+    let mut text = header.join(",") + "\n";
+    let row = format!("{}0\n", "0,".repeat(199));
+    text.reserve(row.len() * 600_000);
+    for _ in 0..600_000 {
+        text.push_str(&row);
+    }
+    std::fs::write(&program, text).unwrap();
+    let out = dir.path().join("out.csv");
+    let o = robocal(&[
+        "compensate",
+        "--calibration",
+        cal.to_str().unwrap(),
+        "--trajectory",
+        program.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("600002 lines of 200 columns would need about 5.85 GiB")
+            && e.contains("at most 4.00 GiB")
+            && e.contains("split the program"),
+        "{e}"
+    );
+    assert!(!out.exists());
+}

@@ -13,6 +13,9 @@ use robocal_pipeline::{ConfigFile, Setup};
 use crate::failure::{FailExt, Failure};
 use crate::files;
 
+/// A plan estimated to take longer than this (s) is announced on stderr.
+const ANNOUNCE_SECONDS: f64 = 10.0;
+
 /// Arguments of `robocal plan`.
 #[derive(clap::Args, Debug)]
 #[command(group(clap::ArgGroup::new("size").required(true).args(["poses", "target_rms"])))]
@@ -121,6 +124,19 @@ pub fn run(args: &PlanArgs) -> Result<(), Failure> {
         candidates: args.candidates,
         seed: args.seed,
     };
+    // The estimate before any work (a plan beyond the limit is refused
+    // by planning::plan with it); a long one is announced.
+    let est = planning::estimate(&setup, &request)?;
+    if est.seconds > ANNOUNCE_SECONDS && est.seconds <= planning::MAX_PLAN_SECONDS {
+        eprintln!(
+            "planning: {} poses from {} candidates with {} unknowns, estimated {:.0} s (at most {:.0} s)",
+            est.poses,
+            est.candidates,
+            est.unknowns,
+            est.seconds,
+            planning::MAX_PLAN_SECONDS
+        );
+    }
     let t = std::time::Instant::now();
     let result = planning::plan(&setup, &request)?;
     let seconds = t.elapsed().as_secs_f64();

@@ -7,8 +7,9 @@
 //! within them cannot run out of memory for its data, since the largest
 //! working set is bounded by [`MAX_WORKING_BYTES`].
 
-/// Most working memory identification may need, bytes (4 GiB).
-pub const MAX_WORKING_BYTES: u64 = 4 << 30;
+/// Most working memory identification may need, bytes (4 GiB, the limit
+/// of every command).
+pub const MAX_WORKING_BYTES: u64 = robocal_common::names::MAX_WORKING_BYTES;
 
 /// Memory per pose, bytes: its joint values and readings and their copies
 /// (training sets of validation), the file's text and parsed cells, its

@@ -608,7 +608,7 @@ impl Folder {
     /// Steps 4 and 5: every temporary written and flushed, then the journal.
     pub(crate) fn prepare(
         &self,
-        files: &[(&str, Vec<u8>)],
+        files: &[(&str, &[u8])],
         remove: Vec<String>,
     ) -> Result<Journal, Error> {
         let delay = std::env::var("ROBOCAL_TEST_WRITE_DELAY_MS")

@@ -74,9 +74,13 @@ impl Transaction<'_> {
             manifest.written.insert(name.clone(), content_hash(bytes));
             manifest.from.insert(name.clone(), origin.clone());
         }
-        let mut all: Vec<(&str, Vec<u8>)> =
-            files.iter().map(|(n, b)| (n.as_str(), b.clone())).collect();
-        all.push((MANIFEST, manifest.to_bytes()));
+        // Borrowed, never copied: a large output is held once.
+        let manifest_bytes = manifest.to_bytes();
+        let mut all: Vec<(&str, &[u8])> = files
+            .iter()
+            .map(|(n, b)| (n.as_str(), b.as_slice()))
+            .collect();
+        all.push((MANIFEST, &manifest_bytes));
         let journal = folder.prepare(&all, removed.clone())?;
         folder.commit(&journal)?;
         Ok(removed)

@@ -33,12 +33,26 @@ pub enum ProgramError {
         problem: Box<ColumnProblem>,
     },
     /// More rows than a program may have.
-    #[error("{}: more than {max} rows", path.display())]
+    #[error("{}: more than {max} rows: split the program into parts of at most {max} rows", path.display())]
     TooManyRows {
         /// The program.
         path: PathBuf,
         /// The most.
         max: usize,
+    },
+    /// A program whose compensation would need more memory than allowed.
+    #[error("{}: {lines} lines of {columns} columns would need about {:.2} GiB to compensate (at most {:.2} GiB): split the program into parts", path.display(), *bytes as f64 / (1u64 << 30) as f64, *limit as f64 / (1u64 << 30) as f64)]
+    Memory {
+        /// The program.
+        path: PathBuf,
+        /// Its lines.
+        lines: usize,
+        /// Its columns.
+        columns: usize,
+        /// The estimate, bytes.
+        bytes: u64,
+        /// The limit, bytes.
+        limit: u64,
     },
     /// A compensation setting the calibration cannot honour.
     #[error("{setting}: {problem}")]

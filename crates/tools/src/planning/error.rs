@@ -55,6 +55,20 @@ pub enum PlanProblem {
         /// Why they were turned away.
         rejected: Rejections,
     },
+    /// A plan estimated to take longer than allowed.
+    #[error("choosing {poses} poses from {candidates} candidates with {unknowns} unknowns is estimated at {:.0} min (at most {:.0} min): use fewer --candidates or --poses", *seconds / 60.0, *max / 60.0)]
+    Time {
+        /// Candidates.
+        candidates: usize,
+        /// Poses (the most a --target-rms search tries).
+        poses: usize,
+        /// Unknowns.
+        unknowns: usize,
+        /// The estimate, s.
+        seconds: f64,
+        /// The limit, s.
+        max: f64,
+    },
     /// Candidates whose information would not fit in memory.
     #[error("{candidates} candidates of {rows} rows and {unknowns} unknowns would take about {:.1} GB (at most {:.1} GB): use fewer candidates", *bytes / 1e9, *max / 1e9)]
     Memory {

@@ -69,6 +69,73 @@ pub const VALIDATION_POSES: usize = 1000;
 /// Most poses a plan may have (the exchange costs grow with K·N).
 pub const MAX_POSES: usize = 1000;
 
+/// Longest a plan may be estimated to take, s (15 min on the reference
+/// machine: 2 cores).
+pub const MAX_PLAN_SECONDS: f64 = 900.0;
+
+/// Time of one candidate's swap evaluation for one chosen pose in one
+/// exchange pass, s, for p unknowns: (5 + 0.27·p) µs on 2 cores, above
+/// the 7.2 µs (p = 12), 14.5 µs (p = 45) and 17.8 µs (p = 49, 7 joints)
+/// measured per candidate × pose by `scripts/resources.sh`.
+pub fn swap_seconds(unknowns: usize) -> f64 {
+    (5.0 + 0.27 * unknowns as f64) * 1e-6
+}
+
+/// What a plan is estimated to take before any work.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanEstimate {
+    /// Candidates.
+    pub candidates: usize,
+    /// Poses, or the most a --target-rms search tries.
+    pub poses: usize,
+    /// Unknowns.
+    pub unknowns: usize,
+    /// Wall time, s.
+    pub seconds: f64,
+    /// Memory of the candidates' information, bytes.
+    pub bytes: f64,
+}
+
+/// The estimate of `request` on `setup`: candidates × poses swap
+/// evaluations ([`swap_seconds`]; a --target-rms search tries K doubling
+/// up to min(candidates, [`MAX_POSES`]) then bisects: at most 2 + log₂ of
+/// that many times its largest K), and the candidates' rows held about
+/// five times (weighted, scaled, the identifiable columns, A·M⁻¹, A·H), 8
+/// bytes a number.
+pub fn estimate(setup: &Setup, request: &PlanRequest) -> Result<PlanEstimate, PlanError> {
+    Ok(estimate_with(
+        setup,
+        &pose_planning::settings(setup)?,
+        request,
+    ))
+}
+
+fn estimate_with(setup: &Setup, settings: &PlanSettings, request: &PlanRequest) -> PlanEstimate {
+    let unknowns = setup
+        .calibrator
+        .unknowns(setup.calibrator.candidates.len().saturating_sub(1))
+        .len();
+    let rows = setup.setup().kind.equations() * setup.calibrator.markers.max(1);
+    let candidates = match &settings.candidates {
+        Some(f) => f.configurations.len(),
+        None => request.candidates.unwrap_or(DEFAULT_CANDIDATES),
+    };
+    let (poses, tries) = match request.size {
+        PlanSize::Poses(k) => (k, 1.0),
+        PlanSize::TargetRms(_) => {
+            let cap = candidates.clamp(1, MAX_POSES);
+            (cap, 2.0 + (cap as f64).log2())
+        }
+    };
+    PlanEstimate {
+        candidates,
+        poses,
+        unknowns,
+        seconds: candidates as f64 * poses as f64 * tries * swap_seconds(unknowns),
+        bytes: 5.0 * 8.0 * (candidates * rows * unknowns) as f64,
+    }
+}
+
 /// Most memory (bytes) the candidates' information may take.
 pub const MAX_DESIGN_BYTES: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
 
@@ -236,22 +303,28 @@ pub fn prepare(setup: &Setup, request: &PlanRequest) -> Result<Prepared, PlanErr
         .calibrator
         .unknowns(setup.calibrator.candidates.len().saturating_sub(1));
     let rows = setup.setup().kind.equations() * frames.markers.len();
-    let wanted = match &settings.candidates {
-        Some(f) => f.configurations.len(),
-        None => request.candidates.unwrap_or(DEFAULT_CANDIDATES),
-    };
-    // The candidates' rows are held about five times (weighted, scaled, the
-    // identifiable columns, A·M⁻¹, A·H), 8 bytes a number.
-    let bytes = 5.0 * 8.0 * (wanted * rows * unknowns.len()) as f64;
-    if bytes > MAX_DESIGN_BYTES {
+    let est = estimate_with(setup, settings, request);
+    if est.bytes > MAX_DESIGN_BYTES {
         return Err(plan_error(
             setup,
             PlanProblem::Memory {
-                candidates: wanted,
+                candidates: est.candidates,
                 rows,
                 unknowns: unknowns.len(),
-                bytes,
+                bytes: est.bytes,
                 max: MAX_DESIGN_BYTES,
+            },
+        ));
+    }
+    if est.seconds > MAX_PLAN_SECONDS {
+        return Err(plan_error(
+            setup,
+            PlanProblem::Time {
+                candidates: est.candidates,
+                poses: est.poses,
+                unknowns: est.unknowns,
+                seconds: est.seconds,
+                max: MAX_PLAN_SECONDS,
             },
         ));
     }

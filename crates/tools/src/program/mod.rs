@@ -56,8 +56,31 @@ mod read;
 
 use read::{read_rows, ReadRows};
 
-/// Most rows a program may have.
-pub const MAX_ROWS: usize = 10_000_000;
+/// Most rows a program may have (a 6-joint trajectory of this many rows is
+/// estimated at 3.2 GiB by [`estimated_bytes`], within the 4 GiB limit).
+pub const MAX_ROWS: usize = 4_000_000;
+
+/// Working memory per program row beyond its text, bytes: a fixed part and
+/// one per column (the row read, its result, the output's text). Measured
+/// with `scripts/resources.sh` on a UR5e trajectory (6 columns): 708 B a
+/// row; the estimate gives 736.
+pub const ROW_BYTES: (u64, u64) = (448, 48);
+
+/// The estimated peak memory of compensating the program `text`, bytes:
+/// the process, the text, and [`ROW_BYTES`] for each line, from the line
+/// count and the header's columns (counted before any row is parsed).
+pub fn estimated_bytes(text: &str) -> (u64, usize, usize) {
+    let lines = text.bytes().filter(|&b| b == b'\n').count() + 1;
+    let header = text
+        .lines()
+        .find(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+        .unwrap_or("");
+    let columns = header.split(',').count();
+    let bytes = robocal_common::names::COMMAND_BASE_BYTES
+        + text.len() as u64
+        + lines as u64 * (ROW_BYTES.0 + ROW_BYTES.1 * columns as u64);
+    (bytes, lines, columns)
+}
 
 /// How far from 1 a quaternion's norm may be (rounded programs).
 pub const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
@@ -310,6 +333,17 @@ pub fn compensate(
     settings: &Settings,
 ) -> Result<Program, ProgramError> {
     check_settings(saved, settings)?;
+    let (bytes, lines, columns) = estimated_bytes(text);
+    let limit = robocal_common::names::MAX_WORKING_BYTES;
+    if bytes > limit {
+        return Err(ProgramError::Memory {
+            path: path.to_path_buf(),
+            lines,
+            columns,
+            bytes,
+            limit,
+        });
+    }
     let model = &saved.calibrated.model;
     let joints = moving(saved, &settings.joints)?;
     let frame = settings.frame.unwrap_or_else(|| saved.default_frame());
