@@ -191,7 +191,8 @@ fn a_pose_search_beyond_its_time_limit_is_refused_with_the_estimate() {
     let e = stderr(&o);
     // (5 + 0.27 × 45) µs × 1e8 = 1715 s.
     assert!(
-        e.contains("estimated at 29 min (at most 15 min)") && e.contains("--candidates or --poses"),
+        e.contains("estimated at 29 min (at most 15 min)")
+            && e.contains("fewer candidates or poses (--candidates, --poses)"),
         "{e}"
     );
     assert!(

@@ -85,7 +85,7 @@ pub fn run(args: &ExportArgs) -> Result<(), Failure> {
         &outputs,
         &inputs,
         args.force,
-        "export",
+        ("export", "--out"),
         (&saved.path, &saved.sha256),
     )?;
     files::print_findings(&findings);

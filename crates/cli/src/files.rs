@@ -154,8 +154,14 @@ pub fn check_beside(
     Err(Failure::input(anyhow::anyhow!(why)))
 }
 
-/// Writes `files`, derived by `command` from `saved`, into `dir` as one
-/// transaction: never over one of `inputs`, nor over a file robocal did
+/// Writes `files`, derived by `command` (whose option `flag` chooses the
+/// folder) from the calibration `source` (its path and sha256), into `dir`
+/// as one transaction. The folder's lock is not held from the read of the
+/// calibration to this commit: under the lock, [`check_beside`] compares
+/// the calibration there with the one read, and a run replaces its
+/// calibration, report and residuals in one transaction, so a change in
+/// between is refused rather than mixed.
+/// In short: never over one of `inputs`, nor over a file robocal did
 /// not write unless `force`, and never beside another calibration
 /// ([`check_beside`]); each file's origin (the command, the calibration's
 /// sha256) goes into the folder's manifest.
@@ -164,11 +170,10 @@ pub fn write_derived(
     files: &[(String, Vec<u8>)],
     inputs: &[&Path],
     force: bool,
-    command: &str,
+    (command, flag): (&str, &str),
     source: (&Path, &str),
 ) -> Result<(), Failure> {
     let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
-    let flag = if command == "export" { "--out" } else { "-o" };
     let folder = ready_folder(dir, &names, inputs, force, flag)?;
     let txn = folder.begin().input()?;
     check_beside(&txn, source.1, source.0)?;
@@ -177,7 +182,8 @@ pub fn write_derived(
     Ok(())
 }
 
-/// Writes one file derived from a calibration ([`write_derived`]).
+/// Writes one file derived from a calibration ([`write_derived`]); its
+/// option is `-o`.
 pub fn write_one(
     out: &Path,
     bytes: Vec<u8>,
@@ -196,7 +202,7 @@ pub fn write_one(
         &[(name, bytes)],
         inputs,
         force,
-        command,
+        (command, "-o"),
         source,
     )
 }

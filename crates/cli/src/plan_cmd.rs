@@ -70,6 +70,16 @@ fn size(args: &PlanArgs) -> Result<PlanSize, Failure> {
     }
 }
 
+/// A plan refused for its estimated time, with the options that change it.
+fn in_flags(e: PlanError) -> Failure {
+    match &e {
+        PlanError::Request { problem, .. } if matches!(**problem, PlanProblem::Time { .. }) => {
+            Failure::input(anyhow!("{e} (--candidates, --poses)"))
+        }
+        _ => e.into(),
+    }
+}
+
 /// `--candidates` checked against the library's limit (in the flag's
 /// words) and against a candidates file, before the output folder is
 /// touched.
@@ -138,7 +148,7 @@ pub fn run(args: &PlanArgs) -> Result<(), Failure> {
         );
     }
     let t = std::time::Instant::now();
-    let result = planning::plan(&setup, &request)?;
+    let result = planning::plan(&setup, &request).map_err(in_flags)?;
     let seconds = t.elapsed().as_secs_f64();
     let json = result.report.to_json();
     folder

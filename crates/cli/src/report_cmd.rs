@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, Context};
 use robocal_pipeline::common::input::read_text;
 use robocal_pipeline::common::names::{
-    CALIBRATION_FILE, HTML_FILE, MAX_SAVED_BYTES, REPORT_FILE, RESIDUALS_FILE,
+    CALIBRATION_FILE, HTML_FILE, MAX_RESIDUALS_BYTES, MAX_SAVED_BYTES, REPORT_FILE, RESIDUALS_FILE,
 };
 use robocal_pipeline::report::{html, residuals};
 use robocal_pipeline::Report;
@@ -29,9 +29,10 @@ pub struct ReportArgs {
     force: bool,
 }
 
-/// A file's text, size-limited and UTF-8 checked (the run's own reader).
-fn read(path: &Path) -> Result<String, Failure> {
-    Ok(read_text(path, MAX_SAVED_BYTES, None)?.text)
+/// A file's text, size-limited (`max` bytes) and UTF-8 checked (the run's
+/// own reader).
+fn read(path: &Path, max: u64) -> Result<String, Failure> {
+    Ok(read_text(path, max, None)?.text)
 }
 
 /// The report.json of a run's folder: the name its calibration.json
@@ -139,7 +140,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     // Read under the folder's lock, after an interrupted write is
     // completed: the report, its residuals and calibration are one run's.
     let lock = robocal_outputs::Folder::new(&dir).read_lock().input()?;
-    let raw = read(&report_path)?;
+    let raw = read(&report_path, MAX_SAVED_BYTES)?;
     // A byte-order mark is no JSON; the other readers leave it out too.
     let text = raw.strip_prefix('\u{feff}').unwrap_or(&raw);
     let report: Report = serde_json::from_str(text)
@@ -160,7 +161,7 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
             residuals_path.display()
         )));
     }
-    let rows = residuals::parse(&read(&residuals_path)?)
+    let rows = residuals::parse(&read(&residuals_path, MAX_RESIDUALS_BYTES)?)
         .map_err(|e| anyhow!("{}: {e}", residuals_path.display()))
         .input()?;
     // The residuals must be this report's: as many readings in each set.

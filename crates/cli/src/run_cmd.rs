@@ -151,12 +151,20 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     if !accepted {
         withdraw.push(paths.urdf.clone());
     }
-    let removed = commit(&folder, &paths, &written, withdraw, args.force)?;
+    let inputs = run.setup.input_paths();
+    let removed = commit(&folder, &paths, &written, withdraw, &inputs, args.force)?;
     let mut findings = report.findings.clone();
     findings.extend(run.exports.findings.iter().cloned());
     if args.json || args.quiet {
-        // The summary carries the findings; without it they go to stderr.
+        // The summary carries the findings; without it they go to stderr,
+        // with the files this run removed.
         files::print_findings(&findings);
+        for name in &removed {
+            eprintln!(
+                "note: removed {} (from the folder's previous calibration, superseded by this one)",
+                paths.path(name).display()
+            );
+        }
     }
     if args.json {
         print!("{}", report.to_json());
@@ -192,6 +200,7 @@ fn commit(
     paths: &OutputPaths,
     written: &[(String, Vec<u8>)],
     mut withdraw: Vec<String>,
+    inputs: &[PathBuf],
     force: bool,
 ) -> Result<Vec<String>, Failure> {
     let sha = written
@@ -202,7 +211,11 @@ fn commit(
     let txn = folder.begin().input()?;
     for (name, origin) in txn.origins() {
         let stale = origin.calibration_sha256.is_some_and(|c| c != sha);
-        if stale && !written.iter().any(|(n, _)| *n == name) && !withdraw.contains(&name) {
+        let input = inputs
+            .iter()
+            .any(|i| files::would_replace(&paths.path(&name), i));
+        if stale && !input && !written.iter().any(|(n, _)| *n == name) && !withdraw.contains(&name)
+        {
             withdraw.push(name);
         }
     }

@@ -25,13 +25,22 @@ pub const POSES_FILE: &str = "poses.csv";
 /// The plan file of `robocal plan`.
 pub const PLAN_FILE: &str = "plan.json";
 
-/// Most bytes of a report.json, calibration.json or residuals.csv read
-/// back (768 MiB; a 100 000-pose run writes a residuals.csv of 24 MB and a
-/// report of 3.3 MB, a 1 000 000-pose one about ten times that). Chosen so
-/// that reading the largest is within [`MAX_WORKING_BYTES`]:
-/// [`saved_read_bytes`] of a calibration, and `robocal report`'s
-/// 3 × report + 2 × residuals.
-pub const MAX_SAVED_BYTES: u64 = 768 << 20;
+/// Most bytes of a report.json or calibration.json read back (512 MiB; a
+/// 100 000-pose run writes a report of 3.3 MB and a calibration of 54 kB,
+/// and the report's per-reading lists are summarised beyond 100 000).
+/// With [`MAX_RESIDUALS_BYTES`] chosen so that reading the largest stays
+/// within [`MAX_WORKING_BYTES`]: [`saved_read_bytes`] of a calibration
+/// (2.5 GiB), and `robocal report`'s 3 × report + 2 × residuals (3.5 GiB).
+pub const MAX_SAVED_BYTES: u64 = 512 << 20;
+
+/// Most bytes of a residuals.csv read back (1 GiB). A run whose
+/// residuals.csv would be larger ([`RESIDUAL_ROW_BYTES`] a reading) is
+/// refused before any work, so `robocal report` reads every run's.
+pub const MAX_RESIDUALS_BYTES: u64 = 1 << 30;
+
+/// Bytes of residuals.csv a reading writes, at most (about 240 measured on
+/// position data, more with the orientation columns of pose data).
+pub const RESIDUAL_ROW_BYTES: u64 = 320;
 
 /// Most working memory any command may be estimated to need, bytes
 /// (4 GiB): a command beyond it is refused before any work, with its

@@ -133,6 +133,15 @@ pub enum Resource {
         /// The limit, bytes.
         limit: u64,
     },
+    /// A residuals.csv larger than `robocal report` reads back.
+    Residuals {
+        /// Readings (fit and simulated validation).
+        readings: usize,
+        /// The estimate, bytes.
+        bytes: u64,
+        /// The limit, bytes.
+        limit: u64,
+    },
     /// More batches than a cumulative campaign may refit.
     Batches {
         /// The batches.
@@ -178,6 +187,16 @@ impl std::fmt::Display for Resource {
                 format!("about {} of working memory", gib(*bytes)),
                 gib(*limit),
                 "use fewer poses (a few hundred well spread poses identify every parameter), or fewer parameters",
+            ),
+            Resource::Residuals {
+                readings,
+                bytes,
+                limit,
+            } => (
+                format!("{readings} readings"),
+                format!("a residuals.csv of about {}", gib(*bytes)),
+                gib(*limit),
+                "use fewer poses or validation poses (a few hundred well spread poses identify every parameter)",
             ),
             Resource::Batches { batches, limit } => (
                 format!("{batches} batches"),

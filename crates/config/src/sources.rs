@@ -287,9 +287,12 @@ pub(crate) struct FileRequest<'a> {
     pub robot_unknowns: usize,
     /// Whether the frames and marker offsets are unknowns too.
     pub estimate_frames: bool,
-    /// The declared position noise σ, m (data that do not move beyond it
-    /// are left to the identification, which names them).
+    /// The declared position noise σ, m (fit data that do not move beyond
+    /// it are left to the identification, which names them).
     pub noise_m: f64,
+    /// Whether the file is fitted (the measurements), not only predicted
+    /// (a validation file).
+    pub fitted: bool,
 }
 
 /// Refuses, before the rows are parsed, a file whose poses (its lines, at
@@ -425,7 +428,11 @@ pub(crate) fn read_measurement_file(
         check_joint_units(path, &data, chain, &layout)?;
     }
     check_joint_limits(r, path, &named, &data, chain, f.joint_limits)?;
-    if !robocal_solver::identify::degenerate::motionless(&data.observations, req.noise_m) {
+    // Motionless fit data are left to the identification, which names
+    // them; a validation file is not fitted, so it keeps every check.
+    if !(req.fitted
+        && robocal_solver::identify::degenerate::motionless(&data.observations, req.noise_m))
+    {
         check_units(path, &data, chain, &layout)?;
     }
     Ok(MeasuredFile {
@@ -678,6 +685,7 @@ mod tests {
             robot_unknowns: 24,
             estimate_frames: true,
             noise_m: 1e-5,
+            fitted: true,
         };
         let out = read_measurement_file(&mut r, &req);
         (out, r.findings.into_iter().map(|f| f.kind).collect())

@@ -58,7 +58,8 @@ use std::time::{Duration, Instant};
 use journal::Journal;
 use manifest::Manifest;
 
-/// The manifest kept in every output folder: file name → content hash.
+/// The manifest kept in every output folder: file name → content hash
+/// (`written`) and file name → origin (`from`, [`Origin`]).
 pub const MANIFEST: &str = ".robocal-manifest.json";
 /// The lock file of an output folder.
 pub const LOCK: &str = ".robocal-lock";
@@ -558,34 +559,76 @@ impl Folder {
         step(2);
         Ok(Transaction {
             folder: self,
-            _lock: Some(lock),
+            _lock: lock,
         })
     }
 
-    /// For a command that only reads the folder: its lock and a completed
-    /// interrupted transaction, so that what it reads is one run's set.
-    /// A folder robocal cannot lock (read-only, not its owner's) and that
-    /// holds no journal is read without the lock: no robocal process can
-    /// be writing there either.
+    /// For a command that only reads the folder: a shared lock (readers
+    /// do not wait for one another; a writer waits for them, and they for
+    /// it, [`LOCK_WAIT`] at most), taken after an interrupted transaction
+    /// is completed under the writer's lock, so that what it reads is one
+    /// run's set. A folder without robocal's lock file (no robocal writer
+    /// was ever there), or one robocal cannot open it in (read-only, not
+    /// its owner's) and without a journal, is read without the lock; no
+    /// lock file is created.
     pub fn read_lock(&self) -> Result<Option<Locked>, Error> {
         if !self.dir.is_dir() {
             return Ok(None);
         }
-        match self.lock() {
-            Ok(lock) => {
+        let path = self.path(LOCK);
+        // A journal may appear while we wait (a writer killed after its
+        // commit): then complete it and take the lock again.
+        for _ in 0..3 {
+            if self.path(JOURNAL).exists() {
+                let _writer = self.lock()?;
                 self.recover_locked()?;
-                Ok(Some(lock))
             }
-            Err(Error::Io { cause, .. })
-                if matches!(
-                    cause.kind(),
-                    std::io::ErrorKind::PermissionDenied | std::io::ErrorKind::ReadOnlyFilesystem
-                ) && !self.path(JOURNAL).exists() =>
+            if !path.is_file()
+                || std::fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_symlink())
             {
-                Ok(None)
+                return Ok(None);
             }
-            Err(e) => Err(e),
+            let file = match File::open(&path) {
+                Ok(f) => f,
+                Err(e) if e.kind() == std::io::ErrorKind::PermissionDenied => return Ok(None),
+                Err(cause) => {
+                    return Err(Error::Io {
+                        action: "open",
+                        path,
+                        cause,
+                    })
+                }
+            };
+            let t0 = Instant::now();
+            loop {
+                match file.try_lock_shared() {
+                    Ok(()) => break,
+                    Err(std::fs::TryLockError::WouldBlock) if t0.elapsed() < LOCK_WAIT => {
+                        std::thread::sleep(Duration::from_millis(20));
+                    }
+                    Err(std::fs::TryLockError::WouldBlock) => {
+                        return Err(Error::Locked {
+                            dir: self.dir.clone(),
+                            waited: t0.elapsed(),
+                        })
+                    }
+                    Err(std::fs::TryLockError::Error(cause)) => {
+                        return Err(Error::Io {
+                            action: "lock",
+                            path,
+                            cause,
+                        })
+                    }
+                }
+            }
+            if !self.path(JOURNAL).exists() {
+                return Ok(Some(Locked { _file: file }));
+            }
         }
+        Err(Error::BadJournal {
+            path: self.path(JOURNAL),
+            why: "a journal reappeared three times while robocal waited to read".into(),
+        })
     }
 
     /// Writes `files` (name, contents) all-or-nothing as a transaction (see
@@ -605,6 +648,7 @@ impl Folder {
         self.check(&names, force)?;
         self.begin()?.write(files, withdraw, force, origin)
     }
+
     /// Steps 4 and 5: every temporary written and flushed, then the journal.
     pub(crate) fn prepare(
         &self,

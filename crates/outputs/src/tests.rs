@@ -229,3 +229,26 @@ fn origins_are_recorded_and_forgotten_with_their_files() {
     assert_eq!(f.origin("b.txt"), None);
     assert!(f.read_lock().unwrap().is_some());
 }
+
+/// Readers share the lock: two at once never wait; a writer waits for
+/// them (refused after LOCK_WAIT while one holds it); a folder without a
+/// lock file is read without one, and no lock file is created.
+#[test]
+fn readers_share_the_lock_and_create_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = Folder::new(dir.path());
+    assert!(f.read_lock().unwrap().is_none());
+    assert!(names(dir.path()).is_empty(), "a reader created a file");
+    f.write(&[file("a.txt", b"a")], &[], false, &o()).unwrap();
+    let one = f.read_lock().unwrap();
+    let t0 = Instant::now();
+    let two = f.read_lock().unwrap();
+    assert!(one.is_some() && two.is_some());
+    assert!(t0.elapsed() < Duration::from_secs(1), "readers waited");
+    let e = f
+        .write(&[file("a.txt", b"b")], &[], false, &o())
+        .unwrap_err();
+    assert!(matches!(e, Error::Locked { .. }), "{e}");
+    drop((one, two));
+    f.write(&[file("a.txt", b"b")], &[], false, &o()).unwrap();
+}

@@ -11,7 +11,7 @@ use crate::{content_hash, Error, Folder, Locked, Origin, MANIFEST};
 /// dropped.
 pub struct Transaction<'a> {
     pub(crate) folder: &'a Folder,
-    pub(crate) _lock: Option<Locked>,
+    pub(crate) _lock: Locked,
 }
 
 impl Transaction<'_> {

@@ -205,8 +205,13 @@ pub enum SavedError {
     },
     /// The folder could not be locked for reading (another robocal process
     /// holds it, or its interrupted write could not be completed).
-    #[error(transparent)]
-    Folder(#[from] robocal_outputs::Error),
+    #[error("cannot read the calibration in {}: {cause}", dir.display())]
+    Folder {
+        /// The folder.
+        dir: PathBuf,
+        /// Why.
+        cause: robocal_outputs::Error,
+    },
     /// A report.json that says otherwise than the calibration.json beside it.
     #[error("{} disagrees with {} at `{key}`: they are not from the same run; remove the one that does not belong, or run the calibration again", report.display(), calibration.display())]
     Disagree {

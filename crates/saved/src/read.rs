@@ -437,7 +437,12 @@ impl Saved {
         } else {
             folder_of(path)
         };
-        let _lock = robocal_outputs::Folder::new(&dir).read_lock()?;
+        let _lock = robocal_outputs::Folder::new(&dir)
+            .read_lock()
+            .map_err(|cause| SavedError::Folder {
+                dir: dir.clone(),
+                cause,
+            })?;
         Saved::read_unlocked(path)
     }
 

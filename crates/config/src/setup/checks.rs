@@ -211,6 +211,7 @@ pub(super) fn validation(
             robot_unknowns: 0,
             estimate_frames: false,
             noise_m: calibrator.setup.noise.position_m,
+            fitted: false,
         },
     )?;
     let measured = match source {
@@ -341,6 +342,19 @@ pub(super) fn resources(
             markers: calibrator.markers,
             bytes,
             limit: limits::MAX_WORKING_BYTES,
+        }));
+    }
+    let validation_poses = match source {
+        Source::Simulated(s) => s.spec.validation_poses,
+        Source::File(_) => 0,
+    };
+    let readings = (poses + validation_poses).saturating_mul(calibrator.markers);
+    let residuals = readings as u64 * robocal_common::names::RESIDUAL_ROW_BYTES;
+    if residuals > robocal_common::names::MAX_RESIDUALS_BYTES {
+        return Err(refuse(Resource::Residuals {
+            readings,
+            bytes: residuals,
+            limit: robocal_common::names::MAX_RESIDUALS_BYTES,
         }));
     }
     match validation {

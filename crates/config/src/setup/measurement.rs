@@ -113,6 +113,7 @@ pub(super) fn source(
                 robot_unknowns: params.len(),
                 estimate_frames: config.measurements.frames != Some(schema::FramesMode::Known),
                 noise_m: setup.noise.position_m,
+                fitted: true,
             },
         )?)),
         _ => Err(r.error(

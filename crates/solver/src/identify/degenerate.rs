@@ -12,9 +12,9 @@ use nalgebra::{Matrix3, Vector3};
 use super::IdentifyError;
 use crate::measurement::{MeasurementSetup, Observation};
 
-/// Readings this close (in declared noise σ per coordinate) to the first
-/// of their marker count as one point: two noisy readings of one point
-/// differ by more than 10σ with probability about 1e-11.
+/// Readings within this many σ·√2 (σ the declared noise per coordinate,
+/// √2 for two noisy readings) of their marker's first count as one point:
+/// two readings of one point differ by more with probability about 1e-11.
 const SAME_POINT_SIGMAS: f64 = 10.0;
 
 /// Joint values closer than this (relative) are one configuration.
@@ -35,8 +35,9 @@ fn distinct_configurations(data: &[Observation], cap: usize) -> (usize, usize) {
     let mut readings = 0;
     let mut kept: Vec<&[f64]> = Vec::new();
     for o in data {
-        // Quantised for the hash; a near miss of the grid is caught by the
-        // exact comparison among the few kept so far.
+        // Quantised (1e-9) for the hash; values closer than that but on
+        // either side of a grid line are caught by the comparison with the
+        // few kept so far (at most `cap`), at [`SAME_JOINTS`].
         let key: Vec<i64> = o.q.iter().map(|v| (v * 1e9).round() as i64).collect();
         if seen.contains(&key) || kept.iter().any(|k| same_joints(k, &o.q)) {
             continue;
@@ -66,9 +67,18 @@ pub fn check(
     let per_reading = setup.kind.equations().max(1);
     // Distinct configurations with one equation to spare: repeats only
     // average the noise, so without a spare equation among the distinct
-    // ones nothing checks the model.
-    let needed = (unknowns / per_reading + 1).max(2);
-    let (distinct, readings) = distinct_configurations(data, needed + 1);
+    // ones nothing checks the model (and their residual degrees of freedom
+    // would be counted from the repeats). The unknowns are the complete
+    // model's, whatever the model selection: the configuration asks for
+    // them, and the message must not depend on that setting.
+    let per_pose = data
+        .iter()
+        .map(|o| o.readings.len())
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    let cap = (unknowns / per_reading + 1).max(2);
+    let (distinct, readings) = distinct_configurations(data, cap + 1);
     if distinct == 1 {
         return Err(IdentifyError::IdenticalPoses { poses });
     }
@@ -83,7 +93,7 @@ pub fn check(
             poses,
             distinct,
             parameters: unknowns,
-            needed,
+            needed: (unknowns / (per_reading * per_pose) + 1).max(2),
         });
     }
     Ok(())

@@ -56,7 +56,7 @@ pub enum PlanProblem {
         rejected: Rejections,
     },
     /// A plan estimated to take longer than allowed.
-    #[error("choosing {poses} poses from {candidates} candidates with {unknowns} unknowns is estimated at {:.0} min (at most {:.0} min): use fewer --candidates or --poses", *seconds / 60.0, *max / 60.0)]
+    #[error("choosing {poses} poses from {candidates} candidates with {unknowns} unknowns is estimated at {:.0} min (at most {:.0} min): ask for fewer candidates or poses", *seconds / 60.0, *max / 60.0)]
     Time {
         /// Candidates.
         candidates: usize,

@@ -73,10 +73,12 @@ pub const MAX_POSES: usize = 1000;
 /// machine: 2 cores).
 pub const MAX_PLAN_SECONDS: f64 = 900.0;
 
-/// Time of one candidate's swap evaluation for one chosen pose in one
-/// exchange pass, s, for p unknowns: (5 + 0.27·p) µs on 2 cores, above
-/// the 7.2 µs (p = 12), 14.5 µs (p = 45) and 17.8 µs (p = 49, 7 joints)
-/// measured per candidate × pose by `scripts/resources.sh`.
+/// Time of a plan per candidate and chosen pose, s, for p unknowns:
+/// (5 + 0.27·p) µs on 2 cores, above the 7.2 µs (p = 12), 14.5 µs (p = 45)
+/// and 17.8 µs (p = 49, 7 joints) measured per candidate × pose on whole
+/// plans (`scripts/resources.sh`), which took 8–11 exchange passes. It is a
+/// typical time, not a bound: a plan needing more passes (at most 50, then
+/// 50 of refinement) takes longer in proportion.
 pub fn swap_seconds(unknowns: usize) -> f64 {
     (5.0 + 0.27 * unknowns as f64) * 1e-6
 }
@@ -96,8 +98,8 @@ pub struct PlanEstimate {
     pub bytes: f64,
 }
 
-/// The estimate of `request` on `setup`: candidates × poses swap
-/// evaluations ([`swap_seconds`]; a --target-rms search tries K doubling
+/// The estimate of `request` on `setup`: candidates × poses ×
+/// [`swap_seconds`] (typical, see there; a --target-rms search tries K doubling
 /// up to min(candidates, [`MAX_POSES`]) then bisects: at most 2 + log₂ of
 /// that many times its largest K), and the candidates' rows held about
 /// five times (weighted, scaled, the identifiable columns, A·M⁻¹, A·H), 8
@@ -115,6 +117,8 @@ fn estimate_with(setup: &Setup, settings: &PlanSettings, request: &PlanRequest) 
         .calibrator
         .unknowns(setup.calibrator.candidates.len().saturating_sub(1))
         .len();
+    // The same rows as the plan's candidates: a row a coordinate of each
+    // marker the frames carry.
     let rows = setup.setup().kind.equations() * setup.calibrator.markers.max(1);
     let candidates = match &settings.candidates {
         Some(f) => f.configurations.len(),

@@ -57,19 +57,34 @@ mod read;
 use read::{read_rows, ReadRows};
 
 /// Most rows a program may have (a 6-joint trajectory of this many rows is
-/// estimated at 3.2 GiB by [`estimated_bytes`], within the 4 GiB limit).
+/// estimated at 2.97 GiB by [`estimate`], within the 4 GiB limit).
 pub const MAX_ROWS: usize = 4_000_000;
 
-/// Working memory per program row beyond its text, bytes: a fixed part and
-/// one per column (the row read, its result, the output's text). Measured
-/// with `scripts/resources.sh` on a UR5e trajectory (6 columns): 708 B a
-/// row; the estimate gives 736.
-pub const ROW_BYTES: (u64, u64) = (448, 48);
+/// Working memory per program row beyond its text, bytes: this, and
+/// [`COLUMN_BYTES`] a column (the row read, its result, the output's
+/// text). Measured with `scripts/resources.sh` on a UR5e trajectory (6
+/// columns): 708 B a row; the estimate gives 736.
+pub const ROW_BYTES: u64 = 448;
 
-/// The estimated peak memory of compensating the program `text`, bytes:
-/// the process, the text, and [`ROW_BYTES`] for each line, from the line
-/// count and the header's columns (counted before any row is parsed).
-pub fn estimated_bytes(text: &str) -> (u64, usize, usize) {
+/// Working memory per program row and column, bytes (see [`ROW_BYTES`]).
+pub const COLUMN_BYTES: u64 = 48;
+
+/// What compensating a program is estimated to need, before any row is
+/// parsed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProgramEstimate {
+    /// Lines of the file.
+    pub lines: usize,
+    /// Columns of its header.
+    pub columns: usize,
+    /// Peak memory, bytes.
+    pub bytes: u64,
+}
+
+/// The estimated peak memory of compensating the program `text`: the
+/// process, the text, and [`ROW_BYTES`] + [`COLUMN_BYTES`] × columns a
+/// line, from the line count and the header's columns.
+pub fn estimate(text: &str) -> ProgramEstimate {
     let lines = text.bytes().filter(|&b| b == b'\n').count() + 1;
     let header = text
         .lines()
@@ -78,8 +93,12 @@ pub fn estimated_bytes(text: &str) -> (u64, usize, usize) {
     let columns = header.split(',').count();
     let bytes = robocal_common::names::COMMAND_BASE_BYTES
         + text.len() as u64
-        + lines as u64 * (ROW_BYTES.0 + ROW_BYTES.1 * columns as u64);
-    (bytes, lines, columns)
+        + lines as u64 * (ROW_BYTES + COLUMN_BYTES * columns as u64);
+    ProgramEstimate {
+        lines,
+        columns,
+        bytes,
+    }
 }
 
 /// How far from 1 a quaternion's norm may be (rounded programs).
@@ -333,14 +352,14 @@ pub fn compensate(
     settings: &Settings,
 ) -> Result<Program, ProgramError> {
     check_settings(saved, settings)?;
-    let (bytes, lines, columns) = estimated_bytes(text);
+    let est = estimate(text);
     let limit = robocal_common::names::MAX_WORKING_BYTES;
-    if bytes > limit {
+    if est.bytes > limit {
         return Err(ProgramError::Memory {
             path: path.to_path_buf(),
-            lines,
-            columns,
-            bytes,
+            lines: est.lines,
+            columns: est.columns,
+            bytes: est.bytes,
             limit,
         });
     }
