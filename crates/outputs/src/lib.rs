@@ -319,6 +319,38 @@ impl Folder {
         self.dir.join(name)
     }
 
+    /// Tries `lock` on the lock file `file` (at `path`) until it succeeds
+    /// or [`LOCK_WAIT`] has passed.
+    fn wait_for(
+        &self,
+        file: &File,
+        path: &Path,
+        lock: fn(&File) -> Result<(), std::fs::TryLockError>,
+    ) -> Result<(), Error> {
+        let t0 = Instant::now();
+        loop {
+            match lock(file) {
+                Ok(()) => return Ok(()),
+                Err(std::fs::TryLockError::WouldBlock) if t0.elapsed() < LOCK_WAIT => {
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    return Err(Error::Locked {
+                        dir: self.dir.clone(),
+                        waited: t0.elapsed(),
+                    })
+                }
+                Err(std::fs::TryLockError::Error(cause)) => {
+                    return Err(Error::Io {
+                        action: "lock",
+                        path: path.to_path_buf(),
+                        cause,
+                    })
+                }
+            }
+        }
+    }
+
     /// Takes the folder's lock, waiting up to [`LOCK_WAIT`]; creates the
     /// folder if needed.
     pub fn lock(&self) -> Result<Locked, Error> {
@@ -356,28 +388,8 @@ impl Folder {
             .write(true)
             .open(&path)
             .map_err(io("open", &path))?;
-        let t0 = Instant::now();
-        loop {
-            match file.try_lock() {
-                Ok(()) => return Ok(Locked { _file: file }),
-                Err(std::fs::TryLockError::WouldBlock) if t0.elapsed() < LOCK_WAIT => {
-                    std::thread::sleep(Duration::from_millis(20));
-                }
-                Err(std::fs::TryLockError::WouldBlock) => {
-                    return Err(Error::Locked {
-                        dir: self.dir.clone(),
-                        waited: t0.elapsed(),
-                    })
-                }
-                Err(std::fs::TryLockError::Error(cause)) => {
-                    return Err(Error::Io {
-                        action: "lock",
-                        path,
-                        cause,
-                    })
-                }
-            }
-        }
+        self.wait_for(&file, &path, File::try_lock)?;
+        Ok(Locked { _file: file })
     }
 
     /// Completes a transaction a killed writer left (its journal is there),
@@ -599,28 +611,7 @@ impl Folder {
                     })
                 }
             };
-            let t0 = Instant::now();
-            loop {
-                match file.try_lock_shared() {
-                    Ok(()) => break,
-                    Err(std::fs::TryLockError::WouldBlock) if t0.elapsed() < LOCK_WAIT => {
-                        std::thread::sleep(Duration::from_millis(20));
-                    }
-                    Err(std::fs::TryLockError::WouldBlock) => {
-                        return Err(Error::Locked {
-                            dir: self.dir.clone(),
-                            waited: t0.elapsed(),
-                        })
-                    }
-                    Err(std::fs::TryLockError::Error(cause)) => {
-                        return Err(Error::Io {
-                            action: "lock",
-                            path,
-                            cause,
-                        })
-                    }
-                }
-            }
+            self.wait_for(&file, &path, File::try_lock_shared)?;
             if !self.path(JOURNAL).exists() {
                 return Ok(Some(Locked { _file: file }));
             }
