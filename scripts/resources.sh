@@ -44,7 +44,7 @@ echo "| what | measured | estimate | |"
 echo "|---|---|---|---|"
 "$bin" run configs/ur5e-sim.yaml --out "$work/cal" -q --force >/dev/null 2>&1 || true
 
-# compensate: estimate 16 MiB + text + rows x (448 + 48 x columns) B
+# compensate: estimate 16 MiB + 5 x text + lines x (448 + 48 x columns) B
 for n in 100000 1000000; do
     python3 - "$n" "$work/traj$n.csv" <<'PY'
 import random, sys
@@ -57,7 +57,7 @@ with open(path, "w") as f:
 PY
     measure "$bin" compensate --calibration "$work/cal" --trajectory "$work/traj$n.csv" -o "$work/comp$n/out.csv" -q
     size=$(stat -c %s "$work/traj$n.csv")
-    est=$(python3 -c "print(round((16*2**20 + $size + ($n + 2) * (448 + 48*6)) / 1e6))")
+    est=$(python3 -c "print(round((16*2**20 + 5*$size + ($n + 2) * (448 + 48*6)) / 1e6))")
     check "compensate, $n rows × 6 joints ($secs s)" "$((kb * 1024 / 1000000))" "$est" MB
 done
 

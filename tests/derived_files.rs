@@ -222,6 +222,49 @@ fn derived_commands_beside_a_paused_or_killed_run_never_mix() {
     }
 }
 
+/// `robocal report` renders only the report of the calibration beside it:
+/// another run's report.json and residuals.csv copied in are refused
+/// (exit 2), and the run's page is left as it was.
+#[test]
+fn a_report_of_another_run_beside_a_calibration_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    assert!(run("configs/puma.yaml", &a).status.success());
+    assert!(run("configs/puma-tool.yaml", &b).status.success());
+    let page = std::fs::read(a.join("report.html")).unwrap();
+    for name in ["report.json", "residuals.csv"] {
+        std::fs::copy(b.join(name), a.join(name)).unwrap();
+    }
+    for args in [
+        vec!["report".to_string(), text(&a)],
+        vec![
+            "report".to_string(),
+            text(&a),
+            "-o".into(),
+            text(&a.join("page.html")),
+        ],
+    ] {
+        let o = robocal(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("disagrees"), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read(a.join("report.html")).unwrap(), page);
+    assert!(!a.join("page.html").exists());
+    // The residuals alone of another run (same counts): refused too.
+    std::fs::copy(b.join("calibration.json"), a.join("calibration.json")).unwrap();
+    std::fs::copy(b.join("report.json"), a.join("report.json")).unwrap();
+    let c = dir.path().join("c");
+    assert!(run("configs/puma.yaml", &c).status.success());
+    std::fs::copy(c.join("residuals.csv"), a.join("residuals.csv")).unwrap();
+    let o = robocal(&["report", &text(&a), "-o", &text(&a.join("page.html"))]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not from the same run"),
+        "{}",
+        stderr(&o)
+    );
+}
+
 /// A derived file is never put beside a calibration it did not come from:
 /// an export or a compensated program aimed at another run's folder is
 /// refused (exit 2, naming both), and that folder is unchanged.
@@ -301,7 +344,17 @@ fn tampered_saved_calibrations_are_refused_naming_the_key() {
     let good = std::fs::read_to_string(run_dir.join("calibration.json")).unwrap();
     let t = targets(dir.path());
     type Edit = fn(&mut serde_json::Value);
-    let cases: [(&str, Edit, &[&str]); 5] = [
+    let cases: [(&str, Edit, &[&str]); 7] = [
+        (
+            "a link length of 1e300 m",
+            |v| v["models"]["calibrated"]["rows"][0]["a"] = 1e300.into(),
+            &["models.calibrated", "larger than any URDF number"],
+        ),
+        (
+            "a revolute row made prismatic",
+            |v| v["models"]["calibrated"]["rows"][1]["kind"] = "prismatic".into(),
+            &["models.calibrated", "joint 'joint_2'", "kind"],
+        ),
         (
             "a correlation of 10",
             |v| {

@@ -204,8 +204,8 @@ fn a_pose_search_beyond_its_time_limit_is_refused_with_the_estimate() {
 }
 
 /// A program whose compensation is estimated beyond 4 GiB (here 600 000
-/// rows of 200 columns: 600 002 lines × (448 + 48 × 200) B + 240 MB of
-/// text + 16 MiB = 6.29 GB = 5.85 GiB) is refused before any row is
+/// rows of 200 columns: 600 002 lines × (448 + 48 × 200) B + 5 × 240 MB of
+/// text + 16 MiB = 7.25 GB = 6.75 GiB) is refused before any row is
 /// parsed, naming the estimate; nothing is written.
 #[test]
 fn a_program_beyond_the_memory_limit_is_refused_with_the_estimate() {
@@ -244,7 +244,7 @@ fn a_program_beyond_the_memory_limit_is_refused_with_the_estimate() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(
-        e.contains("600002 lines of 200 columns would need about 5.85 GiB")
+        e.contains("600002 lines of 200 columns would need about 6.75 GiB")
             && e.contains("at most 4.00 GiB")
             && e.contains("split the program"),
         "{e}"

@@ -9,7 +9,7 @@ use robocal_pipeline::common::names::{
     CALIBRATION_FILE, HTML_FILE, MAX_RESIDUALS_BYTES, MAX_SAVED_BYTES, REPORT_FILE, RESIDUALS_FILE,
 };
 use robocal_pipeline::report::{html, residuals};
-use robocal_pipeline::Report;
+use robocal_pipeline::{Report, Saved};
 
 use crate::failure::{FailExt, Failure};
 use crate::files;
@@ -105,12 +105,26 @@ fn calibration_of(
 ) -> Result<(PathBuf, String), Failure> {
     let folder = robocal_outputs::Folder::new(dir);
     let beside = dir.join(CALIBRATION_FILE);
-    let source = match folder.hash_now(CALIBRATION_FILE) {
-        Some(h) => (beside, h),
-        None => (
+    let source = if beside.is_file() {
+        // The calibration's own report, read with it and compared key by
+        // key (a report.json of another run is refused, naming the key).
+        let saved = Saved::read(report)?;
+        if !files::same_file(&saved.path, &beside) {
+            return Err(Failure::input(anyhow!(
+                "{} is not the report of {} beside it (that one is {}): the page would describe another calibration; render it from a folder of its own",
+                report.display(),
+                beside.display(),
+                saved
+                    .outputs()
+                    .map_or(REPORT_FILE, |o| o.report.as_str())
+            )));
+        }
+        (beside, saved.sha256)
+    } else {
+        (
             report.to_path_buf(),
             robocal_outputs::content_hash(report_text.as_bytes()),
-        ),
+        )
     };
     for file in [report, residuals] {
         let name = file
@@ -169,6 +183,23 @@ pub fn run(args: &ReportArgs) -> Result<(), Failure> {
     let fit = count(residuals::Set::Fit);
     let validation = count(residuals::Set::Validation);
     let expected = report.validation.as_ref().map_or(0, |v| v.readings);
+    let sq: f64 = rows
+        .iter()
+        .filter(|r| r.set == residuals::Set::Fit)
+        .map(|r| r.error_after().powi(2))
+        .sum();
+    let rms = (sq / fit.max(1) as f64).sqrt();
+    let reported = report.fit.rms_after_m;
+    let same_rms = (rms - reported).abs() <= 1e-6 * rms.max(reported) + 1e-15;
+    if !same_rms && fit == report.fit.readings {
+        return Err(Failure::input(anyhow!(
+            "{}: its fit readings' RMS after calibration is {:.6} mm, but {} reports {:.6} mm: they are not from the same run",
+            residuals_path.display(),
+            rms * 1e3,
+            report_path.display(),
+            reported * 1e3
+        )));
+    }
     if fit != report.fit.readings || validation != expected {
         return Err(Failure::input(anyhow!(
             "{} has {fit} fit and {validation} validation readings, but {} reports {} and {expected}: they are not from the same run",

@@ -124,11 +124,17 @@ impl DhTable {
     /// conventions, finite numbers, the parameters each convention has).
     pub fn to_model(&self) -> Result<KinematicModel, TableError> {
         let bad = |what: String| TableError { what };
+        // Finite, and no larger than a URDF may hold (its magnitude limit).
         let finite = |name: &str, v: f64| {
-            if v.is_finite() {
-                Ok(v)
-            } else {
+            if !v.is_finite() {
                 Err(bad(format!("{name} = {v} is not a finite number")))
+            } else if v.abs() > crate::urdf::MAX_MAGNITUDE {
+                Err(bad(format!(
+                    "{name} = {v:e} is larger than any URDF number robocal reads ({:e})",
+                    crate::urdf::MAX_MAGNITUDE
+                )))
+            } else {
+                Ok(v)
             }
         };
         for (name, f) in [("base", &self.base), ("tool", &self.tool)] {

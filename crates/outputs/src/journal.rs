@@ -11,8 +11,10 @@ use crate::{check_name, Error, TEMP_PREFIX};
 pub(crate) struct Journal {
     /// (temporary, final) names, in order.
     pub(crate) renames: Vec<(String, String)>,
-    /// Names to remove after the renames.
-    pub(crate) remove: Vec<String>,
+    /// Files to remove after the renames, each with the sha256 robocal
+    /// wrote it with: one that holds anything else is left alone, so a
+    /// journal cannot remove a file robocal did not write.
+    pub(crate) remove: Vec<(String, String)>,
 }
 
 impl Journal {
@@ -63,10 +65,17 @@ impl Journal {
             }
             journal.renames.push((tmp, target));
         }
-        for name in names("remove")? {
-            let name = text(&name)?;
+        for entry in names("remove")? {
+            // [name, sha256]; a bare name (a journal of an earlier robocal)
+            // is checked, then left: without its hash nothing is removed.
+            let (name, hash) = match entry.as_array().map(Vec::as_slice) {
+                Some([name, hash]) => (text(name)?, Some(text(hash)?)),
+                _ => (text(&entry)?, None),
+            };
             check_name(&name).map_err(|e| bad(&e.to_string()))?;
-            journal.remove.push(name);
+            if let Some(hash) = hash {
+                journal.remove.push((name, hash));
+            }
         }
         Ok(journal)
     }

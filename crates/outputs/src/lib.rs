@@ -135,6 +135,14 @@ pub enum Error {
         /// How long this one waited.
         waited: Duration,
     },
+    /// A manifest robocal cannot read.
+    #[error("{}: {why}: robocal cannot tell which files it wrote in this folder; remove the manifest (every file there then counts as not robocal's) or pass --force", path.display())]
+    BadManifest {
+        /// The manifest.
+        path: PathBuf,
+        /// What is wrong with it.
+        why: String,
+    },
     /// A journal robocal cannot have written.
     #[error("{}: {why}; robocal leaves this folder alone until the journal is removed", path.display())]
     BadJournal {
@@ -441,9 +449,9 @@ impl Folder {
             }
             step_rename(journal.renames.len(), k);
         }
-        for name in &journal.remove {
+        for (name, hash) in &journal.remove {
             let p = self.path(name);
-            if p.is_file() {
+            if self.hash_now(name).as_ref() == Some(hash) {
                 std::fs::remove_file(&p).map_err(io("remove", &p))?;
             }
         }
@@ -476,9 +484,30 @@ impl Folder {
     /// The manifest (a missing or unreadable one is empty: every existing
     /// file then needs `force`).
     pub(crate) fn manifest(&self) -> Manifest {
-        std::fs::read(self.path(MANIFEST))
-            .map(|b| Manifest::parse(&b))
-            .unwrap_or_default()
+        self.manifest_checked().unwrap_or_default()
+    }
+
+    /// The manifest, or why it cannot be read (none is an empty one).
+    pub(crate) fn manifest_checked(&self) -> Result<Manifest, Error> {
+        let path = self.path(MANIFEST);
+        match std::fs::read(&path) {
+            Ok(b) => Manifest::parse(&b).map_err(|why| Error::BadManifest { path, why }),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Manifest::default()),
+            Err(cause) => Err(Error::Io {
+                action: "read",
+                path,
+                cause,
+            }),
+        }
+    }
+
+    /// The manifest for a write: a damaged one is an error unless `force`
+    /// (then every file counts as not robocal's).
+    pub(crate) fn manifest_for(&self, force: bool) -> Result<Manifest, Error> {
+        match self.manifest_checked() {
+            Err(Error::BadManifest { .. }) if force => Ok(Manifest::default()),
+            other => other,
+        }
     }
 
     /// sha256 of the file `name` as it is now, if it is a readable file.
@@ -539,7 +568,7 @@ impl Folder {
     }
 
     pub(crate) fn check_files(&self, names: &[&str], force: bool) -> Result<(), Error> {
-        let manifest = self.manifest();
+        let manifest = self.manifest_for(force)?;
         for (i, name) in names.iter().enumerate() {
             check_name(name)?;
             let path = self.path(name);
@@ -644,7 +673,7 @@ impl Folder {
     pub(crate) fn prepare(
         &self,
         files: &[(&str, &[u8])],
-        remove: Vec<String>,
+        remove: Vec<(String, String)>,
     ) -> Result<Journal, Error> {
         let delay = std::env::var("ROBOCAL_TEST_WRITE_DELAY_MS")
             .ok()

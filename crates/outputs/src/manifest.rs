@@ -66,12 +66,16 @@ pub(crate) struct Manifest {
 }
 
 impl Manifest {
-    /// The manifest in `bytes`; what cannot be read is left out (a file
-    /// then needs `force`).
-    pub(crate) fn parse(bytes: &[u8]) -> Manifest {
-        let Ok(v) = serde_json::from_slice::<serde_json::Value>(bytes) else {
-            return Manifest::default();
-        };
+    /// The manifest in `bytes` (a UTF-8 byte-order mark allowed), or why
+    /// it is none: not JSON, or no `written` table. An entry that is not
+    /// robocal's shape is left out (its file then needs `force`).
+    pub(crate) fn parse(bytes: &[u8]) -> Result<Manifest, String> {
+        let bytes = bytes.strip_prefix("\u{feff}".as_bytes()).unwrap_or(bytes);
+        let v = serde_json::from_slice::<serde_json::Value>(bytes)
+            .map_err(|e| format!("not a robocal manifest ({e})"))?;
+        if !v.get("written").is_some_and(serde_json::Value::is_object) {
+            return Err("not a robocal manifest (no `written` table)".into());
+        }
         let map = |key: &str| v.get(key).and_then(|m| m.as_object()).cloned();
         let written = map("written")
             .map(|m| {
@@ -87,7 +91,7 @@ impl Manifest {
                     .collect()
             })
             .unwrap_or_default();
-        Manifest { written, from }
+        Ok(Manifest { written, from })
     }
 
     /// Forgets `name`.

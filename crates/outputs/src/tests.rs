@@ -252,3 +252,64 @@ fn readers_share_the_lock_and_create_nothing() {
     drop((one, two));
     f.write(&[file("a.txt", b"b")], &[], false, &o()).unwrap();
 }
+
+/// A journal removes only files with the hash robocal wrote them with: a
+/// forged or stale entry leaves the file; a bare name (an earlier
+/// journal) removes nothing.
+#[test]
+fn a_journal_removes_only_what_robocal_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = Folder::new(dir.path());
+    f.write(&[file("a.txt", b"ours")], &[], false, &o())
+        .unwrap();
+    std::fs::write(dir.path().join("notes.txt"), b"mine").unwrap();
+    let journal = format!(
+        r#"{{"renames": [], "remove": [["a.txt", "{}"], ["notes.txt", "{}"], "a.txt"]}}"#,
+        content_hash(b"ours"),
+        content_hash(b"something else")
+    );
+    std::fs::write(dir.path().join(JOURNAL), journal).unwrap();
+    assert!(f.recover().unwrap());
+    assert!(!dir.path().join("a.txt").exists());
+    assert_eq!(
+        std::fs::read(dir.path().join("notes.txt")).unwrap(),
+        b"mine"
+    );
+}
+
+/// A damaged manifest is an error naming it (a write with force treats
+/// every file as not robocal's); a byte-order mark is accepted; entries of
+/// files no longer there are forgotten at the next write.
+#[test]
+fn a_damaged_manifest_is_named_and_gone_files_forgotten() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = Folder::new(dir.path());
+    f.write(
+        &[file("a.txt", b"a"), file("b.txt", b"b")],
+        &[],
+        false,
+        &o(),
+    )
+    .unwrap();
+    let good = std::fs::read(dir.path().join(MANIFEST)).unwrap();
+    let mut bom = "\u{feff}".as_bytes().to_vec();
+    bom.extend(&good);
+    std::fs::write(dir.path().join(MANIFEST), bom).unwrap();
+    f.check(&["a.txt"], false).unwrap();
+    std::fs::write(dir.path().join(MANIFEST), b"garbage{").unwrap();
+    let e = f.check(&["a.txt"], false).unwrap_err();
+    assert!(
+        matches!(e, Error::BadManifest { .. }) && e.to_string().contains("--force"),
+        "{e}"
+    );
+    let e = f
+        .write(&[file("c.txt", b"c")], &[], false, &o())
+        .unwrap_err();
+    assert!(matches!(e, Error::BadManifest { .. }), "{e}");
+    f.write(&[file("a.txt", b"a2")], &[], true, &o()).unwrap();
+    std::fs::remove_file(dir.path().join("a.txt")).unwrap();
+    f.write(&[file("c.txt", b"c")], &[], false, &o()).unwrap();
+    let m = f.manifest();
+    assert!(!m.written.contains_key("a.txt") && !m.from.contains_key("a.txt"));
+    assert!(m.written.contains_key("c.txt"));
+}

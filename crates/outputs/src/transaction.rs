@@ -61,15 +61,22 @@ impl Transaction<'_> {
         let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
         self.check(&names, force)?;
         let folder = self.folder;
-        let mut manifest: Manifest = folder.manifest();
+        let mut manifest: Manifest = folder.manifest_for(force)?;
         let removed: Vec<String> = withdraw
             .iter()
             .filter(|n| !names.contains(&n.as_str()) && folder.is_ours(&manifest, n))
             .cloned()
             .collect();
+        let remove: Vec<(String, String)> = removed
+            .iter()
+            .filter_map(|n| Some((n.clone(), manifest.written.get(n)?.clone())))
+            .collect();
         for n in &removed {
             manifest.remove(n);
         }
+        // Entries of files no longer there are forgotten.
+        manifest.written.retain(|n, _| folder.path(n).exists());
+        manifest.from.retain(|n, _| folder.path(n).exists());
         for (name, bytes) in files {
             manifest.written.insert(name.clone(), content_hash(bytes));
             manifest.from.insert(name.clone(), origin.clone());
@@ -81,7 +88,7 @@ impl Transaction<'_> {
             .map(|(n, b)| (n.as_str(), b.as_slice()))
             .collect();
         all.push((MANIFEST, &manifest_bytes));
-        let journal = folder.prepare(&all, removed.clone())?;
+        let journal = folder.prepare(&all, remove)?;
         folder.commit(&journal)?;
         Ok(removed)
     }

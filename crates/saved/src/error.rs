@@ -45,6 +45,14 @@ pub enum Problem {
         /// The ids.
         ids: usize,
     },
+    /// A row whose joint kind is not its URDF joint's.
+    #[error("joint '{joint}': the row's kind is not its URDF joint's ({urdf})")]
+    KindDiffers {
+        /// The joint.
+        joint: String,
+        /// The URDF joint's type.
+        urdf: String,
+    },
     /// A number that is not finite.
     #[error("holds a number that is not finite")]
     NotFinite,

@@ -219,6 +219,13 @@ fn limits_agree(
         let Some(j) = joints.iter().find(|j| j.name == r.joint) else {
             continue;
         };
+        let prismatic = j.kind == "prismatic";
+        if prismatic != (r.kind == robocal_model::JointKind::Prismatic) {
+            return Err(Problem::KindDiffers {
+                joint: r.joint.clone(),
+                urdf: j.kind.clone(),
+            });
+        }
         if (r.lower, r.upper) != (j.lower, j.upper) {
             return Err(Problem::LimitsDiffer {
                 joint: r.joint.clone(),

@@ -105,6 +105,17 @@ pub struct PlanEstimate {
 /// five times (weighted, scaled, the identifiable columns, A·M⁻¹, A·H), 8
 /// bytes a number.
 pub fn estimate(setup: &Setup, request: &PlanRequest) -> Result<PlanEstimate, PlanError> {
+    if let PlanSize::Poses(k) = request.size {
+        if k > MAX_POSES {
+            return Err(plan_error(
+                setup,
+                PlanProblem::TooManyPoses {
+                    poses: k,
+                    max: MAX_POSES,
+                },
+            ));
+        }
+    }
     Ok(estimate_with(
         setup,
         &pose_planning::settings(setup)?,

@@ -57,7 +57,7 @@ mod read;
 use read::{read_rows, ReadRows};
 
 /// Most rows a program may have (a 6-joint trajectory of this many rows is
-/// estimated at 2.97 GiB by [`estimate`], within the 4 GiB limit).
+/// estimated at 3.82 GiB by [`estimate`], within the 4 GiB limit).
 pub const MAX_ROWS: usize = 4_000_000;
 
 /// Working memory per program row beyond its text, bytes: this, and
@@ -81,9 +81,15 @@ pub struct ProgramEstimate {
     pub bytes: u64,
 }
 
+/// Working memory per byte of the program's text: the text itself, and
+/// the carried cells copied into the rows and the output (3.7 B a byte
+/// measured on a file of one 1.1 GB cell).
+pub const TEXT_BYTES: u64 = 5;
+
 /// The estimated peak memory of compensating the program `text`: the
-/// process, the text, and [`ROW_BYTES`] + [`COLUMN_BYTES`] × columns a
-/// line, from the line count and the header's columns.
+/// process, [`TEXT_BYTES`] a byte of text, and [`ROW_BYTES`] +
+/// [`COLUMN_BYTES`] × columns a line, from the line count and the
+/// header's columns.
 pub fn estimate(text: &str) -> ProgramEstimate {
     let lines = text.bytes().filter(|&b| b == b'\n').count() + 1;
     let header = text
@@ -92,7 +98,7 @@ pub fn estimate(text: &str) -> ProgramEstimate {
         .unwrap_or("");
     let columns = header.split(',').count();
     let bytes = robocal_common::names::COMMAND_BASE_BYTES
-        + text.len() as u64
+        + TEXT_BYTES * text.len() as u64
         + lines as u64 * (ROW_BYTES + COLUMN_BYTES * columns as u64);
     ProgramEstimate {
         lines,
