@@ -26,9 +26,13 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("saved", &["common", "model", "solver", "outputs"]),
     ("config", &["common", "saved", "model", "solver", "outputs"]),
     ("run", &["common", "saved", "config", "model", "solver"]),
+    // report reads a run's folder (its lock and manifest) to draw the
+    // page again.
     (
         "report",
-        &["common", "saved", "config", "run", "model", "solver"],
+        &[
+            "common", "saved", "config", "run", "model", "solver", "outputs",
+        ],
     ),
     ("tools", &["common", "saved", "config", "model", "solver"]),
     (

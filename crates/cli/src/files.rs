@@ -50,21 +50,7 @@ pub fn install_panic_hook() {
     }));
 }
 
-/// Whether `a` and `b` name the same existing file.
-pub fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    }
-}
-
-/// The folder of `path` (`.` for a bare file name).
-pub fn folder_of(path: &Path) -> PathBuf {
-    match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
-}
+pub use robocal_pipeline::common::{folder_of, same_file};
 
 /// Whether writing `out` would replace `input`: the same existing file, or
 /// the same name in the same existing folder.
@@ -121,49 +107,16 @@ pub fn ready_folder(
     Ok(folder)
 }
 
-/// Refuses to put files derived from the calibration whose bytes hash to
-/// `sha256` (read from `source`) into a folder that holds another
-/// calibration: checked under the folder's lock, so no run can replace
-/// its calibration between the check and the commit.
-pub fn check_beside(
-    txn: &robocal_outputs::Transaction<'_>,
-    sha256: &str,
-    source: &Path,
-) -> Result<(), Failure> {
-    let Some(there) = txn.hash_now(CALIBRATION_FILE) else {
-        return Ok(());
-    };
-    if there == sha256 {
-        return Ok(());
-    }
-    let beside = txn.folder().dir().join(CALIBRATION_FILE);
-    let why = if same_file(&beside, source) {
-        format!(
-            "{} changed while robocal read it (another robocal run wrote a new calibration there): nothing was written; run the command again",
-            beside.display()
-        )
-    } else {
-        format!(
-            "{} holds another calibration (sha256 {}…) than {} (sha256 {}…), which these files come from: files derived from one calibration are never put beside another's; choose another output folder",
-            beside.display(),
-            &there[..12.min(there.len())],
-            source.display(),
-            &sha256[..12.min(sha256.len())]
-        )
-    };
-    Err(Failure::input(anyhow::anyhow!(why)))
-}
-
 /// Writes `files`, derived by `command` (whose option `flag` chooses the
 /// folder) from the calibration `source` (its path and sha256), into `dir`
 /// as one transaction. The folder's lock is not held from the read of the
-/// calibration to this commit: under the lock, [`check_beside`] compares
+/// calibration to this commit: under the lock, `check_source` compares
 /// the calibration there with the one read, and a run replaces its
 /// calibration, report and residuals in one transaction, so a change in
 /// between is refused rather than mixed.
 /// In short: never over one of `inputs`, nor over a file robocal did
 /// not write unless `force`, and never beside another calibration
-/// ([`check_beside`]); each file's origin (the command, the calibration's
+/// (`Transaction::check_source`); each file's origin (the command, the calibration's
 /// sha256) goes into the folder's manifest.
 pub fn write_derived(
     dir: &Path,
@@ -176,7 +129,8 @@ pub fn write_derived(
     let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
     let folder = ready_folder(dir, &names, inputs, force, flag)?;
     let txn = folder.begin().input()?;
-    check_beside(&txn, source.1, source.0)?;
+    txn.check_source(CALIBRATION_FILE, source.1, source.0)
+        .input()?;
     txn.write(files, &[], force, &Origin::derived(command, source.1))
         .input()?;
     Ok(())

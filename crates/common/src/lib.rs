@@ -27,6 +27,6 @@ pub mod verdict;
 
 pub use finding::{Finding, FindingKind, Severity};
 pub use format::{Format, FORMATS};
-pub use input::{read_text, sha256_hex, tidy, InputError, InputText};
+pub use input::{folder_of, read_text, same_file, sha256_hex, tidy, InputError, InputText};
 pub use validation::ValidationKind;
 pub use verdict::{IterationCap, Problem, Said, Verdict};

@@ -135,6 +135,24 @@ pub enum Error {
         /// How long this one waited.
         waited: Duration,
     },
+    /// A calibration replaced while a command derived files from it.
+    #[error("{} changed while robocal read it (another robocal run wrote a new calibration there): nothing was written; run the command again", path.display())]
+    CalibrationChanged {
+        /// The calibration.
+        path: PathBuf,
+    },
+    /// A folder that holds another calibration than the files' own.
+    #[error("{} holds another calibration (sha256 {}…) than {} (sha256 {}…), which these files come from: files derived from one calibration are never put beside another's; choose another output folder", path.display(), &there[..12.min(there.len())], from_file.display(), &sha256[..12.min(sha256.len())])]
+    OtherCalibration {
+        /// The calibration in the folder.
+        path: PathBuf,
+        /// Its sha256.
+        there: String,
+        /// The calibration the files come from.
+        from_file: PathBuf,
+        /// Its sha256.
+        sha256: String,
+    },
     /// A manifest robocal cannot read.
     #[error("{}: {why}: robocal cannot tell which files it wrote in this folder; remove the manifest (every file there then counts as not robocal's) or pass --force", path.display())]
     BadManifest {

@@ -3,6 +3,7 @@
 //! from the folder and what it writes there belong to one state of it.
 
 use std::collections::BTreeMap;
+use std::path::Path;
 
 use crate::manifest::Manifest;
 use crate::{content_hash, Error, Folder, Locked, Origin, MANIFEST};
@@ -29,6 +30,31 @@ impl Transaction<'_> {
     /// sha256 of the file `name` as it is now (none if it is not there).
     pub fn hash_now(&self, name: &str) -> Option<String> {
         self.folder.hash_now(name)
+    }
+
+    /// Refuses to put files derived from the calibration whose bytes hash
+    /// to `sha256` (read from `source`) into this folder if its calibration
+    /// file `name` holds another: under the lock, so no run can replace it
+    /// between this check and the commit.
+    pub fn check_source(&self, name: &str, sha256: &str, source: &Path) -> Result<(), Error> {
+        let Some(there) = self.hash_now(name) else {
+            return Ok(());
+        };
+        if there == sha256 {
+            return Ok(());
+        }
+        let path = self.folder.dir().join(name);
+        let same = matches!((path.canonicalize(), source.canonicalize()), (Ok(a), Ok(b)) if a == b);
+        Err(if same {
+            Error::CalibrationChanged { path }
+        } else {
+            Error::OtherCalibration {
+                path,
+                there,
+                from_file: source.to_path_buf(),
+                sha256: sha256.to_string(),
+            }
+        })
     }
 
     /// Where the file `name` came from, if robocal wrote it, unchanged

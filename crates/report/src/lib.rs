@@ -14,6 +14,7 @@
 //! marked comes from its severity. This layer never names the tools that
 //! use a finished calibration.
 
+pub mod again;
 pub mod calibration;
 pub mod html;
 pub mod report;

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::DMatrix;
 use robocal_common::names::{CALIBRATION_FILE, MAX_SAVED_BYTES, REPORT_FILE};
-use robocal_common::{read_text, Finding, FindingKind, Verdict};
+use robocal_common::{folder_of, read_text, same_file, Finding, FindingKind, Verdict};
 use robocal_model::tables::chain_urdf;
 use robocal_model::urdf::{self, RobotTree};
 use robocal_model::{KinematicModel, SerialChain};
@@ -246,14 +246,6 @@ fn invalid(path: &Path, key: &str, problem: Problem) -> SavedError {
         path: path.to_path_buf(),
         key: key.to_string(),
         problem: Box::new(problem),
-    }
-}
-
-/// The folder of `path` (`.` for a bare file name).
-fn folder_of(path: &Path) -> PathBuf {
-    match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
     }
 }
 
@@ -680,7 +672,6 @@ impl Saved {
     }
 }
 
-/// Whether `a` and `b` name the same existing file.
 /// Whether `report` is the report of the run that wrote `calibration`
 /// (beside it): the one its `outputs.report` names, else report.json. A
 /// calibration.json that cannot be read names report.json, so that
@@ -697,13 +688,6 @@ fn is_its_report(calibration: &Path, report: &Path) -> bool {
         .and_then(|named| named.outputs)
         .map_or_else(|| REPORT_FILE.to_string(), |o| o.report);
     report.file_name() == Some(std::ffi::OsStr::new(&own))
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    }
 }
 
 #[cfg(test)]
