@@ -20,8 +20,8 @@ parameters:
 measurements:
   type: pose
   noise:
-    position: 2 mm            # per coordinate, declared; the residuals give σ̂ = 0.71, 1.41 mm
-    orientation: 10 mrad
+    position: 2 mm            # per coordinate, declared; the residuals give 1.92 mm
+    orientation: 10 mrad      # declared; the residuals give 3.73 mrad (each kind its own level)
   source:
     file:
       path: ../tests/data/mocap/ur10_measurements.csv

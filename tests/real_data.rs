@@ -42,7 +42,10 @@ fn loo_of(config: &str) -> (f64, f64) {
 /// model under the empirical-Bayes prior, fold by fold): UR10 ≤ 3.80 mm,
 /// TIAGo ≤ 3.85 mm, TIAGo with three markers ≤ 4.25 mm (a study of the same
 /// data found 3.62 mm for the prior on the TIAGo, and 4.03–4.09 mm for it on
-/// the UR10, where BIC forward gave 3.696 mm).
+/// the UR10, where BIC forward gave 3.696 mm). Issue 25's: within 1 % of
+/// those results or better, with each kind's own noise level and least
+/// squares among the candidates: UR10 ≤ 3.733 mm, TIAGo ≤ 3.857 mm, TIAGo
+/// with three markers ≤ 4.138 mm.
 #[test]
 fn ur10_leave_one_out_beats_the_peer_and_frames_only() {
     assert_eq!(
@@ -52,10 +55,12 @@ fn ur10_leave_one_out_beats_the_peer_and_frames_only() {
         ModelSelection::Evidence
     );
     let (before, after) = loo_of("ur10-mocap.yaml");
-    // Our frames-only figure agrees with the peer's (same data, same model).
+    // Our frames-only figure agrees with the peer's (same data, same
+    // model; the peer weighs orientation by its declared σ, robocal by the
+    // orientation's own noise level, 0.37 × the declared: 4.07 mm).
     assert!((before - 4.02e-3).abs() < 0.05e-3, "frames only {before}");
     assert!(
-        after <= 3.80e-3 && after < before,
+        after <= 3.733e-3 && after < before,
         "after {after}, before {before}"
     );
 }
@@ -73,7 +78,7 @@ fn tiago_leave_one_out_beats_the_peer_and_frames_only() {
     let (before, after) = loo_of("tiago-mocap.yaml");
     assert!((before - 4.56e-3).abs() < 0.05e-3, "frames only {before}");
     assert!(
-        after <= 3.85e-3 && after < before,
+        after <= 3.857e-3 && after < before,
         "after {after}, before {before}"
     );
     // The fold-by-fold choice is reported, one per fold.
@@ -82,7 +87,8 @@ fn tiago_leave_one_out_beats_the_peer_and_frames_only() {
     assert_eq!(v.candidate_per_fold.len(), v.parameters_per_fold.len());
     for (c, k) in v.candidate_per_fold.iter().zip(&v.parameters_per_fold) {
         let expected = match c {
-            robocal_solver::calibrate::Candidate::Prior => 32,
+            robocal_solver::calibrate::Candidate::Prior
+            | robocal_solver::calibrate::Candidate::LeastSquares => 32,
             robocal_solver::calibrate::Candidate::FramesOnly => 0,
             robocal_solver::calibrate::Candidate::Sparse => *k,
         };
@@ -90,7 +96,7 @@ fn tiago_leave_one_out_beats_the_peer_and_frames_only() {
     }
     let (before3, after3) = loo_of("tiago-mocap-3markers.yaml");
     assert!(
-        after3 <= 4.25e-3 && after3 < before3,
+        after3 <= 4.138e-3 && after3 < before3,
         "3 markers: {after3} vs {before3}"
     );
 }

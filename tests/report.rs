@@ -284,10 +284,12 @@ fn model_selection_speaks_the_configuration_words() {
     let m = &run.report.model_selection;
     assert_eq!(serde_json::to_value(m.method).unwrap(), "evidence");
     assert_eq!(serde_json::to_value(m.criterion).unwrap(), "bic");
-    // Evidence: three candidates, the highest score chosen (on the UR10 the
-    // sparse one); the sparse model's log evidence is −BIC/2 − (m/2)(1 +
-    // ln 2π) of its forward path's last kept step, and its model prior is
-    // −ln C(22, 2) = −ln 231 (2 of the 22 joint parameters).
+    // Evidence: four candidates, the highest score chosen (on the UR10,
+    // each kind with its own noise level, narrowly the prior: −161.92
+    // against the sparse model's −161.99); the sparse model's log evidence
+    // is −BIC/2 − (m/2)(1 + ln 2π) of its forward path's last kept step,
+    // and its model prior is −ln C(22, k) (k of the 22 joint parameters);
+    // the two variants of the complete model share their size's: −ln 2.
     let words: Vec<String> = m
         .evidence
         .iter()
@@ -299,17 +301,22 @@ fn model_selection_speaks_the_configuration_words() {
                 .to_string()
         })
         .collect();
-    assert_eq!(words, ["frames_only", "sparse", "prior"]);
+    assert_eq!(words, ["frames_only", "sparse", "prior", "least_squares"]);
     let best = m
         .evidence
         .iter()
         .max_by(|a, b| a.score.unwrap().total_cmp(&b.score.unwrap()))
         .unwrap();
     assert!(best.chosen && m.evidence.iter().filter(|e| e.chosen).count() == 1);
+    assert_eq!(best.parameters, m.chosen_parameters);
     let sparse = &m.evidence[1];
-    assert!(sparse.chosen, "{:?}", m.evidence);
-    assert_eq!(sparse.parameters, 2);
-    assert!((sparse.log_model_prior + 231f64.ln()).abs() < 1e-12);
+    let k = sparse.parameters;
+    assert!((1..22).contains(&k), "{:?}", m.evidence);
+    assert!((sparse.log_model_prior + robocal_solver::calibrate::ln_choose(22, k)).abs() < 1e-12);
+    for e in &m.evidence[2..] {
+        assert_eq!(e.parameters, 22);
+        assert!((e.log_model_prior + std::f64::consts::LN_2).abs() < 1e-12);
+    }
     for e in &m.evidence {
         assert!((e.score.unwrap() - e.log_evidence.unwrap() - e.log_model_prior).abs() < 1e-9);
     }
@@ -322,9 +329,11 @@ fn model_selection_speaks_the_configuration_words() {
         sparse.log_evidence
     );
     let prior = &m.evidence[2];
-    assert_eq!(prior.parameters, 22);
     let gamma = prior.effective_parameters.unwrap();
     assert!(gamma > 12.0 && gamma < 12.0 + 22.0, "γ {gamma}");
+    // Least squares: every identifiable parameter, its rank as its size.
+    let ls = &m.evidence[3];
+    assert!(ls.effective_parameters.unwrap() > gamma);
     assert!(m.steps[0].added.is_empty() && m.steps[0].in_model);
     let kept: Vec<&str> = m
         .steps
@@ -332,16 +341,16 @@ fn model_selection_speaks_the_configuration_words() {
         .filter(|s| s.in_model)
         .flat_map(|s| s.added.iter().map(String::as_str))
         .collect();
-    assert_eq!(kept.len(), m.chosen_parameters);
-    // What was kept is what was estimated, besides the frames and marker.
-    let robot: Vec<&str> = run
+    assert_eq!(kept.len(), k);
+    // What was estimated, besides the frames and marker: every joint
+    // parameter the chosen candidate holds.
+    let robot = run
         .report
         .parameters
         .iter()
         .filter(|p| !p.id.starts_with("frame.") && !p.id.starts_with("marker"))
-        .map(|p| p.id.as_str())
-        .collect();
-    assert_eq!(kept, robot);
+        .count();
+    assert_eq!(robot, m.chosen_parameters);
     // Each kept step lowered the BIC; a rejected last step did not.
     for w in m.steps.windows(2) {
         match (w[0].score, w[1].score, w[1].in_model) {

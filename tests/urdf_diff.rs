@@ -134,12 +134,22 @@ fn real_data_calibrations_rewrite_only_the_joints_that_changed() {
         let changed = rewritten(&input, &output);
         assert!(!changed.is_empty(), "{name}: nothing calibrated");
         assert_eq!(listed(&origins), changed, "{name}");
-        if name == "ur10-mocap.yaml" {
-            // Its sparse model moves the elbow and the second wrist joint;
-            // wrist_3_joint (changed by rounding only) keeps its bytes.
-            assert!(!changed.contains("wrist_3_joint"), "{changed:?}");
-        }
+        // (The UR10's chosen model is now every joint parameter under the
+        // prior, which moves every joint from the shoulder lift on; the
+        // frames-only case below keeps every byte.)
     }
+    // Frames alone: the robot is the nominal one, and no joint is rewritten.
+    let text = std::fs::read_to_string(repo().join("configs/ur10-mocap.yaml")).unwrap();
+    let data = repo().join("tests/data/mocap");
+    let text = text
+        .replace("../tests/data/mocap", data.to_str().unwrap())
+        .replace("validation:\n  loo: true", "")
+        .replace("identify: [joints]", "identify: [frames]");
+    let path = dir.path().join("frames.yaml");
+    std::fs::write(&path, text).unwrap();
+    let run = run_file(&path);
+    let input = std::fs::read_to_string(&run.setup.robot.urdf.path).unwrap();
+    assert!(rewritten(&input, &run.calibrated_urdf).is_empty());
 }
 
 /// Every URDF under robots/ (its own root and leaf) and tests/data/vendor

@@ -147,6 +147,14 @@ pub enum FindingKind {
         /// The RMS the covariance predicts, m.
         predicted_rms_m: f64,
     },
+    /// A validation file's error far above the prediction, through the
+    /// calibration's frames: the instrument may have moved since.
+    InstrumentMoved {
+        /// Validation RMS, m.
+        validation_rms_m: f64,
+        /// The RMS the covariance predicts, m.
+        predicted_rms_m: f64,
+    },
     /// A setting of pose planning that changes nothing.
     NoEffect {
         /// The configuration key.
@@ -245,6 +253,7 @@ impl FindingKind {
             | K::Weak { .. }
             | K::WorseThanBefore { .. }
             | K::AbovePrediction { .. }
+            | K::InstrumentMoved { .. }
             | K::CandidatesMiss { .. }
             | K::FewPoints { .. }
             | K::ProgramUnit { .. } => Severity::Warning,
@@ -269,7 +278,8 @@ impl fmt::Display for FindingKind {
             | K::Combined { .. }
             | K::Weak { .. }
             | K::WorseThanBefore { .. }
-            | K::AbovePrediction { .. } => self.fmt_result(f),
+            | K::AbovePrediction { .. }
+            | K::InstrumentMoved { .. } => self.fmt_result(f),
             K::NoEffect { .. }
             | K::CandidatesMiss { .. }
             | K::OrientationColumn { .. }
@@ -396,6 +406,20 @@ impl FindingKind {
                 validation_rms_m,
                 predicted_rms_m,
             } => crate::verdict::above_prediction(f, *validation_rms_m, *predicted_rms_m),
+            K::InstrumentMoved {
+                validation_rms_m,
+                predicted_rms_m,
+            } => write!(
+                f,
+                "the validation file's RMS {:.4} mm is {:.0}× the {:.4} mm the covariance \
+                 predicts: if the tracker (or capture rig) was moved, or the markers re-glued, \
+                 since the calibration's campaign, re-register it: `validation: {{file: ..., \
+                 reregister: frame}}` (or `frame_and_markers`) re-fits its frames on its own \
+                 data, the robot kept as calibrated",
+                validation_rms_m * 1e3,
+                validation_rms_m / predicted_rms_m.max(f64::MIN_POSITIVE),
+                predicted_rms_m * 1e3
+            ),
             _ => Ok(()),
         }
     }

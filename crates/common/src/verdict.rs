@@ -7,6 +7,7 @@
 use std::fmt;
 
 use robocal_solver::compensate::TargetFrame;
+use robocal_solver::identify::components::NoiseKind;
 use robocal_solver::Termination;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -79,9 +80,12 @@ pub enum Problem {
     },
     /// As many equations as estimated parameters: nothing checks the fit.
     NoRedundancy,
-    /// The residuals are above the declared noise.
+    /// The residuals of one kind are above its declared noise.
     AboveNoise {
-        /// σ̂, in units of the declared noise.
+        /// The kind of measured coordinate (position or orientation).
+        #[serde(default)]
+        measured: NoiseKind,
+        /// That kind's σ̂, in units of its declared noise.
         sigma_hat: f64,
         /// The largest σ̂ a correct model reaches with these degrees of freedom.
         limit: f64,
@@ -89,12 +93,18 @@ pub enum Problem {
         residual_dof: usize,
         /// The declared noise per coordinate, m.
         noise_position_m: f64,
+        /// The declared orientation noise per axis, rad (pose data).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        noise_orientation_rad: Option<f64>,
     },
     /// The residuals far below the declared noise: the noise is declared
     /// too high (often a unit slip), so the rank analysis drops parameters
     /// the data do determine and every σ is too wide.
     BelowNoise {
-        /// σ̂, in units of the declared noise.
+        /// The kind of measured coordinate (position or orientation).
+        #[serde(default)]
+        measured: NoiseKind,
+        /// That kind's σ̂, in units of its declared noise.
         sigma_hat: f64,
         /// The smallest σ̂ a correctly declared noise reaches by chance here.
         limit: f64,
@@ -154,6 +164,113 @@ pub enum IterationCap {
     },
 }
 
+/// The orientation's σ̂ above its limit (pose data).
+fn orientation_above(
+    f: &mut fmt::Formatter<'_>,
+    sigma_hat: f64,
+    limit: f64,
+    residual_dof: usize,
+    declared_rad: f64,
+) -> fmt::Result {
+    write!(
+        f,
+        "the orientation residuals do not reach the declared orientation noise: they \
+         are {sigma_hat:.2} × measurements.noise.orientation ({} mrad per axis), above \
+         the {limit:.2} × a correct model reaches with {residual_dof} degrees of freedom \
+         (orientation noise {:.4} mrad per axis estimated; the position's is fitted \
+         apart): check measurements.noise.orientation (its unit: mrad or deg; an \
+         orientation trusted like the positions) or the orientation data's convention",
+        declared_rad * 1e3,
+        sigma_hat * declared_rad * 1e3
+    )
+}
+
+/// The orientation's σ̂ below its floor (pose data).
+fn orientation_below(
+    f: &mut fmt::Formatter<'_>,
+    sigma_hat: f64,
+    limit: f64,
+    residual_dof: usize,
+    r: f64,
+    unitless: bool,
+) -> fmt::Result {
+    write!(
+        f,
+        "the orientation residuals are far below the declared orientation noise: \
+         {sigma_hat:.3} × measurements.noise.orientation ({} mrad per axis), below \
+         the {limit:.2} × a correctly declared noise reaches with {residual_dof} \
+         degrees of freedom (orientation noise {:.4} mrad per axis estimated); ",
+        r * 1e3,
+        sigma_hat * r * 1e3
+    )?;
+    if unitless {
+        write!(
+            f,
+            "measurements.noise.orientation is written without a unit ({r}) and \
+             read as rad: write its unit (e.g. `{r} mrad` or `{r} deg`)"
+        )
+    } else {
+        write!(
+            f,
+            "check measurements.noise.orientation (its unit: mrad or deg; its value)"
+        )
+    }
+}
+
+impl Problem {
+    /// The position's σ̂ below its floor, with the unit slips that explain it.
+    fn fmt_below(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let Problem::BelowNoise {
+            sigma_hat,
+            limit,
+            residual_dof,
+            noise_position_m,
+            position_unitless,
+            noise_orientation_rad,
+            orientation_unitless,
+            ..
+        } = self
+        else {
+            return Ok(());
+        };
+        write!(
+            f,
+            "the fit is far below the declared noise: the residuals are \
+             {sigma_hat:.3} × measurements.noise ({} mm per coordinate{}), below the \
+             {limit:.2} × a correctly declared noise reaches with {residual_dof} degrees \
+             of freedom (noise {:.4} mm per coordinate estimated); a noise declared \
+             {:.0}× too high drops parameters the data determine and widens every σ: ",
+            noise_position_m * 1e3,
+            noise_orientation_rad
+                .map(|r| format!(", {} mrad per axis", r * 1e3))
+                .unwrap_or_default(),
+            sigma_hat * noise_position_m * 1e3,
+            1.0 / sigma_hat.max(f64::MIN_POSITIVE)
+        )?;
+        let mut slips = Vec::new();
+        if *position_unitless {
+            slips.push(format!(
+                "measurements.noise.position is written without a unit ({noise_position_m}) \
+                 and read as m: write its unit (e.g. `{noise_position_m} mm`)"
+            ));
+        }
+        if let (true, Some(r)) = (orientation_unitless, noise_orientation_rad) {
+            slips.push(format!(
+                "measurements.noise.orientation is written without a unit ({r}) and \
+                 read as rad: write its unit (e.g. `{r} mrad` or `{r} deg`)"
+            ));
+        }
+        if slips.is_empty() {
+            write!(
+                f,
+                "check measurements.noise (its unit: mm or µm, mrad or deg; its value)"
+            )
+        } else {
+            write!(f, "{}", slips.join("; "))
+        }
+    }
+}
+
 impl fmt::Display for Problem {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -164,10 +281,25 @@ impl fmt::Display for Problem {
                  so nothing checks it against the noise: measure more poses"
             ),
             Problem::AboveNoise {
+                measured: NoiseKind::Orientation,
+                sigma_hat,
+                limit,
+                residual_dof,
+                noise_orientation_rad,
+                ..
+            } => orientation_above(
+                f,
+                *sigma_hat,
+                *limit,
+                *residual_dof,
+                noise_orientation_rad.unwrap_or(f64::NAN),
+            ),
+            Problem::AboveNoise {
                 sigma_hat,
                 limit,
                 residual_dof,
                 noise_position_m,
+                ..
             } => write!(
                 f,
                 "the fit does not reach the declared noise: the residuals are {sigma_hat:.2} × \
@@ -179,50 +311,22 @@ impl fmt::Display for Problem {
                 sigma_hat * noise_position_m * 1e3
             ),
             Problem::BelowNoise {
+                measured: NoiseKind::Orientation,
                 sigma_hat,
                 limit,
                 residual_dof,
-                noise_position_m,
-                position_unitless,
                 noise_orientation_rad,
                 orientation_unitless,
-            } => {
-                write!(
-                    f,
-                    "the fit is far below the declared noise: the residuals are \
-                     {sigma_hat:.3} × measurements.noise ({} mm per coordinate{}), below the \
-                     {limit:.2} × a correctly declared noise reaches with {residual_dof} degrees \
-                     of freedom (noise {:.4} mm per coordinate estimated); a noise declared \
-                     {:.0}× too high drops parameters the data determine and widens every σ: ",
-                    noise_position_m * 1e3,
-                    noise_orientation_rad
-                        .map(|r| format!(", {} mrad per axis", r * 1e3))
-                        .unwrap_or_default(),
-                    sigma_hat * noise_position_m * 1e3,
-                    1.0 / sigma_hat.max(f64::MIN_POSITIVE)
-                )?;
-                let mut slips = Vec::new();
-                if *position_unitless {
-                    slips.push(format!(
-                        "measurements.noise.position is written without a unit ({noise_position_m}) \
-                         and read as m: write its unit (e.g. `{noise_position_m} mm`)"
-                    ));
-                }
-                if let (true, Some(r)) = (orientation_unitless, noise_orientation_rad) {
-                    slips.push(format!(
-                        "measurements.noise.orientation is written without a unit ({r}) and \
-                         read as rad: write its unit (e.g. `{r} mrad` or `{r} deg`)"
-                    ));
-                }
-                if slips.is_empty() {
-                    write!(
-                        f,
-                        "check measurements.noise (its unit: mm or µm, mrad or deg; its value)"
-                    )
-                } else {
-                    write!(f, "{}", slips.join("; "))
-                }
-            }
+                ..
+            } => orientation_below(
+                f,
+                *sigma_hat,
+                *limit,
+                *residual_dof,
+                noise_orientation_rad.unwrap_or(f64::NAN),
+                *orientation_unitless,
+            ),
+            Problem::BelowNoise { .. } => self.fmt_below(f),
             Problem::ValidationAbovePrediction {
                 validation_rms_m,
                 predicted_rms_m,

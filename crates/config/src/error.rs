@@ -309,6 +309,9 @@ pub enum Setting {
     /// The orientation noise of pose data left out.
     #[error("is required for pose measurements")]
     PoseNoise,
+    /// `identify: frames` with the frames known: nothing to fit.
+    #[error("`frames` fits the measurement frame and the markers alone, but the frames are known (measurements.frames: known, the default for simulations): set frames: estimate, or name robot parameters")]
+    FramesOnlyKnown,
     /// A guess of known frames.
     #[error("the frames are known (measurements.frames: known, the default for simulations): a guess would not be used; set frames: estimate or remove the guess")]
     GuessOfKnownFrames,
@@ -408,6 +411,9 @@ pub enum Setting {
         /// Poses.
         poses: usize,
     },
+    /// A re-registration without a validation file.
+    #[error("re-registers a validation file's frames: it needs validation.file (cross-validation folds share the calibration's frames)")]
+    ReregisterNeedsFile,
     /// A validation file without a file source.
     #[error("needs a file source (its layout options are reused)")]
     ValidationNeedsFile,

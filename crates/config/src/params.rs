@@ -1,6 +1,7 @@
 //! The configuration's words for sets of model parameters: ids
 //! (`joint_2.theta`, `base.rx`, `tool.z`) and shorthands (`joints.a`,
-//! `joints`, `base`, `tool`, `all`).
+//! `joints`, `base`, `tool`, `all`; `frames`: no robot parameter, the
+//! measurement frame and markers alone).
 
 use robocal_model::{KinematicModel, Param, RowParam, UnknownParam};
 
@@ -13,7 +14,8 @@ pub struct ParamWordError {
 }
 
 /// The shorthands, as configurations write them.
-pub const SHORTHANDS: [&str; 10] = [
+pub const SHORTHANDS: [&str; 11] = [
+    "frames",
     "all",
     "complete",
     "base",
@@ -38,6 +40,7 @@ pub fn param_set(model: &KinematicModel, word: &str) -> Result<Vec<Param>, Param
     let keep = |f: &dyn Fn(&Param) -> bool| all.iter().copied().filter(|p| f(p)).collect();
     let row = |r: RowParam| keep(&|p: &Param| matches!(p, Param::Row(_, q) if *q == r));
     Ok(match word {
+        "frames" => Vec::new(),
         "all" | "complete" => all.clone(),
         "base" => keep(&|p: &Param| matches!(p, Param::Base(_))),
         "tool" => keep(&|p: &Param| matches!(p, Param::Tool(_))),

@@ -128,6 +128,21 @@ pub struct ValidationConfig {
     /// A separate measurement file (same layout and options as the source file).
     #[serde(default)]
     pub file: Option<PathBuf>,
+    /// A validation file recorded with the instrument moved: re-fit its
+    /// measurement frame (`frame`), or the frame and the markers
+    /// (`frame_and_markers`), on its own data, the robot kept as calibrated.
+    #[serde(default)]
+    pub reregister: Option<ReregisterConfig>,
+}
+
+/// What a validation file's re-registration re-fits.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ReregisterConfig {
+    /// The measurement frame.
+    Frame,
+    /// The measurement frame and the markers' offsets.
+    FrameAndMarkers,
 }
 
 /// Model selection among nested parameter sets (the report repeats the

@@ -6,9 +6,10 @@ use std::fmt::Write;
 
 use robocal_common::text::mm;
 use robocal_common::{Finding, FindingKind, ValidationKind};
-use robocal_saved::records::SourceReport;
+use robocal_saved::records::{PoseReport, SourceReport};
 use robocal_solver::calibrate::Candidate;
 use robocal_solver::compensate::TargetFrame;
+use robocal_solver::identify::components::NoiseKind;
 use robocal_solver::Unit;
 
 use crate::report::{Criterion, ParameterRow, Report, ScaleReport};
@@ -316,6 +317,9 @@ fn evidence(s: &mut String, r: &Report) {
             Candidate::Prior => {
                 format!("complete under the prior ({} parameters)", e.parameters)
             }
+            Candidate::LeastSquares => {
+                format!("complete least squares ({} parameters)", e.parameters)
+            }
         };
         let line = match (e.log_evidence, e.score) {
             (Some(l), Some(score)) => format!(
@@ -400,6 +404,9 @@ fn errors(s: &mut String, r: &Report) {
             ValidationKind::Loo => "leave-one-out, every choice re-made per fold",
             ValidationKind::Kfold => "k-fold cross-validation",
             ValidationKind::Holdout => "held-out poses",
+            ValidationKind::File if v.reregistered.is_some() => {
+                "validation file, its frames re-registered on its own poses, 10-fold"
+            }
             ValidationKind::File => "validation file",
         };
         let _ = writeln!(
@@ -466,15 +473,90 @@ fn errors(s: &mut String, r: &Report) {
     }
     findings_at(s, r, Place::Validation);
     robust(s, r);
-    if let Some(p) = r.noise_estimate.position_m {
+    physical_frames(s, r);
+    noise_levels(s, r);
+}
+
+/// Each measured kind's noise from its residuals, beside its declared value.
+fn noise_levels(s: &mut String, r: &Report) {
+    let levels: Vec<String> = r
+        .noise_estimate
+        .kinds
+        .iter()
+        .filter_map(|k| {
+            let (estimated, ratio) = (k.estimated?, k.ratio?);
+            let (what, unit) = match k.kind {
+                NoiseKind::Position => ("mm per coordinate", "mm"),
+                NoiseKind::Orientation => ("mrad per axis", "mrad"),
+            };
+            Some(format!(
+                "{} {} {what} (declared {} {unit}, ×{ratio:.2}, {:.1} degrees of freedom)",
+                k.kind.as_str(),
+                mm(estimated),
+                mm(k.declared),
+                k.residual_dof
+            ))
+        })
+        .collect();
+    if !levels.is_empty() {
         let _ = writeln!(
             s,
-            "noise estimated from the residuals: {} mm per coordinate{}",
-            mm(p),
-            r.noise_estimate
-                .orientation_rad
-                .map_or(String::new(), |o| format!(", {} mrad", mm(o)))
+            "noise estimated from the residuals: {}",
+            levels.join("; ")
         );
+    }
+}
+
+/// The physical frames, when identified `base.*`/`tool.*` parameters make
+/// them differ from the parametrisation's frame and marker values.
+fn physical_frames(s: &mut String, r: &Report) {
+    let f = &r.frames;
+    let differs = |a: &PoseReport, b: &PoseReport| {
+        a.xyz_m
+            .iter()
+            .zip(&b.xyz_m)
+            .any(|(x, y)| (x - y).abs() > 1e-9)
+            || a.rpy_rad
+                .iter()
+                .zip(&b.rpy_rad)
+                .any(|(x, y)| (x - y).abs() > 1e-9)
+    };
+    let pose = |p: &PoseReport| {
+        format!(
+            "xyz ({:.3}, {:.3}, {:.3}) mm, rpy ({:.3}, {:.3}, {:.3}) mrad",
+            p.xyz_m[0] * 1e3,
+            p.xyz_m[1] * 1e3,
+            p.xyz_m[2] * 1e3,
+            p.rpy_rad[0] * 1e3,
+            p.rpy_rad[1] * 1e3,
+            p.rpy_rad[2] * 1e3
+        )
+    };
+    if let Some(b) = &f.physical_base_in_measurement_frame {
+        if differs(b, &f.base_in_measurement_frame) {
+            let _ = writeln!(
+                s,
+                "base link in the measurement frame, physical (frame and base.* composed): {}",
+                pose(b)
+            );
+        }
+    }
+    for (k, (m, drawn)) in f
+        .physical_markers_in_tip
+        .iter()
+        .zip(&f.markers_in_tip)
+        .enumerate()
+    {
+        if differs(m, drawn) {
+            let number = f.marker_numbers.get(k).copied().unwrap_or(k + 1);
+            let d = (m.xyz_m.iter().map(|v| v * v).sum::<f64>()).sqrt();
+            let _ = writeln!(
+                s,
+                "marker {number} on the drawn tip link, physical (tool.* and offset composed): {}, {:.3} mm from its origin",
+                pose(m),
+                d * 1e3
+            );
+        }
     }
 }
 

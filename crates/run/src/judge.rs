@@ -91,7 +91,10 @@ pub fn overfitting(outcome: &Outcome) -> Vec<FindingKind> {
         rms(&v.held_out.after_errors()),
     );
     let mut out = Vec::new();
-    if after > before {
+    // Nothing fitted beyond the frames (`identify: frames`): the
+    // calibrated model is the nominal one, and nothing can overfit.
+    let robot_fitted = outcome.fit.model_size > 0;
+    if robot_fitted && after > before * (1.0 + 1e-9) {
         out.push(FindingKind::WorseThanBefore {
             before_rms_m: before,
             after_rms_m: after,
@@ -115,6 +118,7 @@ pub fn findings(setup: &Setup, outcome: &Outcome) -> Vec<Finding> {
     let cal = &outcome.fit.calibration;
     let mut out = setup.findings.clone();
     out.extend(few_points(setup, outcome));
+    out.extend(instrument_moved(setup, outcome));
     for p in &cal.parameters {
         match p.status {
             Status::Unidentifiable => out.push(
@@ -151,6 +155,28 @@ pub fn findings(setup: &Setup, outcome: &Outcome) -> Vec<Finding> {
     }
     out.extend(overfitting(outcome).into_iter().map(Finding::from));
     out
+}
+
+/// How many times the prediction a validation file's error must be for the
+/// warning that the instrument may have moved.
+pub const MOVED_FACTOR: f64 = 10.0;
+
+/// A warning when a validation file seen through the calibration's frames
+/// (not re-registered) misses by far more than predicted.
+fn instrument_moved(setup: &Setup, outcome: &Outcome) -> Option<Finding> {
+    let v = outcome.validation.as_ref()?;
+    if v.kind != robocal_common::ValidationKind::File || setup.reregister.is_some() {
+        return None;
+    }
+    let after = rms(&v.held_out.after_errors());
+    let predicted = outcome.predicted_validation_rms_m?;
+    (after > MOVED_FACTOR * predicted).then(|| {
+        FindingKind::InstrumentMoved {
+            validation_rms_m: after,
+            predicted_rms_m: predicted,
+        }
+        .into()
+    })
 }
 
 /// A warning when the measurement frame is estimated from position data
@@ -194,9 +220,52 @@ fn iteration_cap(setup: &Setup, outcome: &Outcome) -> Option<IterationCap> {
     })
 }
 
+/// The σ̂ rules, high and low, of each measured kind with its own σ̂ and
+/// degrees of freedom (position data: the one σ̂ of the fit).
+fn noise_levels(setup: &Setup, cal: &robocal_solver::Calibration) -> Vec<Problem> {
+    let noise = &setup.setup().noise;
+    let pose = setup.setup().kind == MeasurementKind::Pose;
+    let mut out = Vec::new();
+    for c in &cal.noise {
+        let Some(s) = c.sigma_hat.filter(|s| s.is_finite()) else {
+            continue;
+        };
+        // One kind holds all the equations: the fit's own degrees of freedom.
+        let dof = if cal.noise.len() == 1 {
+            cal.residual_dof
+        } else {
+            c.dof.floor() as usize
+        };
+        if dof == 0 {
+            continue;
+        }
+        if s > sigma_limit(dof) {
+            out.push(Problem::AboveNoise {
+                measured: c.kind,
+                sigma_hat: s,
+                limit: sigma_limit(dof),
+                residual_dof: dof,
+                noise_position_m: noise.position_m,
+                noise_orientation_rad: pose.then_some(noise.orientation_rad),
+            });
+        } else if s < sigma_floor(dof) {
+            out.push(Problem::BelowNoise {
+                measured: c.kind,
+                sigma_hat: s,
+                limit: sigma_floor(dof),
+                residual_dof: dof,
+                noise_position_m: noise.position_m,
+                position_unitless: setup.unitless_noise.position,
+                noise_orientation_rad: pose.then_some(noise.orientation_rad),
+                orientation_unitless: pose && setup.unitless_noise.orientation,
+            });
+        }
+    }
+    out
+}
+
 /// Why the calibration is poor; empty when it is good.
 pub fn judge(setup: &Setup, outcome: &Outcome) -> Vec<Problem> {
-    let noise_position_m = setup.setup().noise.position_m;
     let frame = setup
         .compensation
         .as_ref()
@@ -209,30 +278,10 @@ pub fn judge(setup: &Setup, outcome: &Outcome) -> Vec<Problem> {
             cap: iteration_cap(setup, outcome),
         });
     }
-    match cal.sigma_hat {
-        None => out.push(Problem::NoRedundancy),
-        Some(s) if s.is_finite() && s > sigma_limit(cal.residual_dof) => {
-            out.push(Problem::AboveNoise {
-                sigma_hat: s,
-                limit: sigma_limit(cal.residual_dof),
-                residual_dof: cal.residual_dof,
-                noise_position_m,
-            })
-        }
-        Some(s) if s.is_finite() && s < sigma_floor(cal.residual_dof) => {
-            let noise = &setup.setup().noise;
-            let pose = setup.setup().kind == MeasurementKind::Pose;
-            out.push(Problem::BelowNoise {
-                sigma_hat: s,
-                limit: sigma_floor(cal.residual_dof),
-                residual_dof: cal.residual_dof,
-                noise_position_m,
-                position_unitless: setup.unitless_noise.position,
-                noise_orientation_rad: pose.then_some(noise.orientation_rad),
-                orientation_unitless: pose && setup.unitless_noise.orientation,
-            })
-        }
-        Some(_) => {}
+    if cal.sigma_hat.is_none() {
+        out.push(Problem::NoRedundancy);
+    } else {
+        out.extend(noise_levels(setup, cal));
     }
     for o in overfitting(outcome) {
         if let FindingKind::AbovePrediction {

@@ -4,6 +4,7 @@
 
 use std::borrow::Cow;
 
+use robocal_solver::identify::components::NoiseKind;
 use robocal_solver::uncertainty::{orientation_variances, position_variances};
 use robocal_solver::{Calibration, MeasurementKind, Observation, Status};
 
@@ -44,7 +45,12 @@ pub fn predicted_validation_rms(
     let ratio = cal.sigma_hat?;
     let declared = setup.setup().noise.position_m;
     let noise = |sigma: f64| if new_noise { 3.0 * sigma * sigma } else { 0.0 };
-    let estimated = (noise(ratio * declared) + propagated).sqrt();
+    // The position's own noise level (its variance component).
+    let position = cal
+        .noise_of(NoiseKind::Position)
+        .and_then(|c| c.sigma_hat)
+        .unwrap_or(ratio);
+    let estimated = (noise(position * declared) + propagated).sqrt();
     // The covariance is σ̂²·(JᵀJ)⁻¹ in units of the declared σ.
     let at_declared = if ratio > 0.0 {
         (noise(declared) + propagated / (ratio * ratio)).sqrt()
@@ -75,7 +81,12 @@ pub fn predicted_validation_orientation_rms(
         return None;
     }
     let propagated = variances.iter().sum::<f64>() / variances.len() as f64;
-    let sigma = cal.sigma_hat? * setup.setup().noise.orientation_rad;
+    // The orientation's own noise level (its variance component).
+    let sigma = cal
+        .noise_of(NoiseKind::Orientation)
+        .and_then(|c| c.sigma_hat)
+        .or(cal.sigma_hat)?
+        * setup.setup().noise.orientation_rad;
     let noise = if new_noise { 3.0 * sigma * sigma } else { 0.0 };
     Some((noise + propagated).sqrt())
 }

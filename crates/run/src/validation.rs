@@ -87,7 +87,38 @@ pub fn validate(
         (None, Some(truth)) if truth.validation.is_empty() => None,
         (None, Some(truth)) => Some(direct(ValidationKind::Simulated, &truth.validation)),
         (None, None) => None,
-        (Some(Validation::File(f)), _) => Some(direct(ValidationKind::File, &f.data.observations)),
+        (Some(Validation::File(f)), _) => match setup.reregister {
+            None => Some(direct(ValidationKind::File, &f.data.observations)),
+            Some(what) => {
+                // The robot fixed, the file's own frames re-fitted fold by fold.
+                let weighting = robocal_solver::MeasurementSetup {
+                    kind: setup.setup().kind,
+                    noise: fit.calibration.weighting,
+                };
+                let data = &f.data.observations;
+                let readings = robocal_solver::calibrate::reregister::reregistered_held_out(
+                    baseline, after, &weighting, data, what,
+                )
+                .map_err(|cause| {
+                    let folds = robocal_solver::calibrate::reregister::REREGISTER_FOLDS;
+                    fold_error(
+                        setup,
+                        setup.validation.as_ref().unwrap_or(&Validation::Loo),
+                        data.len(),
+                        folds.min(data.len()),
+                        cause,
+                    )
+                })?;
+                Some(Validated {
+                    kind: ValidationKind::File,
+                    held_out: CrossValidation {
+                        readings,
+                        model_sizes: Vec::new(),
+                        candidates: Vec::new(),
+                    },
+                })
+            }
+        },
         (Some(v), _) => {
             let all = measured.all();
             let folds = v.folds(all.len());

@@ -90,7 +90,7 @@ pub(crate) fn least_squares_many(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<
 }
 
 /// R⁻¹ of an upper-triangular R, by one triangular solve against I.
-fn r_inverse(r: &DMatrix<f64>) -> DMatrix<f64> {
+pub(crate) fn r_inverse(r: &DMatrix<f64>) -> DMatrix<f64> {
     let n = r.nrows();
     let mut inv = Mat::<f64>::identity(n, n);
     faer::linalg::triangular_solve::solve_upper_triangular_in_place(

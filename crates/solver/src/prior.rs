@@ -279,6 +279,24 @@ impl Active {
         (a, b)
     }
 
+    /// The prior rows of the least squares along `cols` with columns scaled
+    /// by `sizes`, at deviations `w`: (position in `cols`, its entry, its
+    /// right-hand side), one per penalised unknown.
+    pub(crate) fn penalty_rows(
+        &self,
+        w: &[f64],
+        cols: &[usize],
+        sizes: &[f64],
+    ) -> Vec<(usize, f64, f64)> {
+        cols.iter()
+            .enumerate()
+            .filter_map(|(c, &j)| {
+                self.sigma(j)
+                    .map(|t| (c, self.noise * sizes[j] / t, -self.noise * w[j] / t))
+            })
+            .collect()
+    }
+
     /// The MAP step of the linearisation (J ≈ `a`, e ≈ `b`) along `cols`
     /// at deviations `w`, with the current noise and scales: least squares
     /// of the columns scaled by `sizes`, the prior rows stacked under them.

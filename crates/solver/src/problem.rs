@@ -559,6 +559,25 @@ impl Reduced {
     pub fn rhs(&self) -> DVector<f64> {
         self.r.column(self.r.ncols() - 1).into_owned()
     }
+
+    /// The reduction of two linearisations of the same rows, each zero
+    /// where the other is not (the position and the orientation rows of
+    /// one campaign), `b`'s rows divided by `factor`: R̃ of [R̃_a; R̃_b/factor],
+    /// residuals e_a + e_b/factor.
+    pub fn merged(a: &Reduced, b: &Reduced, factor: f64) -> Reduced {
+        let cols = a.r.ncols();
+        let stacked = DMatrix::from_fn(a.r.nrows() + b.r.nrows(), cols, |i, j| {
+            if i < a.r.nrows() {
+                a.r[(i, j)]
+            } else {
+                b.r[(i - a.r.nrows(), j)] / factor
+            }
+        });
+        Reduced {
+            r: crate::linalg::r_factor(&stacked),
+            residuals: &a.residuals + &b.residuals / factor,
+        }
+    }
 }
 
 /// [`linearize`] reduced by QR as it goes: see [`Reduced`].

@@ -231,6 +231,26 @@ pub(super) fn validation(
     Ok(Validation::File(data))
 }
 
+/// The re-registration of a validation file, if asked (only a file has
+/// frames of its own).
+pub(super) fn reregister(
+    r: &Resolver,
+    v: Option<&config::ValidationConfig>,
+) -> Result<Option<robocal_solver::calibrate::reregister::Reregister>, ConfigError> {
+    use robocal_solver::calibrate::reregister::Reregister;
+    let Some(v) = v else { return Ok(None) };
+    let Some(what) = v.reregister else {
+        return Ok(None);
+    };
+    if v.file.is_none() {
+        return Err(r.error("validation.reregister", Setting::ReregisterNeedsFile));
+    }
+    Ok(Some(match what {
+        config::ReregisterConfig::Frame => Reregister::Frame,
+        config::ReregisterConfig::FrameAndMarkers => Reregister::FrameAndMarkers,
+    }))
+}
+
 /// Compensation targets and joints, resolved against the model.
 pub(super) fn compensation(
     r: &mut Resolver,

@@ -168,6 +168,8 @@ pub struct Setup {
     pub source: Source,
     /// How to validate.
     pub validation: Option<Validation>,
+    /// What a validation file's re-registration re-fits, if asked.
+    pub reregister: Option<calibrate::reregister::Reregister>,
     /// What to compensate.
     pub compensation: Option<CompensationTargets>,
     /// The paper's stopping rule, mm and mrad.
@@ -259,7 +261,8 @@ impl Setup {
         )?;
         options.prior = prior;
         solver::check_newest(&r, &options, &source, setup.kind, params.len())?;
-        let (candidates, selection) = solver::candidates(config.parameters.select_model, &params);
+        let (candidates, selection) =
+            solver::candidates_of(&r, config.parameters.select_model, &params, estimate_frames)?;
         let calibrator = Calibrator {
             nominal,
             setup,
@@ -282,6 +285,7 @@ impl Setup {
                 &source,
             )?),
         };
+        let reregister = checks::reregister(&r, config.validation.as_ref())?;
         checks::resources(&r, &calibrator, &source, validation.as_ref())?;
         let compensation = checks::compensation(&mut r, &config, &calibrator, estimate_frames)?;
         let formats = checks::formats(&r, &config.output, &robot.chain)?;
@@ -295,6 +299,7 @@ impl Setup {
             prior_mean,
             source,
             validation,
+            reregister,
             compensation,
             paper_tolerance: checks::paper_tolerance(&r, &config)?,
             output: config.output,

@@ -127,7 +127,9 @@ pub(super) fn parameters(
             },
         ));
     }
-    if params.is_empty() {
+    // `identify: frames`: the measurement frame and markers alone.
+    let frames_only = config.parameters.identify.iter().any(|w| w == "frames");
+    if params.is_empty() && !frames_only {
         return Err(r.error("parameters.identify", Setting::NoParameter));
     }
     Ok(params)

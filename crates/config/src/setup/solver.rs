@@ -137,6 +137,27 @@ pub(super) fn check_newest(
 }
 
 /// The candidate parameter sets of model selection, smallest first.
+/// The candidates and their selection; `identify: frames` (no robot
+/// parameter) fits the frames alone, and needs them estimated.
+pub(super) fn candidates_of(
+    r: &Resolver,
+    select: config::SelectModelConfig,
+    params: &[Param],
+    estimate_frames: bool,
+) -> Result<(Vec<Vec<Unknown>>, ModelSelection), ConfigError> {
+    if !params.is_empty() {
+        return Ok(candidates(select, params));
+    }
+    if !estimate_frames {
+        return Err(r.error(
+            "parameters.identify",
+            crate::error::Setting::FramesOnlyKnown,
+        ));
+    }
+    // Frames alone: nothing to choose among.
+    Ok((vec![Vec::new()], ModelSelection::None))
+}
+
 pub(super) fn candidates(
     select: config::SelectModelConfig,
     params: &[Param],

@@ -116,14 +116,37 @@ pub(crate) fn marker_numbers(setup: &Setup, count: usize) -> Vec<usize> {
 }
 
 fn noise_estimate(setup: &Setup, cal: &Calibration) -> NoiseEstimate {
+    use robocal_solver::identify::components::NoiseKind;
     let noise = setup.setup().noise;
-    let pose = setup.setup().kind == MeasurementKind::Pose;
+    let kinds: Vec<NoiseLevel> = cal
+        .noise
+        .iter()
+        .map(|c| {
+            let (declared, unit) = match c.kind {
+                NoiseKind::Position => (noise.position_m, "m"),
+                NoiseKind::Orientation => (noise.orientation_rad, "rad"),
+            };
+            NoiseLevel {
+                kind: c.kind,
+                unit: unit.to_string(),
+                declared,
+                estimated: c.sigma_hat.map(|s| s * declared),
+                ratio: c.sigma_hat,
+                equations: c.equations,
+                residual_dof: c.dof,
+            }
+        })
+        .collect();
+    let of = |kind: NoiseKind| {
+        kinds
+            .iter()
+            .find(|k| k.kind == kind)
+            .and_then(|k| k.estimated)
+    };
     NoiseEstimate {
-        position_m: cal.sigma_hat.map(|s| s * noise.position_m),
-        orientation_rad: cal
-            .sigma_hat
-            .filter(|_| pose)
-            .map(|s| s * noise.orientation_rad),
+        position_m: of(NoiseKind::Position),
+        orientation_rad: of(NoiseKind::Orientation),
+        kinds,
     }
 }
 
@@ -406,17 +429,31 @@ fn validation(setup: &Setup, outcome: &Outcome) -> Option<ValidationReport> {
             Some(Validation::File(f)) => Some(file_source(f)),
             _ => None,
         },
+        reregistered: setup
+            .reregister
+            .filter(|_| v.kind == ValidationKind::File)
+            .map(|w| w.as_str().to_string()),
     })
 }
 
 fn frames(setup: &Setup, cal: &Calibration) -> FramesReport {
     let f = &cal.estimate.frames;
+    let (nominal, model) = (setup.nominal(), &cal.estimate.model);
+    // The calibrated base and tool transforms against the drawn ones.
+    let base = model.base.to_isometry() * nominal.base.to_isometry().inverse();
+    let tool = nominal.tool.to_isometry().inverse() * model.tool.to_isometry();
     FramesReport {
         estimated: setup.frames_estimated(),
         base_in_measurement_frame: PoseReport::of(&f.measurement_from_base),
         measurement_frame_in_base: PoseReport::of(&f.measurement_from_base.inverse()),
         markers_in_tip: f.markers.iter().map(PoseReport::of).collect(),
         marker_numbers: marker_numbers(setup, f.markers.len()),
+        physical_base_in_measurement_frame: Some(PoseReport::of(&(f.measurement_from_base * base))),
+        physical_markers_in_tip: f
+            .markers
+            .iter()
+            .map(|m| PoseReport::of(&(tool * m)))
+            .collect(),
     }
 }
 

@@ -221,6 +221,11 @@ pub struct ValidationReport {
     pub fold_rms_after_m: Vec<f64>,
     /// A validation file: its path, sha256, rows and markers.
     pub source: Option<SourceReport>,
+    /// A re-registered validation file: what was re-fitted on its data
+    /// (`frame`, `frame_and_markers`), each fold through frames fitted to
+    /// the others.
+    #[serde(default)]
+    pub reregistered: Option<String>,
 }
 
 /// The frames between the robot and the instrument, as identified.
@@ -236,15 +241,50 @@ pub struct FramesReport {
     pub markers_in_tip: Vec<PoseReport>,
     /// The markers' numbers, as in the measurement file.
     pub marker_numbers: Vec<usize>,
+    /// The base link's physical pose in the measurement frame: the
+    /// measurement frame composed with the identified `base.*` parameters
+    /// (where the drawn base link sits for the calibrated robot); equal to
+    /// `base_in_measurement_frame` when no `base.*` is identified.
+    #[serde(default)]
+    pub physical_base_in_measurement_frame: Option<PoseReport>,
+    /// Each marker's physical pose on the drawn tip link (flange): the
+    /// identified `tool.*` parameters composed with the marker's offset;
+    /// equal to `markers_in_tip` when no `tool.*` is identified.
+    #[serde(default)]
+    pub physical_markers_in_tip: Vec<PoseReport>,
 }
 
-/// The noise estimated from the residuals: σ̂ × the declared noise.
+/// The noise estimated from the residuals, each kind's from its own
+/// residuals (pose data: variance components).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct NoiseEstimate {
     /// Per position coordinate, m.
     pub position_m: Option<f64>,
     /// Per orientation axis, rad (pose data).
     pub orientation_rad: Option<f64>,
+    /// Each measured kind's noise, estimated beside its declared value.
+    #[serde(default)]
+    pub kinds: Vec<NoiseLevel>,
+}
+
+/// One measured kind's noise level.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct NoiseLevel {
+    /// `position` (per coordinate) or `orientation` (per axis).
+    pub kind: robocal_solver::identify::components::NoiseKind,
+    /// Its unit: `m` or `rad`.
+    pub unit: String,
+    /// The declared σ (measurements.noise), in `unit`.
+    pub declared: f64,
+    /// σ̂ of this kind from its residuals, in `unit`; `None` without redundancy.
+    pub estimated: Option<f64>,
+    /// estimated / declared (dimensionless): 1 when declared right.
+    pub ratio: Option<f64>,
+    /// Its equations.
+    pub equations: usize,
+    /// Its residual degrees of freedom (equations minus its share of the
+    /// estimated parameters).
+    pub residual_dof: f64,
 }
 
 /// One step of model selection.

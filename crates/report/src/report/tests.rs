@@ -91,9 +91,19 @@ fn a_measurement_file_is_described_with_its_hash_and_markers() {
         r.parameters.iter().all(|p| p.truth.is_none()),
         "real data have no truth"
     );
-    // Pose data: the orientation noise is estimated too.
+    // Pose data: the orientation noise is estimated too, from its own
+    // residuals: its ratio to the declared 10 mrad is σ̂ times the weight
+    // the fit settled on (the variance components' fixed point).
     let sigma = r.sigma_hat.unwrap();
-    assert!((r.noise_estimate.orientation_rad.unwrap() - sigma * 10e-3).abs() < 1e-15);
+    let o = r
+        .noise_estimate
+        .kinds
+        .iter()
+        .find(|k| k.kind == robocal_solver::identify::components::NoiseKind::Orientation)
+        .unwrap();
+    assert!((r.noise_estimate.orientation_rad.unwrap() - o.ratio.unwrap() * 10e-3).abs() < 1e-15);
+    assert_eq!(o.declared, 10e-3);
+    assert!(o.ratio.unwrap() > 0.0 && sigma > 0.0);
 }
 
 #[test]

@@ -16,15 +16,23 @@
 //! projection of the residual on that column's part orthogonal to the
 //! current columns), refit, and keep it while the BIC falls.
 //!
-//! `Evidence`: three candidates compared by their log evidence
+//! `Evidence`: four candidates compared by their log evidence
 //! ([`crate::prior`]): the frames alone, the sparse model of `Forward`
-//! (BIC ≈ −2 ln evidence), and the last candidate complete under a prior
+//! (BIC ≈ −2 ln evidence), the last candidate complete under a prior
 //! (the configured one, or the empirical-Bayes prior), whose evidence is
-//! the Gaussian marginal likelihood at the linearisation. The highest wins.
+//! the Gaussian marginal likelihood at the linearisation, and the last
+//! candidate complete without a prior (plain least squares, by BIC). The
+//! highest log evidence + log model prior wins.
+//!
+//! With pose data each kind (position, orientation) has its own noise
+//! level ([`crate::identify::components`]): the BIC is then
+//! Σ_k m_k·ln(RSS_k/m_k) + k·ln(m), RSS_k in units of the kind's declared
+//! σ, and the evidence is in those units too, so that candidates compare
+//! on the same footing whatever weights each fit settled on.
 //!
 //! Every choice is recorded as a [`SelectionStep`]: the unknowns it added,
 //! its score, and whether the chosen model contains it; `Evidence` records
-//! its three candidates as [`EvidenceScore`]s, and the forward steps.
+//! its four candidates as [`EvidenceScore`]s, and the forward steps.
 
 use std::borrow::Cow;
 
@@ -38,6 +46,7 @@ use crate::progress::{Progress, Silent};
 use crate::registration::initial_frames;
 
 mod folds;
+pub mod reregister;
 mod selection;
 
 pub use folds::{
@@ -59,7 +68,7 @@ pub enum ModelSelection {
     /// Forward selection of single parameters from the last candidate, by BIC.
     Forward,
     /// The frames alone, the forward-selected model, or the complete model
-    /// under a prior, by their log evidence.
+    /// under a prior or without one, by their log evidence.
     Evidence,
 }
 
@@ -75,15 +84,18 @@ pub enum Candidate {
     Sparse,
     /// Every parameter of the last candidate, under the prior.
     Prior,
+    /// Every identifiable parameter of the last candidate, no prior.
+    LeastSquares,
 }
 
 impl Candidate {
-    /// `frames_only`, `sparse` or `prior`.
+    /// `frames_only`, `sparse`, `prior` or `least_squares`.
     pub fn as_str(self) -> &'static str {
         match self {
             Candidate::FramesOnly => "frames_only",
             Candidate::Sparse => "sparse",
             Candidate::Prior => "prior",
+            Candidate::LeastSquares => "least_squares",
         }
     }
 }
@@ -91,7 +103,8 @@ impl Candidate {
 /// One candidate's score in evidence selection.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct EvidenceScore {
-    /// `frames_only`, `sparse` (BIC forward) or `prior` (complete, under the prior).
+    /// `frames_only`, `sparse` (BIC forward), `prior` (complete, under the
+    /// prior) or `least_squares` (complete, no prior).
     pub candidate: Candidate,
     /// Its log evidence ln p(data | model) (dimensionless); `None` when its fit failed.
     pub log_evidence: Option<f64>,

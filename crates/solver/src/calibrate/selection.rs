@@ -4,7 +4,7 @@
 //! model under a prior.
 
 use crate::identify::{Calibration, IdentifyError};
-use crate::measurement::{MeasurementSetup, Observation};
+use crate::measurement::{MeasurementKind, MeasurementSetup, Observation};
 use crate::prior::Prior;
 use crate::problem::{residuals, Estimate, Unknown};
 use crate::progress::Progress;
@@ -152,7 +152,7 @@ impl Calibrator {
         full.options.prior = Some(self.options.prior.clone().unwrap_or_else(Prior::empirical));
         // The forward path starts from the frames-only fit; the complete
         // model's fit is independent of both: in parallel.
-        let ((frames, sparse), complete) = rayon::join(
+        let ((frames, sparse), (complete, least_squares)) = rayon::join(
             || {
                 let frames = plain.fitted(&[], start, batches, scored);
                 let sparse = frames
@@ -160,7 +160,12 @@ impl Calibrator {
                     .and_then(|f| plain.forward_from(f, start, batches, progress));
                 (frames, sparse)
             },
-            || full.fit_set(&pool, start, batches),
+            || {
+                rayon::join(
+                    || full.fit_set(&pool, start, batches),
+                    || plain.fit_set(&pool, start, batches),
+                )
+            },
         );
         let setup = &self.setup;
         let frames = match frames {
@@ -196,14 +201,18 @@ impl Calibrator {
         // the search chose among: its model prior (uniform over sizes,
         // then over the subsets of a size) takes that search into account.
         sparse.log_model_prior = -ln_choose(pool.len(), sparse.parameters);
-        let complete = match complete {
-            Ok(c) => {
-                let data = c.fitted_poses(batches).into_owned();
-                Scored::new(Candidate::Prior, pool.len(), Ok(c), &data, setup)
-            }
-            Err(e) => Scored::new(Candidate::Prior, pool.len(), Err(e), &[], setup),
-        };
-        let mut all = [frames, sparse, complete];
+        // The complete model, under the prior and without one (every
+        // identifiable parameter, scored as the sparse model is): two
+        // variants of one size, sharing its prior probability.
+        let complete = Scored::complete(Candidate::Prior, pool.len(), complete, batches, setup);
+        let least_squares = Scored::complete(
+            Candidate::LeastSquares,
+            pool.len(),
+            least_squares,
+            batches,
+            setup,
+        );
+        let mut all = [frames, sparse, complete, least_squares];
         // The highest score; the nominal model itself (known frames)
         // winning means nothing is worth identifying, as with `Forward`.
         let Some(chosen) = (0..all.len())
@@ -295,6 +304,25 @@ impl Scored {
         }
     }
 
+    /// A variant of the complete model (`parameters` robot unknowns),
+    /// scored on the poses it fitted; its model prior −ln 2 (the complete
+    /// size's shared by its two variants, with and without the prior).
+    fn complete(
+        candidate: Candidate,
+        parameters: usize,
+        fit: Result<Calibration, IdentifyError>,
+        batches: &[Vec<Observation>],
+        setup: &MeasurementSetup,
+    ) -> Scored {
+        let data = match &fit {
+            Ok(c) => c.fitted_poses(batches).into_owned(),
+            Err(_) => Vec::new(),
+        };
+        let mut s = Scored::new(candidate, parameters, fit, &data, setup);
+        s.log_model_prior = -std::f64::consts::LN_2;
+        s
+    }
+
     /// Log evidence + log model prior.
     fn score(&self) -> Option<f64> {
         self.log_evidence
@@ -345,7 +373,30 @@ pub(crate) fn bic_of(
 ) -> f64 {
     let r = residuals(e, setup, data, weights);
     let m = r.len() as f64;
-    m * (r.norm_squared() / m).ln() + rank as f64 * m.ln()
+    let fit: f64 = match setup.kind {
+        MeasurementKind::Position => m * (r.norm_squared() / m).ln(),
+        // Each kind with its own noise level (the variance components of
+        // the fit): Σ_k m_k·ln(RSS_k/m_k), RSS_k in units of the kind's
+        // declared σ, rows alternating 3 of position and 3 of orientation.
+        MeasurementKind::Pose => (0..2)
+            .map(|k| {
+                let (mut rss, mut rows) = (0.0, 0usize);
+                for (i, v) in r.iter().enumerate() {
+                    if (i / 3) % 2 == k {
+                        rss += v * v;
+                        rows += 1;
+                    }
+                }
+                let rows = rows as f64;
+                if rss > 0.0 {
+                    rows * (rss / rows).ln()
+                } else {
+                    0.0
+                }
+            })
+            .sum(),
+    };
+    fit + rank as f64 * m.ln()
 }
 
 /// The log evidence of an estimate without a prior on `data`, by BIC

@@ -355,22 +355,28 @@ impl<'a> Compensator<'a> {
             &self.options,
         );
         let pose = matches!(target, Target::Pose(_));
-        let flag = if !reached(&e, &self.options) {
-            Some(if at_limit(self.identified.model, &q, &self.joints) {
-                Flag::Limits
-            } else {
-                Flag::Unreached
-            })
-        } else {
-            let c = conditioning(
+        let c = || {
+            conditioning(
                 self.identified.model,
                 &self.identified.marker,
                 &q,
                 &self.joints,
                 pose,
                 self.reach,
-            );
-            (c < SINGULAR_RATIO).then_some(Flag::Singular)
+            )
+        };
+        let flag = if !reached(&e, &self.options) {
+            // Missed at a limit, or stalled near a singularity (where the
+            // correction is ill-posed), or missed for another reason.
+            Some(if at_limit(self.identified.model, &q, &self.joints) {
+                Flag::Limits
+            } else if c() < SINGULAR_RATIO {
+                Flag::Singular
+            } else {
+                Flag::Unreached
+            })
+        } else {
+            (c() < SINGULAR_RATIO).then_some(Flag::Singular)
         };
         let predicted = target_error(&self.identified, target, &q);
         Solution {

@@ -61,6 +61,7 @@ use crate::measurement::Observation;
 use crate::prior::{Prior, PriorFit};
 use crate::problem::{reduce, Estimate, Problem, Unit, Unknown};
 
+pub mod components;
 pub mod degenerate;
 mod solver;
 mod step;
@@ -174,6 +175,10 @@ pub struct IdentifyOptions {
     pub robust: Option<Robust>,
     /// A prior on the model's parameters (MAP identification), if any.
     pub prior: Option<Prior>,
+    /// Pose data: estimate the orientation's noise level apart from the
+    /// position's (variance components, [`components`]); otherwise one
+    /// scale for both kinds, as declared.
+    pub noise_per_kind: bool,
 }
 
 impl Default for IdentifyOptions {
@@ -189,6 +194,7 @@ impl Default for IdentifyOptions {
             scheme: Scheme::Cumulative,
             robust: None,
             prior: None,
+            noise_per_kind: true,
         }
     }
 }
@@ -434,6 +440,13 @@ pub struct Calibration {
     pub fitted: Range<usize>,
     /// What the prior did (MAP identification), if there was one.
     pub prior: Option<PriorFit>,
+    /// Each measured kind's noise estimated from the residuals (position;
+    /// and orientation, for pose data).
+    pub noise: Vec<components::NoiseComponent>,
+    /// The noise the final fit weighted its equations with (m, rad): the
+    /// declared, the orientation's rescaled by its estimated level relative
+    /// to the position's (pose data).
+    pub weighting: crate::measurement::Noise,
 }
 
 impl Calibration {
@@ -448,6 +461,11 @@ impl Calibration {
 }
 
 impl Calibration {
+    /// The noise component of `kind`, if the data have that kind.
+    pub fn noise_of(&self, kind: components::NoiseKind) -> Option<&components::NoiseComponent> {
+        self.noise.iter().find(|c| c.kind == kind)
+    }
+
     /// The parameter with id `id`.
     pub fn parameter(&self, id: &str) -> Option<&ParameterEstimate> {
         self.parameters.iter().find(|p| p.id == id)
@@ -610,6 +628,7 @@ pub fn refit(
     let weights = vec![1.0; data.len()];
     let ctx = StepContext {
         problem: &sub,
+        setup: &sub.setup,
         sizes: &sizes,
         opts,
         weights: &weights,

@@ -10,10 +10,13 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::identifiability::{analyze_with, scale_columns, Identifiability};
 use crate::linalg::{inverse_gram, inverse_gram_diagonal, least_squares};
-use crate::measurement::{position_errors, rms_max, Observation};
+use crate::measurement::{
+    position_errors, rms_max, MeasurementKind, MeasurementSetup, Observation,
+};
 use crate::prior::{Active, PriorFit};
 use crate::problem::{reduce, Estimate, Problem, Reduced};
 
+use super::components::{NoiseComponent, NoiseKind, Split};
 use super::step::{psi_cost, robust_weights, take_step, Step, StepContext, System};
 use super::{
     describe_unidentified, Calibration, Covariance, Dependence, IdentifyError, IdentifyOptions,
@@ -108,6 +111,14 @@ pub(super) struct Solver<'a> {
     prior: Option<Active>,
     /// The unknowns' ids, in order.
     ids: Vec<String>,
+    /// The noise the equations are weighted with: the declared, the
+    /// orientation's times `factor` (see [`super::components`]).
+    setup: MeasurementSetup,
+    /// Pose data's orientation σ relative to the declared (variance
+    /// components); `None` for one kind of equations.
+    factor: Option<f64>,
+    /// The last linearisation split by kind (pose data).
+    split: Option<Split>,
 }
 
 impl<'a> Solver<'a> {
@@ -154,6 +165,10 @@ impl<'a> Solver<'a> {
                 .as_ref()
                 .map(|p| Active::new(p, &problem.unknowns, &problem.start, &opts.expected))
                 .filter(Active::any),
+            setup: problem.setup.clone(),
+            factor: (problem.setup.kind == MeasurementKind::Pose && opts.noise_per_kind)
+                .then_some(1.0),
+            split: None,
         })
     }
 
@@ -197,14 +212,8 @@ impl<'a> Solver<'a> {
             return Ok(false);
         };
         let (problem, opts) = (self.problem, self.opts);
-        let w = robust_weights(&self.current, &problem.setup, &data, opts.robust.as_ref());
-        let lin = reduce(
-            &self.current,
-            &problem.setup,
-            &data,
-            &problem.unknowns,
-            Some(&w),
-        );
+        let w = robust_weights(&self.current, &self.setup, &data, opts.robust.as_ref());
+        let lin = self.linearise(&data, &w);
         if !lin.residuals.iter().all(|v| v.is_finite()) {
             self.termination = Termination::Diverged;
             return Ok(false);
@@ -232,6 +241,7 @@ impl<'a> Solver<'a> {
         }
         let ctx = StepContext {
             problem,
+            setup: &self.setup,
             sizes: &self.sizes,
             opts,
             weights: &w,
@@ -281,28 +291,68 @@ impl<'a> Solver<'a> {
     /// current prior identify).
     fn system(&mut self, lin: &Reduced) -> System {
         let problem = self.problem;
-        let priority = self.priority();
-        let Some(prior) = self.prior.as_mut() else {
+        let Some(w) = self
+            .prior
+            .as_ref()
+            .map(|p| p.deviations(&self.current, &problem.unknowns, &problem.start))
+        else {
             return System::new(lin, None);
         };
-        let w = prior.deviations(&self.current, &problem.unknowns, &problem.start);
-        let cols: Vec<usize> = if self.estimated.iter().any(|&e| e) {
-            (0..w.len()).filter(|&j| self.estimated[j]).collect()
-        } else {
-            let sys = System::new(lin, Some((prior, w.as_slice())));
-            analyze_with(
-                &sys.jacobian,
-                &self.sizes,
-                self.opts.rank_tolerance,
-                &priority,
-                &self.frozen,
-            )
-            .identifiable
+        let cols = self.columns(lin, &w);
+        let Some(prior) = self.prior.as_mut() else {
+            return System::new(lin, None);
         };
         let (jacobian, rhs) = (lin.jacobian(), lin.rhs());
         let m = lin.residuals.len();
         prior.update(&jacobian, &rhs, &w, &cols, &self.sizes, m);
         System::new(lin, Some((prior, w.as_slice())))
+    }
+
+    /// The unknowns the fixed points of linearisation `lin` are taken
+    /// along: those estimated last or, at the start, those the data and
+    /// the current prior (at deviations `w`) identify.
+    fn columns(&self, lin: &Reduced, w: &[f64]) -> Vec<usize> {
+        if self.estimated.iter().any(|&e| e) {
+            return (0..self.estimated.len())
+                .filter(|&j| self.estimated[j])
+                .collect();
+        }
+        let sys = System::new(lin, self.prior.as_ref().map(|p| (p, w)));
+        analyze_with(
+            &sys.jacobian,
+            &self.sizes,
+            self.opts.rank_tolerance,
+            &self.priority(),
+            &self.frozen,
+        )
+        .identifiable
+    }
+
+    /// The linearisation of `data` (robust weights `w`) at the current
+    /// estimate; for pose data, with the orientation's noise level first
+    /// brought to its fixed point on it (and the weighting updated).
+    fn linearise(&mut self, data: &[Observation], w: &[f64]) -> Reduced {
+        let problem = self.problem;
+        let Some(factor) = self.factor else {
+            self.split = None;
+            return reduce(&self.current, &self.setup, data, &problem.unknowns, Some(w));
+        };
+        let split = Split::new(&self.current, &problem.setup, data, &problem.unknowns, w);
+        let lin = split.merged(factor);
+        if !lin.residuals.iter().all(|v| v.is_finite()) {
+            return lin;
+        }
+        let dev = self.prior.as_ref().map_or_else(Vec::new, |p| {
+            p.deviations(&self.current, &problem.unknowns, &problem.start)
+        });
+        let cols = self.columns(&lin, &dev);
+        let prior = self.prior.as_mut().map(|p| (p, dev.as_slice()));
+        let factor = split.settle(factor, &cols, &self.sizes, prior);
+        self.factor = Some(factor);
+        self.setup.noise.orientation_rad = problem.setup.noise.orientation_rad * factor;
+        let lin = split.merged(factor);
+        self.split = Some(split);
+        lin
     }
 
     /// Takes `step` (made on `data` with robust weights `weights`) and
@@ -314,7 +364,7 @@ impl<'a> Solver<'a> {
         // The step's residuals e = √w·(p_meas − p)/σ give the position
         // errors ‖p_meas − p‖ = σ·‖e‖/√w without another pass of kinematics.
         let d = self.problem.setup.kind.equations();
-        let sigma = self.problem.setup.noise.position_m;
+        let sigma = self.setup.noise.position_m;
         let fitted = match &step.residuals {
             Some(e) if weights.iter().all(|&w| w > 0.0) => {
                 let mut out = Vec::with_capacity(e.len() / d);
@@ -378,12 +428,7 @@ impl<'a> Solver<'a> {
 
     /// The fitted poses' robust weights at the current estimate.
     fn final_weights(&self, data: &[Observation]) -> Vec<f64> {
-        robust_weights(
-            &self.current,
-            &self.problem.setup,
-            data,
-            self.opts.robust.as_ref(),
-        )
+        robust_weights(&self.current, &self.setup, data, self.opts.robust.as_ref())
     }
 
     /// The rank analysis at the estimate. Unknowns it finds unidentifiable
@@ -394,13 +439,8 @@ impl<'a> Solver<'a> {
     pub(super) fn refreeze(&mut self) -> Option<(Identifiability, Reduced)> {
         let problem = self.problem;
         let data = self.fitted_data();
-        let lin = reduce(
-            &self.current,
-            &problem.setup,
-            &data,
-            &problem.unknowns,
-            Some(&self.final_weights(&data)),
-        );
+        let weights = self.final_weights(&data);
+        let lin = self.linearise(&data, &weights);
         let sys = self.system(&lin);
         let ident = analyze_with(
             &sys.jacobian,
@@ -458,6 +498,14 @@ impl<'a> Solver<'a> {
                 let cols = &ident.identifiable;
                 let (effective_parameters, log_evidence) =
                     prior.evidence(&jacobian, &rhs, &w, cols, &self.sizes, m);
+                // In units of the declared noise, as the other candidates'
+                // evidence: the orientation residuals were divided by the factor.
+                let log_evidence = log_evidence
+                    - self
+                        .split
+                        .as_ref()
+                        .zip(self.factor)
+                        .map_or(0.0, |(s, f)| s.orientation_equations() as f64 * f.ln());
                 prior_fit = Some(PriorFit {
                     empirical: prior.is_empirical(),
                     length_empirical: prior.is_empirical_kind(0),
@@ -482,6 +530,7 @@ impl<'a> Solver<'a> {
             }
         };
         let (std, matrix) = covariance(&sys.jacobian, &sys.rhs, &self.sizes, &ident, sigma_hat);
+        let noise = self.noise_components(&ident, sigma_hat, residual_dof);
         for u in &ident.unidentified {
             self.current.reset(unknowns[u.index], start);
         }
@@ -511,7 +560,45 @@ impl<'a> Solver<'a> {
             weights,
             fitted: self.fitted,
             prior: prior_fit,
+            noise,
+            weighting: self.setup.noise,
         })
+    }
+
+    /// Each kind's noise at the final estimate: for one kind, σ̂ itself.
+    fn noise_components(
+        &self,
+        ident: &Identifiability,
+        sigma_hat: Option<f64>,
+        residual_dof: usize,
+    ) -> Vec<NoiseComponent> {
+        match (&self.split, self.factor) {
+            (Some(split), Some(factor)) => {
+                let w = self.prior.as_ref().map(|p| {
+                    p.deviations(&self.current, &self.problem.unknowns, &self.problem.start)
+                });
+                let prior = self.prior.as_ref().zip(w.as_deref());
+                split.components(factor, &ident.identifiable, &self.sizes, prior)
+            }
+            _ => {
+                // One scale for every kind: each shares σ̂ and the degrees of freedom.
+                let readings: usize = self.fitted_data().iter().map(|o| o.readings.len()).sum();
+                let kinds: &[NoiseKind] = match self.setup.kind {
+                    MeasurementKind::Position => &[NoiseKind::Position],
+                    MeasurementKind::Pose => &[NoiseKind::Position, NoiseKind::Orientation],
+                };
+                kinds
+                    .iter()
+                    .map(|&kind| NoiseComponent {
+                        kind,
+                        equations: 3 * readings,
+                        dof: residual_dof as f64,
+                        sigma_hat,
+                        weight: 1.0,
+                    })
+                    .collect()
+            }
+        }
     }
 
     fn parameter_estimates(

@@ -50,6 +50,8 @@ pub(super) struct Step {
 /// Everything a step needs besides the point and the data.
 pub(super) struct StepContext<'a> {
     pub(super) problem: &'a Problem,
+    /// The noise the equations are weighted with.
+    pub(super) setup: &'a MeasurementSetup,
     pub(super) sizes: &'a [f64],
     pub(super) opts: &'a IdentifyOptions,
     pub(super) weights: &'a [f64],
@@ -112,7 +114,7 @@ pub(super) fn take_step(
     };
     let trial_cost = |step: &[f64]| {
         let trial = current.apply(unknowns, step);
-        let e = residuals(&trial, &ctx.problem.setup, data, Some(ctx.weights));
+        let e = residuals(&trial, ctx.setup, data, Some(ctx.weights));
         let prior = ctx.prior.map_or(0.0, |p| {
             p.cost(&p.deviations(&trial, unknowns, &ctx.problem.start))
         });
