@@ -97,6 +97,85 @@ fn planned_ur5e_poses_beat_random_ones() {
     assert!(sim <= 0.9, "{simulated:?}");
 }
 
+/// Planning under the prior (issue 25): with `prior: empirical`, 20
+/// planned UR5e poses (planned for the posterior) against 20 random ones,
+/// both identified under the prior, seed by seed: the simulated
+/// true-robot validation RMS of the planned poses is at most 0.80× the
+/// random ones' on average (least-squares plans against random poses:
+/// `planned_ur5e_poses_beat_random_ones`).
+#[test]
+fn planned_poses_beat_random_ones_under_the_prior() {
+    let dir = tempfile::tempdir().unwrap();
+    let with_prior = |text: String| {
+        text.replace(
+            "  identify: [all]\n",
+            "  identify: [all]\n  prior: empirical\n",
+        )
+    };
+    let (mut planned_rms, mut random_rms) = (Vec::new(), Vec::new());
+    for seed in 0..SEEDS {
+        let planned = plan_into(
+            &with_prior(ur5e(seed, "poses: 20")),
+            dir.path(),
+            &request(20, seed),
+        );
+        assert!(planned.report.prior.as_ref().is_some_and(|p| p.empirical));
+        let with_plan = run_text(&with_prior(ur5e(seed, "poses_file: poses.csv")), dir.path());
+        let random = run_text(&with_prior(ur5e(seed, "poses: 20")), dir.path());
+        let validation = |r: &Run| r.report.validation.as_ref().unwrap().rms_after_m;
+        planned_rms.push(validation(&with_plan));
+        random_rms.push(validation(&random));
+    }
+    let ratio = mean(&planned_rms) / mean(&random_rms);
+    println!(
+        "UR5e under the empirical prior, K = 20, {SEEDS} seeds: simulated RMS planned {:.4} mm / random {:.4} mm = {ratio:.3}",
+        mean(&planned_rms) * 1e3,
+        mean(&random_rms) * 1e3
+    );
+    assert!(ratio <= 0.80, "{planned_rms:?} against {random_rms:?}");
+}
+
+/// And on the other arms of robots/ (5 seeds each, the UR5e's campaign
+/// otherwise): planned poses under the prior never lose to random ones on
+/// average.
+#[test]
+fn planned_poses_never_lose_under_the_prior_on_any_shipped_arm() {
+    let dir = tempfile::tempdir().unwrap();
+    for (urdf, k) in [
+        ("panda.urdf", 25),
+        ("iiwa14.urdf", 25),
+        ("puma560.urdf", 20),
+    ] {
+        let arm = |seed: u64, poses: &str| {
+            ur5e(seed, poses)
+                .replace("robots/ur5e.urdf", &format!("robots/{urdf}"))
+                .replace(
+                    "  identify: [all]\n",
+                    "  identify: [all]\n  prior: empirical\n",
+                )
+        };
+        let (mut planned_rms, mut random_rms) = (Vec::new(), Vec::new());
+        for seed in 0..5 {
+            plan_into(
+                &arm(seed, &format!("poses: {k}")),
+                dir.path(),
+                &request(k, seed),
+            );
+            let with_plan = run_text(&arm(seed, "poses_file: poses.csv"), dir.path());
+            let random = run_text(&arm(seed, &format!("poses: {k}")), dir.path());
+            let validation = |r: &Run| r.report.validation.as_ref().unwrap().rms_after_m;
+            planned_rms.push(validation(&with_plan));
+            random_rms.push(validation(&random));
+        }
+        let ratio = mean(&planned_rms) / mean(&random_rms);
+        println!("{urdf} under the empirical prior, K = {k}, 5 seeds: planned / random simulated RMS {ratio:.3}");
+        assert!(
+            ratio <= 1.0,
+            "{urdf}: {planned_rms:?} against {random_rms:?}"
+        );
+    }
+}
+
 /// The planned set's D-criterion is at least greedy selection's and the
 /// best of 100 random sets' (each evaluated from scratch).
 #[test]

@@ -474,6 +474,19 @@ impl Active {
     }
 }
 
+/// The prior σ of each of `unknowns` (m, rad) before any data, `None` for
+/// the unpenalised (frame, markers, parameters without a prior): a declared
+/// σ as declared, an empirical scale at the expected size of its kind.
+pub fn prior_sigmas(
+    prior: &Prior,
+    unknowns: &[Unknown],
+    start: &Estimate,
+    expected: &crate::ExpectedSize,
+) -> Vec<Option<f64>> {
+    let active = Active::new(prior, unknowns, start, expected);
+    (0..unknowns.len()).map(|j| active.sigma(j)).collect()
+}
+
 /// The log evidence of a fit without a prior (k estimated unknowns, `rss`
 /// its weighted residual sum of squares over `m` equations), by the
 /// unit-information (BIC) approximation: −BIC/2 − (m/2)(1 + ln 2π).

@@ -153,6 +153,29 @@ fn summary_rows(r: &Report, estimated: usize) -> Vec<(&'static str, String)> {
             )),
         ),
         (
+            "noise estimated",
+            escape(
+                &r.noise_estimate
+                    .kinds
+                    .iter()
+                    .filter_map(|k| {
+                        let (scale, unit) = match k.unit.as_str() {
+                            "rad" => (1e3, "mrad"),
+                            _ => (1e3, "mm"),
+                        };
+                        Some(format!(
+                            "{} {:.4} {unit} (declared {:.4} {unit}, ×{:.2})",
+                            k.kind.as_str(),
+                            k.estimated? * scale,
+                            k.declared * scale,
+                            k.ratio?
+                        ))
+                    })
+                    .collect::<Vec<_>>()
+                    .join("; "),
+            ),
+        ),
+        (
             "parameters",
             format!(
                 "{} in the model (robot, frames, markers), {} estimated, rank {}",

@@ -133,3 +133,61 @@ fn the_saved_calibration_restates_the_report() {
         assert_eq!(c.inputs.config, r.inputs.config);
     }
 }
+
+/// With identified base and tool transforms, the physical frames compose
+/// them with the measurement frame and the marker: the drawn robot seen
+/// through them predicts what the calibrated one does (a second route,
+/// through the nominal model's own FK).
+#[test]
+fn physical_frames_compose_the_identified_base_and_tool() {
+    use robocal_model::{tip_pose, Workspace, XyzRpy};
+    let (setup, judged) = puma_tool();
+    let mut judged = judged.clone();
+    let nominal = setup.nominal().clone();
+    let cal = &mut judged.outcome.fit.calibration;
+    cal.estimate.model = nominal.clone();
+    cal.estimate.model.base = XyzRpy {
+        xyz: [0.004, -0.002, 0.03],
+        rpy: [0.01, -0.02, 0.3],
+    };
+    cal.estimate.model.tool = XyzRpy {
+        xyz: [0.0, 0.0, 0.034],
+        rpy: [0.0, 0.05, 0.0],
+    };
+    let r = Report::new(setup, &judged);
+    let pose = |p: &PoseReport| {
+        XyzRpy {
+            xyz: p.xyz_m,
+            rpy: p.rpy_rad,
+        }
+        .to_isometry()
+    };
+    let base = pose(
+        r.frames
+            .physical_base_in_measurement_frame
+            .as_ref()
+            .unwrap(),
+    );
+    let marker = pose(&r.frames.physical_markers_in_tip[0]);
+    let cal = &judged.outcome.fit.calibration;
+    let mut ws = Workspace::new(&nominal);
+    for q in [
+        [0.1, -0.4, 0.3, 0.2, -0.5, 0.7],
+        [1.0, 0.2, -0.6, -1.1, 0.4, 0.0],
+    ] {
+        let drawn = base * tip_pose(&nominal, &q, &mut ws) * marker;
+        let calibrated = robocal_solver::measurement::predict(
+            &cal.estimate.model,
+            &cal.estimate.frames,
+            0,
+            &q,
+            &mut Workspace::new(&cal.estimate.model),
+        );
+        assert!((drawn.translation.vector - calibrated.translation.vector).norm() < 1e-12);
+        assert!(drawn.rotation.angle_to(&calibrated.rotation) < 1e-12);
+    }
+    // The marker physically sits 34 mm further out than its offset says.
+    let offset = r.frames.markers_in_tip[0].xyz_m;
+    let physical = r.frames.physical_markers_in_tip[0].xyz_m;
+    assert!(physical != offset);
+}

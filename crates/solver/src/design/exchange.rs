@@ -143,7 +143,7 @@ impl<'a> State<'a> {
         let s = self.rows(&self.chosen);
         let mut m = s.tr_mul(&s);
         for j in 0..p {
-            m[(j, j)] += self.ridge;
+            m[(j, j)] += self.ridge + self.d.prior[j];
         }
         let chol = m.cholesky()?;
         self.log_det = 2.0

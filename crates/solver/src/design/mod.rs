@@ -44,6 +44,14 @@
 //! expected sizes, where it is well conditioned; the criteria reported for a
 //! set come from the SVD of its stacked rows, never from an inverse of M.
 //!
+//! **Under a prior** (`Candidates::with_prior`), the information of a set
+//! is the posterior's, M(S) + P with P = diag(e_j²/τ_j²) the prior's
+//! precision of the scaled unknowns (0 for the frame and markers, which
+//! have none), τ_j the declared prior σ, or, for an empirical-Bayes scale,
+//! the expected size of its kind (the scale before any data). Every
+//! criterion, the exchange and the predicted σ and RMS are then the
+//! posterior's: poses are chosen for what the prior does not already know.
+//!
 //! The observability indices of a set (Sun and Hollerbach, "Observability
 //! index selection for robot calibration", ICRA 2008), from the singular
 //! values σ_1 ≥ … ≥ σ_L of the stacked scaled Jacobian of K poses:
@@ -146,6 +154,8 @@ pub struct Candidates {
     mean_validation: DMatrix<f64>,
     /// Declared position noise σ_p, m.
     position_noise_m: f64,
+    /// The prior's precision of each scaled unknown (0: no prior).
+    prior: Vec<f64>,
 }
 
 /// Readings at `q` of every marker (their values are not used: only the
@@ -235,7 +245,26 @@ impl Candidates {
             validation_count: validation.len(),
             mean_validation,
             position_noise_m: setup.noise.position_m,
+            prior: vec![0.0; unknowns.len()],
         }
+    }
+
+    /// The same candidates planned for the posterior under prior σ
+    /// `sigmas` (m, rad; one per unknown, `None`: no prior), see the module
+    /// documentation.
+    pub fn with_prior(mut self, sigmas: &[Option<f64>]) -> Candidates {
+        self.prior = self
+            .sizes
+            .iter()
+            .zip(sigmas)
+            .map(|(e, s)| s.map_or(0.0, |t| (e / t).powi(2)))
+            .collect();
+        self
+    }
+
+    /// Whether the candidates are planned under a prior.
+    pub fn has_prior(&self) -> bool {
+        self.prior.iter().any(|&p| p > 0.0)
     }
 
     /// The rank analysis of `poses` poses of the candidates' mean
@@ -288,6 +317,7 @@ impl Candidates {
             self.mean_validation[(cols[i], cols[j])]
         });
         Ok(Design {
+            prior: cols.iter().map(|&j| self.prior[j]).collect(),
             unknowns: cols.iter().map(|&j| self.unknowns[j]).collect(),
             sizes: cols.iter().map(|&j| self.sizes[j]).collect(),
             columns: cols,
@@ -320,6 +350,8 @@ pub struct Design {
     mean_validation: DMatrix<f64>,
     position_noise_m: f64,
     rank_tolerance: f64,
+    /// The prior's precision of each scaled unknown (0: no prior).
+    prior: Vec<f64>,
 }
 
 /// The criteria of one set of poses.
@@ -418,8 +450,18 @@ impl Design {
 
     /// The criteria of `set` (candidate indices), computed from scratch.
     pub fn evaluate(&self, set: &[usize]) -> Criteria {
-        let s = stack(&self.a, self.r, set);
         let p = self.a.ncols();
+        // Under a prior, its rows √P_jj stacked under the poses'.
+        let s = {
+            let poses = stack(&self.a, self.r, set);
+            let prior: Vec<usize> = (0..p).filter(|&j| self.prior[j] > 0.0).collect();
+            let rows = poses.nrows();
+            let mut s = poses.resize_vertically(rows + prior.len(), 0.0);
+            for (k, &j) in prior.iter().enumerate() {
+                s[(rows + k, j)] = self.prior[j].sqrt();
+            }
+            s
+        };
         // The SVD S = U·Σ·Vᵀ of the stacked rows gives everything without
         // forming SᵀS: C = V·Σ⁻²·Vᵀ, so C_jj = Σ_k V_jk²/σ_k² and
         // trace(C·M̄) = Σ_k v_kᵀM̄v_k / σ_k².
@@ -551,6 +593,35 @@ mod tests {
             mean_validation: DMatrix::identity(2, 2),
             position_noise_m: 1.0,
             rank_tolerance: 1e-6,
+            prior: vec![0.0; 2],
+        }
+    }
+
+    /// Under a prior the criteria are the posterior's: σ_j =
+    /// e_j·√((AᵀA + P)⁻¹)_jj and ln det(AᵀA + P), against the normal
+    /// equations formed by hand (a second formula, harmless at this size).
+    #[test]
+    fn a_prior_adds_its_precision_to_the_information() {
+        let rows = [[3.0, 0.0], [0.0, 2.0], [1.0, 1.0]];
+        let mut d = toy(&rows, 2);
+        d.prior = vec![0.5, 0.0];
+        let set = [0, 2];
+        let c = d.evaluate(&set);
+        let a = DMatrix::from_fn(2, 2, |i, j| rows[set[i]][j]);
+        let mut m = a.transpose() * &a;
+        m[(0, 0)] += 0.5;
+        let inv = m.clone().try_inverse().unwrap();
+        let sigma = c.sigma.unwrap();
+        for j in 0..2 {
+            assert!((sigma[j] - inv[(j, j)].sqrt()).abs() < 1e-12, "{j}");
+        }
+        assert!((c.log_det - m.determinant().ln()).abs() < 1e-12);
+        // The exchange sees the same: its chosen set's ln det is the
+        // posterior's, and no single swap improves it.
+        let sel = d.select();
+        let best = d.evaluate(&sel.chosen).log_det;
+        for other in [[0, 1], [0, 2], [1, 2]] {
+            assert!(d.evaluate(&other).log_det <= best + 1e-12, "{other:?}");
         }
     }
 

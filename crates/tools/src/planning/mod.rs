@@ -360,16 +360,18 @@ pub fn prepare(setup: &Setup, request: &PlanRequest) -> Result<Prepared, PlanErr
         &pool.feasible,
         &validation,
     );
-    let mut findings = settings.findings.clone();
-    if setup.calibrator.options.prior.is_some() {
-        findings.push(
-            FindingKind::NoEffect {
-                key: "parameters.prior".into(),
-                why: "the poses are planned for least squares of the parameters, without the prior (which only adds information)".into(),
-            }
-            .into(),
-        );
-    }
+    // Under a prior, the poses are planned for the posterior.
+    let options = &setup.calibrator.options;
+    let candidates = match &options.prior {
+        Some(prior) => candidates.with_prior(&robocal_solver::prior::prior_sigmas(
+            prior,
+            &unknowns,
+            &estimate,
+            &options.expected,
+        )),
+        None => candidates,
+    };
+    let findings = settings.findings.clone();
     Ok(Prepared {
         pool,
         candidates,

@@ -171,6 +171,37 @@ pub struct TargetReport {
     pub tried: Vec<(usize, Option<f64>)>,
 }
 
+/// The prior a plan was made under (plan.json's `prior`).
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+pub struct PlanPrior {
+    /// Whether a kind's scale is empirical (then taken at the expected
+    /// size of its kind, the scale before any data).
+    pub empirical: bool,
+    /// σ of the lengths without their own, m (`None`: unpenalised).
+    pub length_m: Option<f64>,
+    /// σ of the angles without their own, rad (`None`: unpenalised).
+    pub angle_rad: Option<f64>,
+    /// Parameters with a σ of their own.
+    pub own_sigmas: usize,
+}
+
+/// The prior of `setup` as the plan uses it, if any.
+fn plan_prior(setup: &Setup) -> Option<PlanPrior> {
+    use robocal_solver::prior::Sigma;
+    let options = &setup.calibrator.options;
+    let prior = options.prior.as_ref()?;
+    let sigma = |s: Option<Sigma>, expected: f64| match s? {
+        Sigma::Declared(v) => Some(v),
+        Sigma::Empirical => Some(expected),
+    };
+    Some(PlanPrior {
+        empirical: [prior.length, prior.angle].contains(&Some(Sigma::Empirical)),
+        length_m: sigma(prior.length, options.expected.length_m),
+        angle_rad: sigma(prior.angle, options.expected.angle_rad),
+        own_sigmas: prior.sigmas.len(),
+    })
+}
+
 /// plan.json.
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 pub struct PlanReport {
@@ -192,6 +223,9 @@ pub struct PlanReport {
     pub noise_orientation_rad: Option<f64>,
     /// Whether the measurement frame and markers are unknown (estimated).
     pub frames_estimated: bool,
+    /// The prior the poses were planned under (for the posterior's
+    /// information); `None`: planned for least squares.
+    pub prior: Option<PlanPrior>,
     /// Poses planned (K).
     pub poses: usize,
     /// The seed.
@@ -351,6 +385,7 @@ pub(crate) fn report(setup: &Setup, request: &PlanRequest, chosen: Chosen<'_>) -
         noise_orientation_rad: (setup.setup().kind == MeasurementKind::Pose)
             .then_some(setup.setup().noise.orientation_rad),
         frames_estimated: setup.frames_estimated(),
+        prior: plan_prior(setup),
         poses: k,
         seed: request.seed,
         target,

@@ -76,6 +76,29 @@ fn head(s: &mut String, r: &PlanReport) {
             ),
         }
     );
+    if let Some(p) = &r.prior {
+        let scale = |v: Option<f64>, unit: &str| {
+            v.map_or("unpenalised".to_string(), |v| {
+                format!("σ {} {unit}", v * 1e3)
+            })
+        };
+        let _ = writeln!(
+            s,
+            "planned for the posterior under parameters.prior (lengths {}, angles {}{}{}): the prior's information added to the poses'",
+            scale(p.length_m, "mm"),
+            scale(p.angle_rad, "mrad"),
+            if p.empirical {
+                "; empirical scales taken at the expected sizes"
+            } else {
+                ""
+            },
+            if p.own_sigmas > 0 {
+                format!("; {} parameters with their own σ", p.own_sigmas)
+            } else {
+                String::new()
+            }
+        );
+    }
     let rej = &r.candidates.rejected;
     if rej.total() > 0 {
         let _ = writeln!(

@@ -139,13 +139,31 @@ fn a_plan_has_the_size_asked_from_its_candidates_by_its_seed() {
 }
 
 #[test]
-fn a_prior_is_said_to_have_no_effect_on_the_plan() {
+fn a_plan_under_a_prior_is_made_for_the_posterior_and_says_so() {
     let s = setup(&puma_sim().replace(
         "identify: [joints.theta, joints.a]}",
         "identify: [joints.theta, joints.a], prior: {length: 1 mm, angle: 1 mrad}}",
     ));
-    let prepared = prepare(&s, &request(PlanSize::Poses(8), 100, 1)).unwrap();
-    assert!(prepared.findings.iter().any(
-        |f| matches!(&f.kind, FindingKind::NoEffect { key, .. } if key == "parameters.prior")
-    ));
+    let planned = plan(&s, &request(PlanSize::Poses(8), 100, 1)).unwrap();
+    let p = planned
+        .report
+        .prior
+        .as_ref()
+        .expect("plan.json names the prior");
+    assert_eq!(
+        (p.length_m, p.angle_rad, p.empirical),
+        (Some(1e-3), Some(1e-3), false)
+    );
+    // The posterior σ of every robot parameter is below its prior σ.
+    let robot = planned
+        .report
+        .parameters
+        .iter()
+        .filter(|q| !q.id.starts_with("frame") && !q.id.starts_with("marker"));
+    for q in robot {
+        let v = q.sigma_planned.unwrap();
+        assert!(v < 1e-3, "{}: {v}", q.id);
+    }
+    let plain = plan(&setup(&puma_sim()), &request(PlanSize::Poses(8), 100, 1)).unwrap();
+    assert!(plain.report.prior.is_none());
 }
