@@ -235,15 +235,22 @@ impl Problem {
         };
         write!(
             f,
-            "the fit is far below the declared noise: the residuals are \
-             {sigma_hat:.3} × measurements.noise ({} mm per coordinate{}), below the \
+            "the fit is far below the declared noise: the {}residuals are \
+             {sigma_hat:.3} × measurements.noise{} ({} mm per coordinate), below the \
              {limit:.2} × a correctly declared noise reaches with {residual_dof} degrees \
              of freedom (noise {:.4} mm per coordinate estimated); a noise declared \
              {:.0}× too high drops parameters the data determine and widens every σ: ",
+            if noise_orientation_rad.is_some() {
+                "position "
+            } else {
+                ""
+            },
+            if noise_orientation_rad.is_some() {
+                ".position"
+            } else {
+                ""
+            },
             noise_position_m * 1e3,
-            noise_orientation_rad
-                .map(|r| format!(", {} mrad per axis", r * 1e3))
-                .unwrap_or_default(),
             sigma_hat * noise_position_m * 1e3,
             1.0 / sigma_hat.max(f64::MIN_POSITIVE)
         )?;
@@ -299,17 +306,22 @@ impl fmt::Display for Problem {
                 limit,
                 residual_dof,
                 noise_position_m,
+                noise_orientation_rad,
                 ..
-            } => write!(
+            } => {
+                write!(
                 f,
-                "the fit does not reach the declared noise: the residuals are {sigma_hat:.2} × \
-                 measurements.noise ({} mm per coordinate), above the {limit:.2} × a correct \
+                "the fit does not reach the declared noise: the {}residuals are {sigma_hat:.2} × \
+                 measurements.noise{} ({} mm per coordinate), above the {limit:.2} × a correct \
                  model reaches with {residual_dof} degrees of freedom (noise {:.4} mm per \
                  coordinate estimated); check the noise setting, the data, or the parameters \
                  identified",
+                if noise_orientation_rad.is_some() { "position " } else { "" },
+                if noise_orientation_rad.is_some() { ".position" } else { "" },
                 noise_position_m * 1e3,
                 sigma_hat * noise_position_m * 1e3
-            ),
+            )
+            }
             Problem::BelowNoise {
                 measured: NoiseKind::Orientation,
                 sigma_hat,

@@ -405,7 +405,7 @@ fn errors(s: &mut String, r: &Report) {
             ValidationKind::Kfold => "k-fold cross-validation",
             ValidationKind::Holdout => "held-out poses",
             ValidationKind::File if v.reregistered.is_some() => {
-                "validation file, its frames re-registered on its own poses, 10-fold"
+                "validation file, its frames re-registered on its own poses: each of 10 folds (one pose each below 10 poses) predicted through frames fitted to the others"
             }
             ValidationKind::File => "validation file",
         };

@@ -36,6 +36,7 @@ use robocal_common::{Finding, FindingKind, Problem};
 use robocal_config::Setup;
 use robocal_solver::calibrate::rms;
 use robocal_solver::compensate::{Target, TargetFrame};
+use robocal_solver::identify::components::NoiseKind;
 use robocal_solver::{MeasurementKind, Scheme, Status, Termination};
 
 use crate::execute::Outcome;
@@ -93,7 +94,7 @@ pub fn overfitting(outcome: &Outcome) -> Vec<FindingKind> {
     let mut out = Vec::new();
     // Nothing fitted beyond the frames (`identify: frames`): the
     // calibrated model is the nominal one, and nothing can overfit.
-    let robot_fitted = outcome.fit.model_size > 0;
+    let robot_fitted = outcome.fit.model_size > 0 || v.held_out.model_sizes.iter().any(|&k| k > 0);
     if robot_fitted && after > before * (1.0 + 1e-9) {
         out.push(FindingKind::WorseThanBefore {
             before_rms_m: before,
@@ -239,6 +240,9 @@ fn noise_levels(setup: &Setup, cal: &robocal_solver::Calibration) -> Vec<Problem
         if dof == 0 {
             continue;
         }
+        // A position verdict speaks of the position's setting alone; pose
+        // data say so (`noise_orientation_rad`), without the orientation's slips.
+        let orientation = c.kind == NoiseKind::Orientation;
         if s > sigma_limit(dof) {
             out.push(Problem::AboveNoise {
                 measured: c.kind,
@@ -255,9 +259,9 @@ fn noise_levels(setup: &Setup, cal: &robocal_solver::Calibration) -> Vec<Problem
                 limit: sigma_floor(dof),
                 residual_dof: dof,
                 noise_position_m: noise.position_m,
-                position_unitless: setup.unitless_noise.position,
+                position_unitless: setup.unitless_noise.position && !orientation,
                 noise_orientation_rad: pose.then_some(noise.orientation_rad),
-                orientation_unitless: pose && setup.unitless_noise.orientation,
+                orientation_unitless: pose && orientation && setup.unitless_noise.orientation,
             });
         }
     }

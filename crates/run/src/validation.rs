@@ -97,17 +97,19 @@ pub fn validate(
                 };
                 let data = &f.data.observations;
                 let readings = robocal_solver::calibrate::reregister::reregistered_held_out(
-                    baseline, after, &weighting, data, what,
+                    baseline,
+                    after,
+                    &weighting,
+                    &setup.calibrator.options,
+                    data,
+                    what,
                 )
-                .map_err(|cause| {
-                    let folds = robocal_solver::calibrate::reregister::REREGISTER_FOLDS;
-                    fold_error(
-                        setup,
-                        setup.validation.as_ref().unwrap_or(&Validation::Loo),
-                        data.len(),
-                        folds.min(data.len()),
-                        cause,
-                    )
+                .map_err(|cause| RunError::Folds {
+                    path: setup.config_path.clone(),
+                    key: "validation.reregister",
+                    folds: robocal_solver::calibrate::reregister::REREGISTER_FOLDS.min(data.len()),
+                    poses: data.len(),
+                    cause,
                 })?;
                 Some(Validated {
                     kind: ValidationKind::File,

@@ -282,6 +282,19 @@ pub struct Linearization {
     pub jacobian: DMatrix<f64>,
 }
 
+/// Number of equations of `observations`: 3 a reading, and 3 more a pose
+/// reading with an orientation (a pose reading without one has 3 rows of
+/// zeros in its place, [`rows`], which are no equations).
+pub fn equations(setup: &MeasurementSetup, observations: &[Observation]) -> usize {
+    let readings = observations.iter().flat_map(|o| &o.readings);
+    match setup.kind {
+        MeasurementKind::Position => 3 * readings.count(),
+        MeasurementKind::Pose => readings
+            .map(|r| if r.orientation.is_some() { 6 } else { 3 })
+            .sum(),
+    }
+}
+
 /// Number of residual rows of `observations`.
 pub fn rows(setup: &MeasurementSetup, observations: &[Observation]) -> usize {
     setup.kind.equations() * observations.iter().map(|o| o.readings.len()).sum::<usize>()

@@ -208,6 +208,24 @@ impl UnitlessNoise {
     }
 }
 
+/// `measurements.frame_guess`, refused when the frames are known.
+fn frame_guess(
+    r: &mut Resolver,
+    config: &schema::Config,
+    estimate_frames: bool,
+) -> Result<Option<nalgebra::Isometry3<f64>>, ConfigError> {
+    let Some(g) = &config.measurements.frame_guess else {
+        return Ok(None);
+    };
+    if !estimate_frames {
+        return Err(r.error(
+            "measurements.frame_guess",
+            crate::error::Setting::GuessOfKnownFrames,
+        ));
+    }
+    Ok(Some(sources::pose(r, g, "measurements.frame_guess")?))
+}
+
 impl Setup {
     /// Checks and resolves a configuration (reading the files it names).
     pub fn new(file: ConfigFile) -> Result<Setup, ConfigError> {
@@ -238,16 +256,7 @@ impl Setup {
         {
             r.note(FindingKind::PointUnused);
         }
-        let frame_guess = match &config.measurements.frame_guess {
-            Some(g) => Some(sources::pose(&mut r, g, "measurements.frame_guess")?),
-            None => None,
-        };
-        if config.measurements.frame_guess.is_some() && !estimate_frames {
-            return Err(r.error(
-                "measurements.frame_guess",
-                crate::error::Setting::GuessOfKnownFrames,
-            ));
-        }
+        let frame_guess = frame_guess(&mut r, &config, estimate_frames)?;
         checks::unused_settings(&mut r, &config);
         let mut options = solver::options(&mut r, &config, setup.noise.position_m)?;
         let (prior, prior_mean) = prior::prior(
@@ -261,8 +270,13 @@ impl Setup {
         )?;
         options.prior = prior;
         solver::check_newest(&r, &options, &source, setup.kind, params.len())?;
-        let (candidates, selection) =
-            solver::candidates_of(&r, config.parameters.select_model, &params, estimate_frames)?;
+        let (candidates, selection) = solver::candidates_of(
+            &mut r,
+            config.parameters.select_model,
+            &params,
+            estimate_frames,
+            options.prior.is_some(),
+        )?;
         let calibrator = Calibrator {
             nominal,
             setup,

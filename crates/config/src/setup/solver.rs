@@ -2,6 +2,7 @@
 //! `fit: newest`'s batches, and the candidate parameter sets of model
 //! selection.
 
+use robocal_common::FindingKind;
 use robocal_model::{Param, RowParam};
 use robocal_solver::calibrate::ModelSelection;
 use robocal_solver::{
@@ -136,14 +137,14 @@ pub(super) fn check_newest(
     Ok(())
 }
 
-/// The candidate parameter sets of model selection, smallest first.
 /// The candidates and their selection; `identify: frames` (no robot
 /// parameter) fits the frames alone, and needs them estimated.
 pub(super) fn candidates_of(
-    r: &Resolver,
+    r: &mut Resolver,
     select: config::SelectModelConfig,
     params: &[Param],
     estimate_frames: bool,
+    prior: bool,
 ) -> Result<(Vec<Vec<Unknown>>, ModelSelection), ConfigError> {
     if !params.is_empty() {
         return Ok(candidates(select, params));
@@ -154,10 +155,26 @@ pub(super) fn candidates_of(
             crate::error::Setting::FramesOnlyKnown,
         ));
     }
-    // Frames alone: nothing to choose among.
+    // Frames alone: nothing to choose among, nothing for a prior to hold.
+    let unused = [
+        (
+            "parameters.select_model",
+            select != config::SelectModelConfig::None,
+        ),
+        ("parameters.prior", prior),
+    ];
+    for (key, set) in unused {
+        if set {
+            r.note(FindingKind::NoEffect {
+                key: key.into(),
+                why: "identify: [frames] fits the measurement frame and markers alone".into(),
+            });
+        }
+    }
     Ok((vec![Vec::new()], ModelSelection::None))
 }
 
+/// The candidate parameter sets of model selection, smallest first.
 pub(super) fn candidates(
     select: config::SelectModelConfig,
     params: &[Param],

@@ -48,6 +48,7 @@ impl Reregister {
 pub fn reregistered(
     estimate: &Estimate,
     setup: &MeasurementSetup,
+    options: &IdentifyOptions,
     data: &[Observation],
     what: Reregister,
 ) -> Result<Estimate, IdentifyError> {
@@ -85,7 +86,13 @@ pub fn reregistered(
         unknowns,
         setup: setup.clone(),
     };
-    let fit = identify(&problem, &[data.to_vec()], &IdentifyOptions::default())?;
+    // The calibration's solver settings (robust loss, tolerances); no
+    // prior: only the frames are fitted.
+    let options = IdentifyOptions {
+        prior: None,
+        ..options.clone()
+    };
+    let fit = identify(&problem, &[data.to_vec()], &options)?;
     Ok(fit.estimate)
 }
 
@@ -96,6 +103,7 @@ pub fn reregistered_held_out(
     before: &Estimate,
     after: &Estimate,
     setup: &MeasurementSetup,
+    options: &IdentifyOptions,
     data: &[Observation],
     what: Reregister,
 ) -> Result<Vec<HeldOut>, IdentifyError> {
@@ -109,8 +117,8 @@ pub fn reregistered_held_out(
                 .map(|i| data[i].clone())
                 .collect();
             let held: Vec<Observation> = test.iter().map(|&i| data[i].clone()).collect();
-            let b = reregistered(before, setup, &train, what)?;
-            let a = reregistered(after, setup, &train, what)?;
+            let b = reregistered(before, setup, options, &train, what)?;
+            let a = reregistered(after, setup, options, &train, what)?;
             Ok(held_out_readings(fold, test, &held, &b, &a))
         })
         .collect();

@@ -377,26 +377,25 @@ pub(crate) fn bic_of(
         MeasurementKind::Position => m * (r.norm_squared() / m).ln(),
         // Each kind with its own noise level (the variance components of
         // the fit): Σ_k m_k·ln(RSS_k/m_k), RSS_k in units of the kind's
-        // declared σ, rows alternating 3 of position and 3 of orientation.
-        MeasurementKind::Pose => (0..2)
-            .map(|k| {
-                let (mut rss, mut rows) = (0.0, 0usize);
-                for (i, v) in r.iter().enumerate() {
-                    if (i / 3) % 2 == k {
-                        rss += v * v;
-                        rows += 1;
-                    }
+        // declared σ. Rows alternate 3 of position and 3 of orientation a
+        // reading; one without an orientation has no orientation equations.
+        MeasurementKind::Pose => {
+            let (mut rss, mut rows) = ([0.0; 2], [0usize; 2]);
+            let readings = data.iter().flat_map(|o| &o.readings);
+            for (k, reading) in readings.enumerate() {
+                let kinds = if reading.orientation.is_some() { 2 } else { 1 };
+                for kind in 0..kinds {
+                    rss[kind] += r.rows(6 * k + 3 * kind, 3).norm_squared();
+                    rows[kind] += 3;
                 }
-                let rows = rows as f64;
-                if rss > 0.0 {
-                    rows * (rss / rows).ln()
-                } else {
-                    0.0
-                }
-            })
-            .sum(),
+            }
+            (0..2)
+                .filter(|&kind| rows[kind] > 0 && rss[kind] > 0.0)
+                .map(|kind| rows[kind] as f64 * (rss[kind] / rows[kind] as f64).ln())
+                .sum()
+        }
     };
-    fit + rank as f64 * m.ln()
+    fit + rank as f64 * (crate::problem::equations(setup, data) as f64).ln()
 }
 
 /// The log evidence of an estimate without a prior on `data`, by BIC
@@ -408,7 +407,7 @@ fn log_evidence_of(
     setup: &MeasurementSetup,
     data: &[Observation],
 ) -> f64 {
-    let m = crate::problem::rows(setup, data) as f64;
+    let m = crate::problem::equations(setup, data) as f64;
     -0.5 * bic_of(e, weights, rank, setup, data)
         - 0.5 * m * (1.0 + (2.0 * std::f64::consts::PI).ln())
 }

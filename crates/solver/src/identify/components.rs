@@ -215,7 +215,7 @@ impl Split {
                     w,
                     cols,
                     sizes,
-                    lin.residuals.len(),
+                    self.equations[0] + self.equations[1],
                 );
             }
             let sums = self.sums(factor, cols, sizes, prior.as_ref().map(|(p, w)| (&**p, *w)));
@@ -260,5 +260,128 @@ impl Split {
     /// The orientation equations.
     pub(super) fn orientation_equations(&self) -> usize {
         self.equations[1]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use robocal_model::{reference, Param, RowParam};
+
+    use super::*;
+    use crate::identify::{identify, IdentifyOptions};
+    use crate::measurement::{Frames, MeasurementKind, Noise};
+    use crate::problem::{linearize, Problem};
+    use crate::simulate::{simulate, SimulationSpec};
+
+    fn pose(position_m: f64, orientation_rad: f64) -> MeasurementSetup {
+        MeasurementSetup {
+            kind: MeasurementKind::Pose,
+            noise: Noise {
+                position_m,
+                orientation_rad,
+            },
+        }
+    }
+
+    /// The components against a second formula: the hat matrix
+    /// H = J(JᵀJ)⁻¹Jᵀ of the full weighted Jacobian at the estimate, formed
+    /// by the normal equations (harmless at this size), its trace over each
+    /// kind's rows, and each kind's residuals. PUMA pose data whose
+    /// orientation σ is declared 10× too small: the fixed point weighs the
+    /// orientation by σ̂_o/σ̂_p and finds it about 10× its declared value.
+    #[test]
+    fn components_match_the_hat_matrix_and_the_fixed_point() {
+        let nominal = reference::puma560();
+        let frames = Frames {
+            measurement_from_base: Isometry3::identity(),
+            markers: vec![Isometry3::from_parts(
+                Translation3::new(0.05, 0.0, 0.1),
+                UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
+            )],
+        };
+        let truth = pose(1e-5, 1e-4);
+        let params = [
+            Param::Row(1, RowParam::Theta),
+            Param::Row(2, RowParam::A),
+            Param::Row(3, RowParam::D),
+        ];
+        let spec = SimulationSpec {
+            deviations: params.iter().map(|&p| (p, 1e-3)).collect(),
+            random: None,
+            seed: 4,
+            noise_seed: None,
+            batches: 1,
+            poses_per_batch: 40,
+            validation_poses: 0,
+            outliers: None,
+            configurations: Vec::new(),
+        };
+        let sim = simulate(&nominal, &frames, &truth, &spec);
+        let problem = Problem {
+            start: crate::problem::Estimate {
+                model: nominal,
+                frames,
+            },
+            unknowns: params.iter().map(|&p| Unknown::Model(p)).collect(),
+            setup: pose(1e-5, 1e-5),
+        };
+        let cal = identify(&problem, &sim.batches, &IdentifyOptions::default()).unwrap();
+        let weighted = MeasurementSetup {
+            kind: MeasurementKind::Pose,
+            noise: cal.weighting,
+        };
+        let c = cal.weighting.orientation_rad / 1e-5;
+        let lin = linearize(
+            &cal.estimate,
+            &weighted,
+            &sim.batches[0],
+            &problem.unknowns,
+            None,
+        );
+        let j = &lin.jacobian;
+        let hat = j * (j.transpose() * j).try_inverse().unwrap() * j.transpose();
+        let (mut trace, mut rss, mut rows) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        for i in 0..j.nrows() {
+            let k = (i / 3) % 2;
+            trace[k] += hat[(i, i)];
+            rss[k] += lin.residuals[i].powi(2);
+            rows[k] += 1.0;
+        }
+        // Orientation residuals back in units of the declared σ.
+        rss[1] *= c * c;
+        for (k, kind) in [NoiseKind::Position, NoiseKind::Orientation]
+            .iter()
+            .enumerate()
+        {
+            let comp = cal.noise_of(*kind).unwrap();
+            let dof = rows[k] - trace[k];
+            assert!(
+                (comp.dof - dof).abs() < 1e-9 * dof,
+                "{kind:?}: {} against {dof}",
+                comp.dof
+            );
+            let sigma = (rss[k] / dof).sqrt();
+            let got = comp.sigma_hat.unwrap();
+            assert!(
+                (got / sigma - 1.0).abs() < 1e-6,
+                "{kind:?}: {got} against {sigma}"
+            );
+        }
+        let (p, o) = (
+            cal.noise_of(NoiseKind::Position)
+                .unwrap()
+                .sigma_hat
+                .unwrap(),
+            cal.noise_of(NoiseKind::Orientation)
+                .unwrap()
+                .sigma_hat
+                .unwrap(),
+        );
+        assert!(
+            (o / p / c - 1.0).abs() < 1e-4,
+            "fixed point: {o} / {p} against {c}"
+        );
+        assert!(o > 7.0 && o < 13.0 && (p - 1.0).abs() < 0.3, "{p}, {o}");
     }
 }

@@ -119,6 +119,9 @@ pub(super) struct Solver<'a> {
     factor: Option<f64>,
     /// The last linearisation split by kind (pose data).
     split: Option<Split>,
+    /// The equations of the last linearisation (its rows, less the zero
+    /// orientation rows of pose readings without an orientation).
+    equations: usize,
 }
 
 impl<'a> Solver<'a> {
@@ -169,6 +172,7 @@ impl<'a> Solver<'a> {
             factor: (problem.setup.kind == MeasurementKind::Pose && opts.noise_per_kind)
                 .then_some(1.0),
             split: None,
+            equations: 0,
         })
     }
 
@@ -303,8 +307,7 @@ impl<'a> Solver<'a> {
             return System::new(lin, None);
         };
         let (jacobian, rhs) = (lin.jacobian(), lin.rhs());
-        let m = lin.residuals.len();
-        prior.update(&jacobian, &rhs, &w, &cols, &self.sizes, m);
+        prior.update(&jacobian, &rhs, &w, &cols, &self.sizes, self.equations);
         System::new(lin, Some((prior, w.as_slice())))
     }
 
@@ -333,6 +336,7 @@ impl<'a> Solver<'a> {
     /// brought to its fixed point on it (and the weighting updated).
     fn linearise(&mut self, data: &[Observation], w: &[f64]) -> Reduced {
         let problem = self.problem;
+        self.equations = crate::problem::equations(&problem.setup, data);
         let Some(factor) = self.factor else {
             self.split = None;
             return reduce(&self.current, &self.setup, data, &problem.unknowns, Some(w));
@@ -485,7 +489,7 @@ impl<'a> Solver<'a> {
         let (unknowns, start) = (&problem.unknowns, &problem.start);
         let data = self.fitted_data();
         let weights = self.final_weights(&data);
-        let m = lin.residuals.len();
+        let m = self.equations;
         let p = ident.rank;
         let mut residual_dof = m.saturating_sub(p);
         let mut prior_fit = None;

@@ -79,7 +79,7 @@ fn head(s: &mut String, r: &PlanReport) {
     if let Some(p) = &r.prior {
         let scale = |v: Option<f64>, unit: &str| {
             v.map_or("unpenalised".to_string(), |v| {
-                format!("σ {} {unit}", v * 1e3)
+                format!("σ {:.4} {unit}", v * 1e3)
             })
         };
         let _ = writeln!(
