@@ -74,6 +74,14 @@ pub enum ConfigError {
         /// What is wrong, and where.
         cause: MeasurementFileError,
     },
+    /// A tracker-free campaign's folder or one of its files is unusable.
+    #[error("{}: {cause}", path.display())]
+    PointGroups {
+        /// The folder or file.
+        path: PathBuf,
+        /// What is wrong, and where.
+        cause: PointGroupProblem,
+    },
     /// Measurements that contradict the robot or the configuration (units,
     /// joint limits).
     #[error("{}{problem}", located(path, *line))]
@@ -85,6 +93,39 @@ pub enum ConfigError {
         /// What is wrong.
         problem: Box<DataProblem>,
     },
+}
+
+/// What is wrong with a socket campaign's folder or files.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PointGroupProblem {
+    /// A file's rows.
+    #[error(transparent)]
+    Rows(#[from] robocal_solver::point_groups::JointRowsError),
+    /// No subfolder holds a socket file.
+    #[error("no placement found: expected subfolders (one per placement of the block) holding {}", socket_files(*sockets))]
+    NoPlacements {
+        /// Sockets of the block.
+        sockets: usize,
+    },
+    /// A placement without one of its socket files.
+    #[error("placement {placement} has no {file} (each placement holds {})", socket_files(*sockets))]
+    MissingSocket {
+        /// The placement (subfolder).
+        placement: String,
+        /// The missing file.
+        file: String,
+        /// Sockets of the block.
+        sockets: usize,
+    },
+}
+
+/// `hole_0.csv, hole_1.csv` for 2 sockets.
+fn socket_files(sockets: usize) -> String {
+    (0..sockets)
+        .map(|k| format!("hole_{k}.csv"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn located(path: &std::path::Path, line: Option<usize>) -> String {

@@ -30,6 +30,7 @@ pub mod pose_planning;
 mod resolve;
 pub mod schema;
 pub mod setup;
+pub mod socket_files;
 pub mod sources;
 pub mod units;
 

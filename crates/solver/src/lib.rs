@@ -18,6 +18,7 @@ pub mod identify;
 mod linalg;
 pub mod measurement;
 pub mod measurement_file;
+pub mod point_groups;
 pub mod prior;
 pub mod problem;
 pub mod progress;
