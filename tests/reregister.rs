@@ -124,6 +124,34 @@ fn run_with(
     run_file(&path)
 }
 
+/// A validation file too small to re-register fold by fold is refused
+/// before anything runs, naming the key, the file and the poses it needs:
+/// 3 poses of one marker's positions leave each fold 2 poses (6 equations)
+/// for the frame and the marker (9 unknowns); 5 poses leave 4 (12).
+#[test]
+fn a_validation_file_too_small_to_re_register_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (model, fit) = campaign(tracker(), 60, 3);
+    let (_, few) = campaign(moved(), 3, 8);
+    write_csv(&dir.path().join("m.csv"), &model, &fit.batches[0]);
+    write_csv(&dir.path().join("v.csv"), &model, &few.batches[0]);
+    let config = format!(
+        "robot:\n  urdf: {}\nparameters:\n  identify: [joints]\nmeasurements:\n  type: position\n  noise: {{position: 0.02 mm}}\n  frames: estimate\n  source:\n    file: {{path: m.csv}}\nvalidation:\n  file: v.csv\n  reregister: frame_and_markers\n",
+        repo().join("robots/ur5e.urdf").display()
+    );
+    let path = dir.path().join("c.yaml");
+    std::fs::write(&path, config).unwrap();
+    let file = robocal_pipeline::ConfigFile::read(&path).unwrap();
+    let e = robocal_pipeline::Setup::new(file).unwrap_err().to_string();
+    assert!(
+        e.contains("validation.reregister")
+            && e.contains("v.csv has 3 poses")
+            && e.contains("9 frame and marker unknowns")
+            && e.contains("needs at least 5"),
+        "{e}"
+    );
+}
+
 /// Validation poses taken after the tracker moved 1 m and 30°:
 /// re-registered, the held-out error is within 1.1× that of the same poses
 /// (same noise) had the tracker stayed; seen through the calibration's

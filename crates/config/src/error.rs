@@ -452,6 +452,18 @@ pub enum Setting {
         /// Poses.
         poses: usize,
     },
+    /// A validation file too small to re-register fold by fold.
+    #[error("{} has {poses} poses: re-registering {unknowns} frame and marker unknowns fold by fold (each fold's frames fitted to the others) needs at least {needed}", file.display())]
+    ReregisterFewPoses {
+        /// The validation file.
+        file: PathBuf,
+        /// Its poses.
+        poses: usize,
+        /// Unknowns re-fitted.
+        unknowns: usize,
+        /// Fewest poses that leave every fold more equations than unknowns.
+        needed: usize,
+    },
     /// A re-registration without a validation file.
     #[error("re-registers a validation file's frames: it needs validation.file (cross-validation folds share the calibration's frames)")]
     ReregisterNeedsFile,

@@ -161,13 +161,36 @@ fn iterations(s: &mut String, r: &Report) {
             mm(it.max_m)
         );
     }
+    let kinds = &r.noise_estimate.kinds;
+    let sigma = if kinds.len() > 1 {
+        // Each kind with its own σ̂ and degrees of freedom.
+        let each: Vec<String> = kinds
+            .iter()
+            .map(|k| {
+                format!(
+                    "{} {} ({:.1} degrees of freedom)",
+                    k.kind.as_str(),
+                    k.ratio.map_or("-".to_string(), |v| format!("{v:.3}")),
+                    k.residual_dof
+                )
+            })
+            .collect();
+        format!(
+            "σ̂ per kind = {} (residual RMS in units of each kind's declared noise)",
+            each.join(", ")
+        )
+    } else {
+        format!(
+            "σ̂ = {} (residual RMS in units of the declared noise; {} residual degrees of freedom)",
+            r.sigma_hat.map_or("-".to_string(), |v| format!("{v:.3}")),
+            r.residual_dof
+        )
+    };
     let _ = writeln!(
         s,
-        "termination: {} after {} iterations; σ̂ = {} (residual RMS in units of the declared noise; {} residual degrees of freedom)",
+        "termination: {} after {} iterations; {sigma}",
         r.termination.as_str(),
         r.iterations.len(),
-        r.sigma_hat.map_or("-".to_string(), |v| format!("{v:.3}")),
-        r.residual_dof
     );
     if let Some(c) = &r.paper_check {
         let _ = writeln!(
@@ -400,14 +423,15 @@ fn errors(s: &mut String, r: &Report) {
     }
     if let Some(v) = &r.validation {
         let what = match v.kind {
-            ValidationKind::Simulated => "fresh poses, true robot",
-            ValidationKind::Loo => "leave-one-out, every choice re-made per fold",
-            ValidationKind::Kfold => "k-fold cross-validation",
-            ValidationKind::Holdout => "held-out poses",
-            ValidationKind::File if v.reregistered.is_some() => {
-                "validation file, its frames re-registered on its own poses: each of 10 folds (one pose each below 10 poses) predicted through frames fitted to the others"
-            }
-            ValidationKind::File => "validation file",
+            ValidationKind::Simulated => "fresh poses, true robot".to_string(),
+            ValidationKind::Loo => "leave-one-out, every choice re-made per fold".to_string(),
+            ValidationKind::Kfold => "k-fold cross-validation".to_string(),
+            ValidationKind::Holdout => "held-out poses".to_string(),
+            ValidationKind::File if v.reregistered.is_some() => format!(
+                "validation file, its frames re-registered on its own poses: {} folds, each predicted through frames fitted to the others",
+                v.poses.min(robocal_solver::calibrate::reregister::REREGISTER_FOLDS)
+            ),
+            ValidationKind::File => "validation file".to_string(),
         };
         let _ = writeln!(
             s,
@@ -490,7 +514,7 @@ fn noise_levels(s: &mut String, r: &Report) {
                 NoiseKind::Orientation => ("mrad per axis", "mrad"),
             };
             Some(format!(
-                "{} {} {what} (declared {} {unit}, ×{ratio:.2}, {:.1} degrees of freedom)",
+                "{} {} {what} (declared {} {unit}, ×{ratio:.3}, {:.1} degrees of freedom)",
                 k.kind.as_str(),
                 mm(estimated),
                 mm(k.declared),

@@ -101,7 +101,12 @@ pub fn overfitting(outcome: &Outcome) -> Vec<FindingKind> {
             after_rms_m: after,
         });
     }
-    if let Some(predicted) = outcome.predicted_validation_rms_m {
+    // A re-registered file's error holds its re-fitted frames' too, which
+    // the covariance's prediction leaves out: no comparison with it.
+    let predicted = outcome
+        .predicted_validation_rms_m
+        .filter(|_| !v.reregistered);
+    if let Some(predicted) = predicted {
         if after > PREDICTION_FACTOR * predicted {
             out.push(FindingKind::AbovePrediction {
                 validation_rms_m: after,

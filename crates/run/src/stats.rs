@@ -279,6 +279,7 @@ mod tests {
         // Not simulated and no validation file: the fitted poses are predicted.
         let loo = Validated {
             kind: ValidationKind::Loo,
+            reregistered: false,
             held_out: CrossValidation::default(),
         };
         let (estimated, declared) =

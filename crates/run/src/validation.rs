@@ -26,6 +26,9 @@ pub struct Validated {
     /// fitted poses for cross-validation), and for cross-validation the
     /// robot parameters each fold kept.
     pub held_out: CrossValidation,
+    /// A validation file whose frames were re-fitted fold by fold: the
+    /// covariance's prediction leaves out the re-fitted frames' error.
+    pub reregistered: bool,
 }
 
 /// Held-out readings of `data` predicted by `before` and `after`.
@@ -76,6 +79,7 @@ pub fn validate(
     let after = &fit.calibration.estimate;
     let direct = |kind, data: &[Observation]| Validated {
         kind,
+        reregistered: false,
         held_out: CrossValidation {
             readings: held_out(baseline, after, data),
             model_sizes: Vec::new(),
@@ -113,6 +117,7 @@ pub fn validate(
                 })?;
                 Some(Validated {
                     kind: ValidationKind::File,
+                    reregistered: true,
                     held_out: CrossValidation {
                         readings,
                         model_sizes: Vec::new(),
@@ -135,7 +140,11 @@ pub fn validate(
                 .cross_validate(&all, &folds, progress)
                 .map_err(|cause| fold_error(setup, v, all.len(), folds.len(), cause))?;
             progress.end();
-            Some(Validated { kind, held_out })
+            Some(Validated {
+                kind,
+                held_out,
+                reregistered: false,
+            })
         }
     })
 }

@@ -236,19 +236,52 @@ pub(super) fn validation(
 pub(super) fn reregister(
     r: &Resolver,
     v: Option<&config::ValidationConfig>,
+    validation: Option<&Validation>,
+    calibrator: &Calibrator,
 ) -> Result<Option<robocal_solver::calibrate::reregister::Reregister>, ConfigError> {
-    use robocal_solver::calibrate::reregister::Reregister;
+    use robocal_solver::calibrate::reregister::{Reregister, REREGISTER_FOLDS};
     let Some(v) = v else { return Ok(None) };
     let Some(what) = v.reregister else {
         return Ok(None);
     };
-    if v.file.is_none() {
+    let (Some(Validation::File(file)), true) = (validation, v.file.is_some()) else {
         return Err(r.error("validation.reregister", Setting::ReregisterNeedsFile));
-    }
-    Ok(Some(match what {
+    };
+    let what = match what {
         config::ReregisterConfig::Frame => Reregister::Frame,
         config::ReregisterConfig::FrameAndMarkers => Reregister::FrameAndMarkers,
-    }))
+    };
+    // Each fold's frames are fitted to the other folds: they need more
+    // equations than re-fitted unknowns.
+    let unknowns = match what {
+        Reregister::Frame => 6,
+        Reregister::FrameAndMarkers => {
+            robocal_solver::calibrate::frame_unknowns(calibrator.markers, calibrator.setup.kind)
+                .len()
+        }
+    };
+    let data = &file.data.observations;
+    let per_pose = |n: usize| {
+        let equations: usize = robocal_solver::problem::equations(&calibrator.setup, data);
+        equations as f64 / n.max(1) as f64
+    };
+    let trained = |n: usize| n - n.div_ceil(REREGISTER_FOLDS.min(n).max(1));
+    let enough = |n: usize| trained(n) as f64 * per_pose(data.len()) > unknowns as f64;
+    if !enough(data.len()) {
+        let needed = (data.len() + 1..data.len() + 10 * unknowns + 10)
+            .find(|&n| enough(n))
+            .unwrap_or(unknowns + 1);
+        return Err(r.error(
+            "validation.reregister",
+            Setting::ReregisterFewPoses {
+                file: file.path.clone(),
+                poses: data.len(),
+                unknowns,
+                needed,
+            },
+        ));
+    }
+    Ok(Some(what))
 }
 
 /// Compensation targets and joints, resolved against the model.

@@ -299,7 +299,12 @@ impl Setup {
                 &source,
             )?),
         };
-        let reregister = checks::reregister(&r, config.validation.as_ref())?;
+        let reregister = checks::reregister(
+            &r,
+            config.validation.as_ref(),
+            validation.as_ref(),
+            &calibrator,
+        )?;
         checks::resources(&r, &calibrator, &source, validation.as_ref())?;
         let compensation = checks::compensation(&mut r, &config, &calibrator, estimate_frames)?;
         let formats = checks::formats(&r, &config.output, &robot.chain)?;
