@@ -482,9 +482,13 @@ fn errors(s: &mut String, r: &Report) {
             .predicted_validation_rms_declared_m
             .map(|d| format!(" ({} mm at the declared noise)", mm(d)))
             .unwrap_or_default();
+        let note = match &r.validation {
+            Some(v) if v.reregistered.is_some() => "; without the re-registered frames' own error, so not compared with the validation above",
+            _ => "",
+        };
         let _ = writeln!(
             s,
-            "validation RMS the covariance predicts: {} mm{declared}",
+            "validation RMS the covariance predicts: {} mm{declared}{note}",
             mm(p)
         );
     }
