@@ -261,12 +261,11 @@ pub(super) fn reregister(
         }
     };
     let data = &file.data.observations;
-    let per_pose = |n: usize| {
-        let equations: usize = robocal_solver::problem::equations(&calibrator.setup, data);
-        equations as f64 / n.max(1) as f64
-    };
+    // The file's equations a pose, counted once.
+    let per_pose = robocal_solver::problem::equations(&calibrator.setup, data) as f64
+        / data.len().max(1) as f64;
     let trained = |n: usize| n - n.div_ceil(REREGISTER_FOLDS.min(n).max(1));
-    let enough = |n: usize| trained(n) as f64 * per_pose(data.len()) > unknowns as f64;
+    let enough = |n: usize| trained(n) as f64 * per_pose > unknowns as f64;
     if !enough(data.len()) {
         let needed = (data.len() + 1..data.len() + 10 * unknowns + 10)
             .find(|&n| enough(n))
